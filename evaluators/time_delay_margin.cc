@@ -1,0 +1,119 @@
+#include "evaluators/time_delay_margin.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/simulator.h"
+
+namespace adaptune {
+
+PlantParams MarginPlant(const CaseConfig& cfg) {
+  PlantParams p = cfg.plant;
+  p.pitch_break = cfg.tdm.pitch_break;
+  return p;
+}
+
+DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau) {
+  const ClosedLoop loop = kind == ControllerKind::kDesired
+                              ? ClosedLoop(cfg, kind, DesiredPlant(cfg), tau)
+                              : ClosedLoop(cfg, kind, MarginPlant(cfg), tau);
+  const SimulationResult run = Simulate(loop, cfg, cfg.command, cfg.tdm.horizon, Record::kNz);
+  DelayVerdict v;
+  v.tau = tau;
+  if (!run.ok()) {
+    v.diverged = true;
+    v.stable = false;
+    return v;
+  }
+  const double dt = cfg.sim.dt;
+  const int n = static_cast<int>(run.traj.nz.size()) - 1;  // last sample index
+  const int w = StepsFor(cfg.tdm.window, dt);
+  const int last_begin = n - w;
+  const int prev_begin = n - 2 * w;
+  for (int i = std::max(prev_begin, 0); i <= n; ++i) {
+    const double a = std::abs(run.traj.nz[i]);
+    if (i < last_begin)
+      v.peak_previous = std::max(v.peak_previous, a);
+    else
+      v.peak_last = std::max(v.peak_last, a);
+  }
+  v.stable = v.peak_last < cfg.tdm.quiet_g || v.peak_last <= v.peak_previous;
+  return v;
+}
+
+namespace {
+
+// Bisects (lo stable, hi unstable) until hi - lo <= resolution; returns the stable end.
+double Bisect(const CaseConfig& cfg, ControllerKind kind, double lo, double hi,
+              std::vector<DelayVerdict>* tried) {
+  while (hi - lo > cfg.tdm.resolution * (1.0 + 1e-9)) {
+    const double mid = 0.5 * (lo + hi);
+    tried->push_back(CheckDelay(cfg, kind, mid));
+    if (tried->back().stable)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
+}  // namespace
+
+TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
+  TdmResult res;
+  const double step = cfg.tdm.scan_step;
+  const int kmax = static_cast<int>(std::floor(cfg.tdm.max_delay / step + 1e-9));
+  for (int k = 0; k <= kmax; ++k) {
+    const double tau = k * step;
+    res.tried.push_back(CheckDelay(cfg, kind, tau));
+    if (!res.tried.back().stable) {
+      res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, tau, &res.tried);
+      return res;
+    }
+  }
+  res.margin_s = kmax * step;
+  res.at_least = true;
+  return res;
+}
+
+TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required) {
+  TdmCheck res;
+  const double step = cfg.tdm.scan_step;
+  const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
+  for (int k = 0; k <= kmax; ++k) {
+    const double tau = std::min(k * step, required);
+    res.tried.push_back(CheckDelay(cfg, kind, tau));
+    if (!res.tried.back().stable) {
+      res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, tau, &res.tried);
+      res.satisfied = false;
+      return res;
+    }
+  }
+  res.satisfied = true;
+  res.margin_s = required;
+  return res;
+}
+
+Json TdmResult::MarginJson() const {
+  if (at_least) return ">= " + FormatNumber(margin_s);
+  return margin_s;
+}
+
+Json ToJson(const DelayVerdict& v) {
+  return Json{{"tau_s", v.tau},
+              {"stable", v.stable},
+              {"diverged", v.diverged},
+              {"peak_previous_g", v.peak_previous},
+              {"peak_last_g", v.peak_last}};
+}
+
+Json ToJson(const TdmResult& r) {
+  Json tried = Json::array();
+  for (const auto& v : r.tried) tried.push_back(ToJson(v));
+  return Json{{"time_delay_margin_s", r.MarginJson()},
+              {"at_least", r.at_least},
+              {"simulations", r.simulations()},
+              {"tried", tried}};
+}
+
+}  // namespace adaptune

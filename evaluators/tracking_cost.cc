@@ -1,0 +1,82 @@
+#include "evaluators/tracking_cost.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace adaptune {
+
+DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>& r) {
+  const ClosedLoop loop = DesiredLoop(cfg);
+  SimOptions opt;
+  opt.dt = cfg.sim.dt;
+  opt.divergence_nz = cfg.sim.divergence_nz;
+  opt.record = Record::kAll;
+  const SimulationResult run = Simulate(loop, r, opt);
+  if (!run.ok()) throw std::runtime_error("the desired loop diverged: " + run.Brief());
+  DesiredResponse d;
+  d.r = r;
+  d.nz = run.traj.nz;
+  d.q = run.traj.q;
+  d.u = run.traj.u_cmd;
+  d.alpha = run.traj.alpha;
+  const ShortPeriodPlant truth(cfg.plant);
+  d.u_ideal.resize(d.u.size());
+  for (size_t i = 0; i < d.u.size(); ++i) {
+    d.u_ideal[i] = d.u[i] - truth.PitchBreak(d.alpha[i]) / cfg.design.Me;
+    d.max_abs_u_ideal = std::max(d.max_abs_u_ideal, std::abs(d.u_ideal[i]));
+  }
+  return d;
+}
+
+CostTerms TrackingCost(const SimulationResult& run, const DesiredResponse& des,
+                       const CostParams& w) {
+  const size_t n = run.traj.nz.size();
+  if (n > des.nz.size() || run.traj.u_cmd.size() != n)
+    throw std::invalid_argument("run and desired response have different samples");
+  CostTerms c;
+  double emax = 0.0, e2 = 0.0, du2 = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    const double e = run.traj.nz[i] - des.nz[i];
+    emax = std::max(emax, std::abs(e));
+    e2 += e * e;
+    const double du = run.traj.u_cmd[i] - des.u_ideal[i];
+    du2 += du * du;
+  }
+  const double m = static_cast<double>(std::max<size_t>(n, 1));
+  c.linf = w.w_inf * emax;
+  c.rms = w.w_2 * std::sqrt(e2 / m);
+  c.control = des.max_abs_u_ideal > 0.0 ? w.w_u * std::sqrt(du2 / m) / des.max_abs_u_ideal : 0.0;
+  c.J = c.linf + c.rms + c.control;
+  c.survived_s = run.t_end;
+  if (!run.ok()) {
+    c.diverged = true;
+    const double T = (des.nz.size() - 1) * run.dt;
+    c.J = w.diverged_penalty * (2.0 - std::clamp(run.t_end / T, 0.0, 1.0));
+  }
+  return c;
+}
+
+CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind, const DesiredResponse& des) {
+  const ClosedLoop loop(cfg, kind);
+  SimOptions opt;
+  opt.dt = cfg.sim.dt;
+  opt.divergence_nz = cfg.sim.divergence_nz;
+  opt.record = Record::kCost;
+  return TrackingCost(Simulate(loop, des.r, opt), des, cfg.cost);
+}
+
+CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind) {
+  const std::vector<double> r =
+      cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
+  return TuningCost(cfg, kind, ComputeDesired(cfg, r));
+}
+
+Json ToJson(const CostTerms& c) {
+  return Json{{"J", c.J},
+              {"terms", {{"linf", c.linf}, {"rms", c.rms}, {"control", c.control}}},
+              {"diverged", c.diverged},
+              {"survived_s", c.survived_s}};
+}
+
+}  // namespace adaptune

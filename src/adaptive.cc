@@ -1,0 +1,71 @@
+#include "src/adaptive.h"
+
+#include <algorithm>
+
+namespace adaptune {
+
+AdaptiveParams ReadAdaptive(JsonReader& r) {
+  AdaptiveParams p;
+  p.gamma = r.Vector3("gamma");
+  for (int i = 0; i < 3; ++i) {
+    const std::string path = r.PathOf("gamma") + "[" + std::to_string(i) + "]";
+    Require(p.gamma[i] >= 0.0, path, p.gamma[i], path + " >= 0");
+  }
+  p.gamma_lambda = r.NonNegative("gamma_lambda");
+  p.sigma = r.NonNegative("sigma");
+  return p;
+}
+
+L1Params ReadL1(JsonReader r) {
+  L1Params p;
+  p.adapt = ReadAdaptive(r);
+  p.k = r.Positive("k");
+  p.form = r.Choice("form", {"hedged", "predictor"}) == "hedged" ? PredictorForm::kHedged
+                                                                 : PredictorForm::kPredictor;
+  r.Finish();
+  return p;
+}
+
+ProjectionParams ReadProjection(JsonReader r) {
+  ProjectionParams p;
+  p.theta_max = r.Vector3("theta_max");
+  for (int i = 0; i < 3; ++i) {
+    const std::string path = r.PathOf("theta_max") + "[" + std::to_string(i) + "]";
+    Require(p.theta_max[i] > 0.0, path, p.theta_max[i], path + " > 0");
+  }
+  p.lambda_min = r.Positive("lambda_min");
+  p.lambda_max = r.Positive("lambda_max");
+  Require(p.lambda_min < p.lambda_max, r.PathOf("lambda_min"), p.lambda_min,
+          r.PathOf("lambda_min") + " < " + r.PathOf("lambda_max") +
+              " (= " + FormatNumber(p.lambda_max) + ")");
+  RequireThat(p.lambda_min <= 1.0 && 1.0 <= p.lambda_max, r.path(),
+              "the initial lambda_hat = 1 must lie in [lambda_min, lambda_max]");
+  r.Finish();
+  return p;
+}
+
+Json ToJson(const AdaptiveParams& p) {
+  return Json{{"gamma", {p.gamma[0], p.gamma[1], p.gamma[2]}},
+              {"gamma_lambda", p.gamma_lambda},
+              {"sigma", p.sigma}};
+}
+
+Json ToJson(const L1Params& p) {
+  Json j = ToJson(p.adapt);
+  j["k"] = p.k;
+  j["form"] = p.form == PredictorForm::kHedged ? "hedged" : "predictor";
+  return j;
+}
+
+Json ToJson(const ProjectionParams& p) {
+  return Json{{"theta_max", {p.theta_max[0], p.theta_max[1], p.theta_max[2]}},
+              {"lambda_min", p.lambda_min},
+              {"lambda_max", p.lambda_max}};
+}
+
+void Projection::Clip(double* theta, double* lambda_hat) const {
+  for (int i = 0; i < 3; ++i) theta[i] = std::clamp(theta[i], -p_.theta_max[i], p_.theta_max[i]);
+  *lambda_hat = std::clamp(*lambda_hat, p_.lambda_min, p_.lambda_max);
+}
+
+}  // namespace adaptune

@@ -1,0 +1,86 @@
+// adaptune bench: wall time of the simulation kernels, one JSON line per call.
+#include <chrono>
+#include <iostream>
+
+#include "evaluators/time_delay_margin.h"
+#include "evaluators/tracking_cost.h"
+#include "src/cli/common.h"
+#include "src/simulator.h"
+
+namespace adaptune::cli {
+namespace {
+
+struct BenchOptions {
+  CaseOptions c;
+  std::string controller = "mrac";
+  std::string what = "sim";
+  int runs = 20;
+};
+
+int Run(const BenchOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const ControllerKind kind = ParseController(o.controller);
+  Require(o.runs >= 1, "--runs", o.runs, "--runs >= 1");
+  RequireThat(o.what == "sim" || o.what == "cost" || o.what == "tdm_check" || o.what == "tdm",
+              "--what", "must be one of sim, cost, tdm_check, tdm");
+  const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
+  const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
+  const DesiredResponse des = ComputeDesired(cfg, r);
+  const ClosedLoop loop(cfg, kind);
+  SimOptions opt;
+  opt.dt = cfg.sim.dt;
+  opt.divergence_nz = cfg.sim.divergence_nz;
+  opt.record = Record::kCost;
+
+  double checksum = 0.0;
+  int sims = 0;
+  auto once = [&] {
+    if (o.what == "sim") {
+      checksum += Simulate(loop, r, opt).final_signals.nz;
+      ++sims;
+    } else if (o.what == "cost") {
+      checksum += TuningCost(cfg, kind, des).J;
+      ++sims;
+    } else if (o.what == "tdm_check") {
+      const TdmCheck c = CheckDelayMargin(cfg, kind, cfg.tdm.required);
+      checksum += c.margin_s;
+      sims += static_cast<int>(c.tried.size());
+    } else {
+      const TdmResult t = TimeDelayMargin(cfg, kind);
+      checksum += t.margin_s;
+      sims += t.simulations();
+    }
+  };
+  once();  // warm-up
+  sims = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < o.runs; ++i) once();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  Json line = {
+      {"controller", Name(kind)},
+      {"what", o.what},
+      {"runs", o.runs},
+      {"seconds_per_run", s / o.runs},
+      {"simulations_per_run", static_cast<double>(sims) / o.runs},
+      {"steps_per_simulation",
+       o.what == "sim" || o.what == "cost" ? steps : StepsFor(cfg.tdm.horizon, cfg.sim.dt)},
+      {"checksum", checksum}};
+  std::cout << line.dump() << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+void RegisterBench(CLI::App& app) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "bench", "time the 25 s tuning scenario (or the margin search) in one process");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+      ->capture_default_str();
+  sub->add_option("--what", o->what, "sim, cost, tdm_check or tdm")->capture_default_str();
+  sub->add_option("--runs", o->runs, "timed repetitions")->capture_default_str();
+  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+}
+
+}  // namespace adaptune::cli

@@ -1,0 +1,135 @@
+// adaptune simulate: one closed-loop run with its desired response, as CSV + JSON (+ PNG).
+#include <sstream>
+
+#include "evaluators/tracking_cost.h"
+#include "src/cli/common.h"
+#include "src/simulator.h"
+
+namespace adaptune::cli {
+namespace {
+
+struct SimulateOptions {
+  CaseOptions c;
+  std::string controller = "mrac";
+  std::string command;
+  double horizon = -1.0;
+  int every = 1;
+  std::string out;
+  bool plot = false;
+};
+
+std::string PlotScript(const std::string& csv, const std::string& png, const std::string& title) {
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\n"
+    << "set output '" << png << "'\n"
+    << "set datafile separator ','\n"
+    << "set key autotitle columnhead\nset grid\n"
+    << "set multiplot layout 2,2 title '" << title << "'\n"
+    << "set xlabel 't (s)'\nset ylabel 'n_z (g)'\nset key bottom right\n"
+    << "plot '" << csv << "' using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r', "
+    << "'' using 't':'nz_des' with lines lw 2 lc 'black' title 'desired', "
+    << "'' using 't':'nz_m' with lines lw 1.5 lc 'blue' dt 4 title 'reference / predictor', "
+    << "'' using 't':'nz' with lines lw 1.5 lc 'red' title 'n_z'\n"
+    << "set ylabel 'elevator (deg)'\nset key top right\n"
+    << "plot '" << csv << "' using 't':(column('eta')*180/pi) with lines lw 1.5 title 'eta', "
+    << "'' using 't':(column('u_cmd')*180/pi) with lines lw 1 dt 2 title 'u_{cmd}'\n"
+    << "set ylabel 'theta'\n"
+    << "plot '" << csv << "' using 't':'theta_nz' with lines lw 1.5 title 'theta_{nz}', "
+    << "'' using 't':'theta_q' with lines lw 1.5 title 'theta_q', "
+    << "'' using 't':'theta_eI' with lines lw 1.5 title 'theta_{eI}'\n"
+    << "set ylabel 'lambda_{hat}'\n"
+    << "plot '" << csv << "' using 't':'lambda_hat' with lines lw 1.5 title 'lambda_{hat}'\n"
+    << "unset multiplot\n";
+  return g.str();
+}
+
+int Run(const SimulateOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const ControllerKind kind = ParseController(o.controller);
+  const CommandSpec command =
+      o.command.empty() ? cfg.command : ParseCommandArgument(o.command, cfg.chirp);
+  double horizon = cfg.sim.horizon;
+  if (o.horizon >= 0) horizon = o.horizon;
+  if (o.command == "chirp" && o.horizon < 0) horizon = cfg.chirp.start + cfg.chirp.duration + 5.0;
+  Require(horizon > 0 && horizon >= 10 * cfg.sim.dt, "--horizon", horizon, "--horizon >= 10 dt");
+  Require(o.every >= 1, "--every", o.every, "--every >= 1");
+  OutputDir out(o.out);
+
+  const std::vector<double> r = command.Sample(cfg.sim.dt, StepsFor(horizon, cfg.sim.dt));
+  const DesiredResponse des = ComputeDesired(cfg, r);
+  const ClosedLoop loop(cfg, kind);
+  SimOptions opt;
+  opt.dt = cfg.sim.dt;
+  opt.divergence_nz = cfg.sim.divergence_nz;
+  const SimulationResult run = Simulate(loop, r, opt);
+  const CostTerms cost = TrackingCost(run, des, cfg.cost);
+
+  out.Create();
+  std::ostringstream csv;
+  csv << "t,r,nz,q,alpha,eta,eta_rate,u_cmd,eta_hat,nz_m,q_m,nz_des,q_des,lambda_hat,theta_nz,"
+         "theta_q,theta_eI\n";
+  const Trajectory& tr = run.traj;
+  for (size_t i = 0; i < tr.size(); i += o.every) {
+    csv << Csv(tr.t[i]) << ',' << Csv(tr.r[i]) << ',' << Csv(tr.nz[i]) << ',' << Csv(tr.q[i]) << ','
+        << Csv(tr.alpha[i]) << ',' << Csv(tr.eta[i]) << ',' << Csv(tr.eta_rate[i]) << ','
+        << Csv(tr.u_cmd[i]) << ',' << Csv(tr.eta_hat[i]) << ',' << Csv(tr.nz_m[i]) << ','
+        << Csv(tr.q_m[i]) << ',' << Csv(des.nz[i]) << ',' << Csv(des.q[i]) << ','
+        << Csv(tr.lambda_hat[i]) << ',' << Csv(tr.theta_nz[i]) << ',' << Csv(tr.theta_q[i]) << ','
+        << Csv(tr.theta_eI[i]) << '\n';
+  }
+  out.WriteText("timeseries.csv", csv.str());
+
+  const LoopSignals& f = run.final_signals;
+  Json summary = {{"status", Name(run.status)},
+                  {"message", run.message},
+                  {"controller", Name(kind)},
+                  {"command", ToJson(command)},
+                  {"horizon_s", horizon},
+                  {"dt_s", cfg.sim.dt},
+                  {"steps", run.steps},
+                  {"t_end_s", run.t_end},
+                  {"final",
+                   {{"nz", f.nz},
+                    {"q", f.q},
+                    {"alpha", f.alpha},
+                    {"eta", f.eta},
+                    {"u_cmd", f.u_cmd},
+                    {"nz_m", f.nz_m},
+                    {"lambda_hat", f.lambda_hat},
+                    {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
+                  {"tracking_cost", ToJson(cost)},
+                  {"provenance", Provenance(cfg)}};
+  out.WriteJson("summary.json", summary);
+  if (o.plot) {
+    const std::string tmp = out.Path("timeseries.png.tmp");
+    RunGnuplot(PlotScript(out.Path("timeseries.csv"), tmp,
+                          std::string(Name(kind)) + ": " + command.Describe()),
+               out.dir());
+    std::filesystem::rename(tmp, out.Path("timeseries.png"));
+  }
+  std::cout << Name(kind) << ": " << run.Brief() << "; J = " << cost.J << " (linf " << cost.linf
+            << ", rms " << cost.rms << ", control " << cost.control << ")\n"
+            << "wrote " << out.Path("timeseries.csv") << ", " << out.Path("summary.json")
+            << (o.plot ? ", " + out.Path("timeseries.png") : "") << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void RegisterSimulate(CLI::App& app) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* sub = app.add_subcommand("simulate", "one closed-loop run against the desired loop");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+      ->capture_default_str();
+  sub->add_option("--command", o->command,
+                  "steps:T=V,... (e.g. steps:1=1,11=0), chirp, or a CSV file of t,r "
+                  "(default: the config's tuning command)");
+  sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)");
+  sub->add_option("--every", o->every, "write every N-th sample")->capture_default_str();
+  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_flag("--plot", o->plot, "also write timeseries.png (gnuplot)");
+  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+}
+
+}  // namespace adaptune::cli

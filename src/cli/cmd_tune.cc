@@ -1,0 +1,17 @@
+// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
+#include <iostream>
+
+#include "src/cli/common.h"
+
+namespace adaptune::cli {
+
+void RegisterTune(CLI::App& app) {
+  CLI::App* sub = app.add_subcommand("tune", "(being built)");
+  sub->allow_extras();
+  sub->callback([] {
+    std::cerr << "adaptune tune: not built yet\n";
+    ExitCode() = 3;
+  });
+}
+
+}  // namespace adaptune::cli

@@ -1,0 +1,117 @@
+#include "src/cli/common.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "adaptune/version.h"
+
+namespace adaptune::cli {
+
+namespace fs = std::filesystem;
+
+int& ExitCode() {
+  static int code = 0;
+  return code;
+}
+
+void AddCaseOptions(CLI::App* app, CaseOptions* o) {
+  app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
+  app->add_option("--set", o->sets,
+                  "override a config value by dotted path: --set plant.Ma=-0.3 "
+                  "--set mrac.gamma=[2e-6,1e-6,1e-6] (repeatable)")
+      ->allow_extra_args(false);
+}
+
+CaseConfig LoadCase(const CaseOptions& o) { return LoadConfig(o.config, o.sets); }
+
+Json Provenance(const CaseConfig& cfg) {
+  return Json{{"program", "adaptune"},
+              {"version", kVersion},
+              {"git_commit", kGitCommit},
+              {"config", cfg.resolved}};
+}
+
+int Guarded(const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const ConfigError& e) {
+    std::cerr << "adaptune: error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "adaptune: failed: " << e.what() << "\n";
+    return kExitRuntime;
+  }
+}
+
+OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
+  RequireThat(!dir_.empty(), "--out", "an output directory is required");
+  std::error_code ec;
+  RequireThat(!fs::exists(dir_, ec) || fs::is_directory(dir_, ec), "--out",
+              "\"" + dir_ + "\" exists and is not a directory");
+}
+
+void OutputDir::Create() const {
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) throw std::runtime_error("cannot create " + dir_ + ": " + ec.message());
+}
+
+std::string OutputDir::Path(const std::string& name) const {
+  return (fs::path(dir_) / name).string();
+}
+
+void OutputDir::WriteText(const std::string& name, const std::string& content) const {
+  WriteFileAtomic(Path(name), content);
+}
+
+void OutputDir::WriteJson(const std::string& name, const Json& j) const {
+  WriteText(name, j.dump(2) + "\n");
+}
+
+void WriteFileAtomic(const std::string& path, const std::string& content) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + tmp);
+    out << content;
+    out.flush();
+    if (!out) throw std::runtime_error("write failed: " + tmp);
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+}
+
+std::string Csv(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+void RunGnuplot(const std::string& script, const std::string& work_dir) {
+  const std::string path = (fs::path(work_dir) / ".plot.gp.tmp").string();
+  {
+    std::ofstream out(path);
+    out << script;
+  }
+  const std::string cmd = "gnuplot " + path + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) throw std::runtime_error("cannot start gnuplot");
+  std::string output;
+  char buf[512];
+  while (fgets(buf, sizeof buf, pipe)) output += buf;
+  const int rc = pclose(pipe);
+  std::error_code ec;
+  fs::remove(path, ec);
+  if (rc != 0)
+    throw std::runtime_error("gnuplot failed (is gnuplot installed? scripts/install-deps.sh): " +
+                             output);
+}
+
+}  // namespace adaptune::cli

@@ -1,0 +1,96 @@
+#pragma once
+#include <array>
+#include <string>
+#include <vector>
+
+#include "src/adaptive.h"
+#include "src/baseline.h"
+#include "src/command.h"
+#include "src/input_channel.h"
+#include "src/json_reader.h"
+#include "src/plant.h"
+
+namespace adaptune {
+
+/// Fixed-step RK4 settings (MODEL.md section 9).
+struct SimParams {
+  double dt = 1e-3;             // s
+  double horizon = 25.0;        // s, the tuning scenario's length
+  double divergence_nz = 50.0;  // g; |nz| above this ends a run as diverged
+};
+
+/// Tracking-cost weights (MODEL.md section 11).
+struct CostParams {
+  double w_inf = 1.0;
+  double w_2 = 1.0;
+  double w_u = 1.0;
+  double diverged_penalty = 1e6;  // J of a run that diverges at t = 0; graded down by survival
+};
+
+/// Table 5 bounds of one handling-quality level (strict inequalities).
+struct LevelBound {
+  double overshoot;  // fraction
+  double rise80_s;
+  double settle5_s;
+  double settle1_s;
+};
+
+/// Time-delay margin search (MODEL.md section 12).
+struct TdmParams {
+  double horizon = 36.0;      // s
+  double window = 10.0;       // s, the two envelope windows end at the horizon
+  double quiet_g = 1e-3;      // g, a last window below this is stable
+  double scan_step = 0.05;    // s
+  double resolution = 0.002;  // s, bisection stops at this width
+  double max_delay = 2.0;     // s, margins beyond are reported as ">= max_delay"
+  double required = 0.3;      // s, the tuning constraint
+  bool pitch_break = false;   // plant for the margin: nominal, no pitch break by default
+};
+
+/// The whole resolved case. Every number of the paper case lives in configs/paper.json; this
+/// struct is its validated image. Sections owned by other subcommands (tuner, map, frf,
+/// report) are kept as JSON and validated where they are used.
+struct CaseConfig {
+  PlantParams plant;               // the true aircraft
+  ShortPeriodCoefficients design;  // the controllers' nominal model (A_M, P, desired loop)
+  InputChannelParams input;
+  BaselineParams baseline;
+  Eigen::Matrix3d Q0 = Eigen::Matrix3d::Identity();
+  AdaptiveParams mrac;
+  L1Params l1;
+  ProjectionParams projection;
+  SimParams sim;
+  CommandSpec command;  // the tuning command
+  ChirpParams chirp;
+  CostParams cost;
+  std::array<LevelBound, 3> levels{{{0.10, 4, 6, 10}, {0.20, 6, 8, 12}, {0.30, 8, 10, 14}}};
+  TdmParams tdm;
+  Json tuner = Json::object();
+  Json map = Json::object();
+  Json frf = Json::object();
+  Json report = Json::object();
+  Json resolved;  // the JSON this was parsed from, after every override
+};
+
+/// Validates `j` and builds the case. @throws ConfigError naming the JSON path.
+CaseConfig ParseConfig(const Json& j);
+
+/// Applies `PATH=JSON` overrides (dotted paths, `a.b[2]` for array elements). The path must
+/// exist; a value that is not valid JSON is taken as a string.
+/// @throws ConfigError naming the path.
+void ApplyOverride(Json* j, const std::string& assignment);
+/// Sets the value at a dotted path (which must exist). @throws ConfigError.
+void SetPath(Json* j, const std::string& dotted, const Json& value);
+/// The value at a dotted path. @throws ConfigError if it does not exist.
+const Json& GetPath(const Json& j, const std::string& dotted);
+
+/// Reads a JSON file. @throws ConfigError with the file name and parser message.
+Json ReadJsonFile(const std::string& path);
+
+/// ReadJsonFile + overrides + ParseConfig.
+CaseConfig LoadConfig(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// Serialises the parsed case (not just the input JSON) for results files.
+Json ToJson(const CaseConfig& c);
+
+}  // namespace adaptune

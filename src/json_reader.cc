@@ -1,0 +1,164 @@
+#include "src/json_reader.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace adaptune {
+namespace {
+
+std::string TypeName(const Json& j) {
+  if (j.is_null()) return "null";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_array()) return "an array";
+  return "an object";
+}
+
+}  // namespace
+
+std::string FormatNumber(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  // Shorter form if it reads back the same.
+  for (int p = 1; p < 17; ++p) {
+    std::ostringstream s;
+    s.precision(p);
+    s << v;
+    if (std::stod(s.str()) == v) return s.str();
+  }
+  return os.str();
+}
+
+void Require(bool ok, const std::string& path, double value, const std::string& rule) {
+  if (!ok) throw ConfigError(path, path + " = " + FormatNumber(value) + " violates " + rule);
+}
+
+void RequireThat(bool ok, const std::string& path, const std::string& message) {
+  if (!ok) throw ConfigError(path, path + ": " + message);
+}
+
+JsonReader::JsonReader(const Json& j, std::string path) : j_(j), path_(std::move(path)) {
+  RequireThat(j_.is_object(), path_.empty() ? "config" : path_,
+              "expected an object, got " + TypeName(j_));
+}
+
+std::string JsonReader::PathOf(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+bool JsonReader::Has(const std::string& key) const { return j_.contains(key); }
+
+const Json& JsonReader::Get(const std::string& key) {
+  RequireThat(j_.contains(key), PathOf(key), "missing key");
+  read_.insert(key);
+  return j_.at(key);
+}
+
+double JsonReader::Number(const std::string& key) {
+  const Json& v = Get(key);
+  RequireThat(v.is_number(), PathOf(key), "expected a number, got " + TypeName(v));
+  const double d = v.get<double>();
+  RequireThat(std::isfinite(d), PathOf(key), "expected a finite number");
+  return d;
+}
+
+double JsonReader::Positive(const std::string& key) {
+  const double v = Number(key);
+  Require(v > 0, PathOf(key), v, PathOf(key) + " > 0");
+  return v;
+}
+
+double JsonReader::NonNegative(const std::string& key) {
+  const double v = Number(key);
+  Require(v >= 0, PathOf(key), v, PathOf(key) + " >= 0");
+  return v;
+}
+
+int JsonReader::Integer(const std::string& key) {
+  const Json& v = Get(key);
+  RequireThat(
+      v.is_number_integer() || (v.is_number() && std::floor(v.get<double>()) == v.get<double>()),
+      PathOf(key), "expected an integer, got " + TypeName(v));
+  return static_cast<int>(v.get<double>());
+}
+
+bool JsonReader::Bool(const std::string& key) {
+  const Json& v = Get(key);
+  RequireThat(v.is_boolean(), PathOf(key), "expected true or false, got " + TypeName(v));
+  return v.get<bool>();
+}
+
+std::string JsonReader::String(const std::string& key) {
+  const Json& v = Get(key);
+  RequireThat(v.is_string(), PathOf(key), "expected a string, got " + TypeName(v));
+  return v.get<std::string>();
+}
+
+std::string JsonReader::Choice(const std::string& key, const std::vector<std::string>& allowed) {
+  const std::string s = String(key);
+  std::string list;
+  for (const auto& a : allowed) {
+    if (a == s) return s;
+    list += (list.empty() ? "" : ", ") + a;
+  }
+  throw ConfigError(
+      PathOf(key), PathOf(key) + " = \"" + s + "\" violates " + PathOf(key) + " in {" + list + "}");
+}
+
+std::vector<double> JsonReader::Numbers(const std::string& key, int size) {
+  const Json& v = Get(key);
+  RequireThat(v.is_array(), PathOf(key), "expected an array of numbers, got " + TypeName(v));
+  if (size >= 0) {
+    RequireThat(static_cast<int>(v.size()) == size, PathOf(key),
+                "expected " + std::to_string(size) + " numbers, got " + std::to_string(v.size()));
+  } else {
+    RequireThat(!v.empty(), PathOf(key), "expected at least one number");
+  }
+  std::vector<double> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    const std::string p = PathOf(key) + "[" + std::to_string(i) + "]";
+    RequireThat(v[i].is_number(), p, "expected a number, got " + TypeName(v[i]));
+    out.push_back(v[i].get<double>());
+    RequireThat(std::isfinite(out.back()), p, "expected a finite number");
+  }
+  return out;
+}
+
+Eigen::Vector3d JsonReader::Vector3(const std::string& key) {
+  const auto v = Numbers(key, 3);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+Eigen::Matrix3d JsonReader::Matrix3(const std::string& key) {
+  const Json& v = Get(key);
+  RequireThat(v.is_array() && v.size() == 3, PathOf(key), "expected a 3x3 array of arrays");
+  Eigen::Matrix3d m;
+  for (int i = 0; i < 3; ++i) {
+    const std::string p = PathOf(key) + "[" + std::to_string(i) + "]";
+    RequireThat(v[i].is_array() && v[i].size() == 3, p, "expected 3 numbers");
+    for (int k = 0; k < 3; ++k) {
+      RequireThat(v[i][k].is_number(), p + "[" + std::to_string(k) + "]", "expected a number");
+      m(i, k) = v[i][k].get<double>();
+    }
+  }
+  return m;
+}
+
+JsonReader JsonReader::Object(const std::string& key) {
+  const Json& v = Get(key);
+  return JsonReader(v, PathOf(key));
+}
+
+const Json& JsonReader::Raw(const std::string& key) { return Get(key); }
+
+void JsonReader::Finish() const {
+  for (auto it = j_.begin(); it != j_.end(); ++it) {
+    if (!read_.count(it.key())) {
+      throw ConfigError(PathOf(it.key()), PathOf(it.key()) + ": unknown key");
+    }
+  }
+}
+
+}  // namespace adaptune

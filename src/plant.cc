@@ -1,0 +1,55 @@
+#include "src/plant.h"
+
+#include <cmath>
+
+namespace adaptune {
+
+ShortPeriodCoefficients ReadCoefficients(JsonReader& r) {
+  ShortPeriodCoefficients c;
+  c.Za = r.Number("Za");
+  c.Zq = r.Number("Zq");
+  c.Ma = r.Number("Ma");
+  c.Mq = r.Number("Mq");
+  c.Ze = r.Number("Ze");
+  c.Me = r.Number("Me");
+  RequireThat(c.Me != 0.0, r.PathOf("Me"), "must be non-zero (the elevator must move q)");
+  return c;
+}
+
+PlantParams ReadPlant(JsonReader r) {
+  PlantParams p;
+  p.coef = ReadCoefficients(r);
+  p.V = r.Positive("V");
+  p.g = r.Positive("g");
+  p.lambda = r.Positive("lambda");
+  p.pitch_break = r.Bool("pitch_break");
+  p.alpha_break_deg = r.Number("alpha_break_deg");
+  p.pitch_break_Ma0 = r.Number("pitch_break_Ma0");
+  r.Finish();
+  return p;
+}
+
+Json ToJson(const PlantParams& p) {
+  return Json{{"Za", p.coef.Za},
+              {"Zq", p.coef.Zq},
+              {"Ma", p.coef.Ma},
+              {"Mq", p.coef.Mq},
+              {"Ze", p.coef.Ze},
+              {"Me", p.coef.Me},
+              {"V", p.V},
+              {"g", p.g},
+              {"lambda", p.lambda},
+              {"pitch_break", p.pitch_break},
+              {"alpha_break_deg", p.alpha_break_deg},
+              {"pitch_break_Ma0", p.pitch_break_Ma0}};
+}
+
+ShortPeriodPlant::ShortPeriodPlant(const PlantParams& p)
+    : c_(p.coef),
+      v_over_g_(p.V / p.g),
+      lambda_(p.lambda),
+      pitch_break_(p.pitch_break),
+      alpha_b_(p.alpha_break_deg * M_PI / 180.0),
+      Ma0_(p.pitch_break_Ma0) {}
+
+}  // namespace adaptune

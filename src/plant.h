@@ -1,0 +1,73 @@
+#pragma once
+#include <Eigen/Core>
+
+#include "src/json_reader.h"
+
+namespace adaptune {
+
+/// Short-period coefficients (paper Table 1). Used both for the true plant and, in
+/// `DesignModel`, for the controllers' nominal model.
+struct ShortPeriodCoefficients {
+  double Za = -0.704;  // 1/s
+  double Zq = 0.0;     // -
+  double Ma = -0.484;  // 1/s^2
+  double Mq = -0.654;  // 1/s
+  double Ze = -1.423;  // 1/s
+  double Me = -77.38;  // 1/s^2
+};
+
+/// The true aircraft: coefficients, control effectiveness and pitch break (eq. 29-31).
+struct PlantParams {
+  ShortPeriodCoefficients coef;
+  double V = 253.7;                 // m/s
+  double g = 9.81;                  // m/s^2
+  double lambda = 1.0;              // control effectiveness, multiplies eta
+  bool pitch_break = true;          // f(alpha) on or off
+  double alpha_break_deg = 1.5;     // deg
+  double pitch_break_Ma0 = -0.484;  // 1/s^2, nominal Ma that scales f (does not move on grids)
+};
+
+PlantParams ReadPlant(JsonReader r);
+ShortPeriodCoefficients ReadCoefficients(JsonReader& r);
+Json ToJson(const PlantParams& p);
+
+/// Short-period dynamics with pitch break (eq. 29-31), states x = [alpha (rad), q (rad/s)]:
+///   alpha' = Za alpha + (1 + Zq) q + Ze lambda eta
+///   q'     = Ma alpha + Mq q + Me lambda eta + f(alpha)
+///   nz     = -(V/g) (Za alpha + Ze lambda eta)            (g)
+/// with f(alpha) = -2 Ma0 (alpha - alpha_b) for alpha >= alpha_b, else 0.
+class ShortPeriodPlant {
+ public:
+  explicit ShortPeriodPlant(const PlantParams& p);
+
+  /// Pitch-break moment f(alpha) in rad/s^2 (0 when the break is off).
+  double PitchBreak(double alpha) const {
+    return (pitch_break_ && alpha >= alpha_b_) ? -2.0 * Ma0_ * (alpha - alpha_b_) : 0.0;
+  }
+  /// Same f(alpha) regardless of whether the break is switched on.
+  double PitchBreakShape(double alpha) const {
+    return alpha >= alpha_b_ ? -2.0 * Ma0_ * (alpha - alpha_b_) : 0.0;
+  }
+  Eigen::Vector2d Derivatives(const Eigen::Vector2d& x, double eta) const {
+    const double le = lambda_ * eta;
+    return {c_.Za * x[0] + (1.0 + c_.Zq) * x[1] + c_.Ze * le,
+            c_.Ma * x[0] + c_.Mq * x[1] + c_.Me * le + PitchBreak(x[0])};
+  }
+  /// Load factor in g.
+  double LoadFactor(const Eigen::Vector2d& x, double eta) const {
+    return -v_over_g_ * (c_.Za * x[0] + c_.Ze * lambda_ * eta);
+  }
+  const ShortPeriodCoefficients& coefficients() const { return c_; }
+  double v_over_g() const { return v_over_g_; }
+  double lambda() const { return lambda_; }
+
+ private:
+  ShortPeriodCoefficients c_;
+  double v_over_g_;
+  double lambda_;
+  bool pitch_break_;
+  double alpha_b_;
+  double Ma0_;
+};
+
+}  // namespace adaptune

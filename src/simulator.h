@@ -1,0 +1,57 @@
+#pragma once
+#include <string>
+#include <vector>
+
+#include "src/closed_loop.h"
+
+namespace adaptune {
+
+enum class SimStatus { kOk, kDiverged };
+
+/// How much of a run to keep: everything, what the tracking cost needs, or only nz.
+enum class Record { kAll, kCost, kNz };
+
+/// Sampled signals at every step boundary t_n = n dt (n = 0..N inclusive, or up to the last
+/// finite sample of a diverged run).
+struct Trajectory {
+  std::vector<double> t, r, nz, q, alpha, eta, eta_rate, eta_hat, u_cmd, nz_m, q_m, lambda_hat,
+      theta_nz, theta_q, theta_eI;
+  size_t size() const { return nz.size(); }
+};
+
+/// The outcome of one closed-loop run, in the spirit of Ceres' Solver::Summary.
+struct SimulationResult {
+  SimStatus status = SimStatus::kOk;
+  std::string message;
+  double dt = 0.0;
+  double t_end = 0.0;  // s, time of the last sample kept
+  int steps = 0;       // integration steps taken
+  Trajectory traj;
+  LoopSignals final_signals;
+  bool ok() const { return status == SimStatus::kOk; }
+  std::string Brief() const;
+};
+
+const char* Name(SimStatus s);
+
+struct SimOptions {
+  double dt = 1e-3;
+  double divergence_nz = 50.0;  // g
+  Record record = Record::kAll;
+};
+
+/// Fixed-step classical RK4 over the command samples `r` (r[n] held through step n, so the run
+/// lasts (r.size() - 1) dt). u_cmd is evaluated from each stage's state; the pure delay reads
+/// the record of u_cmd at step boundaries. After each step the adaptive parameters are
+/// clipped. A non-finite state or |nz| > divergence_nz ends the run with status kDiverged.
+SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
+                          const SimOptions& options);
+
+/// Number of steps for `horizon` seconds at `dt`.
+int StepsFor(double horizon, double dt);
+
+/// Convenience: sample `command` over `horizon` with the case's dt and run `loop`.
+SimulationResult Simulate(const ClosedLoop& loop, const CaseConfig& cfg, const CommandSpec& command,
+                          double horizon, Record record);
+
+}  // namespace adaptune
