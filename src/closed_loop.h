@@ -24,7 +24,7 @@ inline bool IsAdaptive(ControllerKind k) {
 inline constexpr int kMaxStates = 48;
 /// The stacked closed-loop state, as a Drake Diagram stacks its systems' states:
 /// [alpha, q, eI, real channel, (modelled channel, yM, theta, lambda_hat, (u_L1))].
-using State = Eigen::Matrix<double, kMaxStates, 1>;
+using State = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxStates, 1>;
 
 /// Every signal of one evaluation of the loop.
 struct LoopSignals {
@@ -75,6 +75,65 @@ class ClosedLoop {
   // Offsets into the state vector.
   int i_ch_ = 3, i_model_ = -1, i_ref_ = -1, i_theta_ = -1, i_lambda_ = -1, i_ul1_ = -1, n_ = 0;
 };
+
+// The two functions of the RK4 inner loop are inline so that they fuse with the integrator.
+inline void ClosedLoop::Evaluate(const State& x, double r, LoopSignals* s) const {
+  const Eigen::Vector2d xp(x[0], x[1]);
+  s->alpha = x[0];
+  s->q = x[1];
+  s->eI = x[2];
+  s->eta = channel_.Output(x.data() + i_ch_);
+  s->nz = plant_.LoadFactor(xp, s->eta);
+  const Eigen::Vector3d y_star(s->nz, s->q, s->eI);
+  s->u_bl = baseline_.Control(y_star, r);
+  if (!IsAdaptive(kind_)) {
+    s->u_c = s->u_cmd = s->u_bl;
+    s->eta_hat = s->eta;
+    s->nz_m = s->q_m = 0.0;
+    return;
+  }
+  s->theta = x.segment<3>(i_theta_);
+  s->lambda_hat = x[i_lambda_];
+  s->eta_hat = channel_.Output(x.data() + i_model_);
+  s->nz_m = x[i_ref_];
+  s->q_m = x[i_ref_ + 1];
+  s->u_c = (s->u_bl + s->theta.dot(y_star)) / s->lambda_hat;
+  s->u_cmd = kind_ == ControllerKind::kMrac ? s->u_c : x[i_ul1_];
+}
+
+inline void ClosedLoop::Derivatives(const State& x, double r, double u_real, LoopSignals* s,
+                                    State* dx) const {
+  dx->resize(n_);
+  const Eigen::Vector2d xp(x[0], x[1]);
+  s->eta_rate = channel_.Derivatives(x.data() + i_ch_, u_real, dx->data() + i_ch_);
+  dx->head<2>() = plant_.Derivatives(xp, s->eta);
+  (*dx)[2] = BaselineController::IntegratorDerivative(r, s->nz);
+  if (!IsAdaptive(kind_)) return;
+
+  const Eigen::Vector3d y_star(s->nz, s->q, s->eI);
+  channel_.Derivatives(x.data() + i_model_, s->u_cmd, dx->data() + i_model_);
+  const Eigen::Vector3d y_m = x.segment<3>(i_ref_);
+  const double lh = s->lambda_hat;
+  if (form_ == PredictorForm::kHedged || kind_ == ControllerKind::kMrac) {
+    // Hedged reference model (eq. 21): the control deficiency du = eta_hat - u_c.
+    dx->segment<3>(i_ref_) = ref_.A_M * y_m + ref_.b_M * r + ref_.b * (lh * (s->eta_hat - s->u_c));
+  } else {
+    // The L1 predictor written literally (eq. 22).
+    dx->segment<3>(i_ref_) =
+        ref_.A_M * y_m + ref_.b_M * r +
+        ref_.b * (lh * s->eta_hat - (baseline_.ky() + s->theta).dot(y_star) - baseline_.kr() * r);
+  }
+  const double ePb = (y_star - y_m).dot(ref_.Pb);
+  for (int i = 0; i < 3; ++i) {
+    const double d = -adapt_.gamma[i] * (y_star[i] * ePb + adapt_.sigma * s->theta[i]);
+    (*dx)[i_theta_ + i] = projection_.ThetaDerivative(i, s->theta[i], d);
+  }
+  const double dl = adapt_.gamma_lambda * (s->eta_hat * ePb - adapt_.sigma * (lh - 1.0));
+  (*dx)[i_lambda_] = projection_.LambdaDerivative(lh, dl);
+  if (kind_ == ControllerKind::kL1) {
+    (*dx)[i_ul1_] = -k_ * (lh * x[i_ul1_] - (s->u_bl + s->theta.dot(y_star)));
+  }
+}
 
 /// The plant of the desired loop: design coefficients, no pitch break, lambda = 1.
 PlantParams DesiredPlant(const CaseConfig& cfg);

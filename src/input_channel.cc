@@ -32,41 +32,49 @@ Json ToJson(const InputChannelParams& p) {
               {"tau", p.tau}};
 }
 
+namespace {
+
+std::vector<double> Multiply(const std::vector<double>& p, const std::vector<double>& q) {
+  std::vector<double> r(p.size() + q.size() - 1, 0.0);
+  for (size_t i = 0; i < p.size(); ++i)
+    for (size_t j = 0; j < q.size(); ++j) r[i + j] += p[i] * q[j];
+  return r;
+}
+
+}  // namespace
+
 InputChannel::InputChannel(const std::vector<TransferFunction>& tfs) : tfs_(tfs) {
-  RequireThat(tfs.size() <= blocks_.size(), "input", "too many blocks in the input channel");
-  double d = 1.0;
+  combined_ = TransferFunction{{1.0}, {1.0}};
   for (const auto& tf : tfs) {
-    blocks_[count_] = CompanionBlock(tf);
-    offset_[count_] = order_;
-    order_ += blocks_[count_].order();
-    d *= blocks_[count_].feedthrough();
-    ++count_;
+    combined_.num = Multiply(combined_.num, tf.num);
+    combined_.den = Multiply(combined_.den, tf.den);
   }
-  RequireThat(order_ <= kMaxChannelOrder, "input", "input channel order too high");
-  RequireThat(d == 0.0, "input", "the input channel must be strictly proper");
+  const StateSpace ss = adaptune::ToStateSpace(combined_);
+  order_ = ss.states();
+  RequireThat(order_ <= kMaxChannelOrder, "input",
+              "input channel order " + std::to_string(order_) + " exceeds " +
+                  std::to_string(kMaxChannelOrder));
+  RequireThat(ss.D(0, 0) == 0.0, "input", "the input channel must be strictly proper");
+  for (int i = 0; i < order_; ++i) {
+    a_[i] = -ss.A(order_ - 1, i);
+    c_[i] = ss.C(0, i);
+  }
+  // The companion realisation must reproduce the chain: compare frequency responses from well
+  // below to well above the channel's bandwidth.
+  const StateSpace chain = ToStateSpace();
+  for (double w = 1e-2; w <= 1e4; w *= 3.0) {
+    const std::complex<double> want = chain.At(w)(0);
+    const std::complex<double> got = ss.At(w)(0);
+    RequireThat(std::abs(got - want) <= 1e-9 * std::abs(want) + 1e-14, "input",
+                "the input channel is too ill-conditioned to simulate as one companion form "
+                "(relative error " +
+                    FormatNumber(std::abs(got - want) / std::abs(want)) + " at " + FormatNumber(w) +
+                    " rad/s)");
+  }
 }
 
 InputChannel InputChannel::FromParams(const InputChannelParams& p) {
   return InputChannel({p.structural_filter, p.computer_delay, p.actuator});
-}
-
-double InputChannel::Output(const double* x) const {
-  double y = 0.0;
-  for (int i = 0; i < count_; ++i) y = blocks_[i].Output(x + offset_[i], y);
-  return y;
-}
-
-double InputChannel::Derivatives(const double* x, double u, double* dx) const {
-  double y = u;
-  double rate = 0.0;
-  for (int i = 0; i < count_; ++i) {
-    const double* xi = x + offset_[i];
-    double* dxi = dx + offset_[i];
-    blocks_[i].Derivatives(xi, y, dxi);
-    rate = blocks_[i].OutputRate(dxi) + blocks_[i].feedthrough() * rate;
-    y = blocks_[i].Output(xi, y);
-  }
-  return rate;
 }
 
 StateSpace InputChannel::ToStateSpace() const {

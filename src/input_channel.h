@@ -20,32 +20,104 @@ Json ToJson(const InputChannelParams& p);
 /// Maximum total order of the modelled input channel.
 inline constexpr int kMaxChannelOrder = 16;
 
-/// The modelled (LTI) part of the input channel as a series of companion-form blocks in the
-/// order filter -> Pade -> actuator (plus an optional prefilter in front). Stateless: the states
-/// live in the caller's vector. The chain must be strictly proper so that eta does not depend
-/// on u_cmd instantaneously (no algebraic loop through the controller).
+/// The modelled (LTI) part of the input channel: the series filter -> Pade -> actuator,
+/// multiplied out into one transfer function and realised in controllable canonical form,
+///   x_i' = x_{i+1} (i < n),  x_n' = u - sum_i a_i x_i,  eta = sum_i c_i x_i,
+/// which costs about 3n multiply-adds per evaluation (the channel is evaluated twice per RK4
+/// stage for the adaptive loops, so this is the simulator's hot spot). Stateless: the states live
+/// in the caller's vector. The chain must be strictly proper so that eta does not depend on u_cmd
+/// instantaneously (no algebraic loop through the controller). Construction checks the
+/// realisation against the product of the blocks' own frequency responses, so a chain too
+/// ill-conditioned for one companion form is rejected rather than simulated wrongly.
 class InputChannel {
  public:
   InputChannel() = default;
   /// @param blocks transfer functions in signal order.
-  /// @throws ConfigError if the chain is not strictly proper or too large.
+  /// @throws ConfigError if the chain is not strictly proper, too large or ill-conditioned.
   explicit InputChannel(const std::vector<TransferFunction>& blocks);
   static InputChannel FromParams(const InputChannelParams& p);
 
   int order() const { return order_; }
   /// eta from the states alone (valid because the chain is strictly proper).
-  double Output(const double* x) const;
+  double Output(const double* x) const {
+    switch (order_) {
+      case 3:
+        return OutputN<3>(x);
+      case 4:
+        return OutputN<4>(x);
+      case 5:
+        return OutputN<5>(x);
+      case 6:
+        return OutputN<6>(x);
+      case 7:
+        return OutputN<7>(x);
+      default:
+        return OutputDynamic(x);
+    }
+  }
   /// State derivatives for input u; returns d(eta)/dt.
-  double Derivatives(const double* x, double u, double* dx) const;
-  /// The chain as one state-space model (for analysis).
+  double Derivatives(const double* x, double u, double* dx) const {
+    // Fixed orders are fully unrolled by the compiler; the paper's channel has order 5.
+    switch (order_) {
+      case 3:
+        return DerivativesN<3>(x, u, dx);
+      case 4:
+        return DerivativesN<4>(x, u, dx);
+      case 5:
+        return DerivativesN<5>(x, u, dx);
+      case 6:
+        return DerivativesN<6>(x, u, dx);
+      case 7:
+        return DerivativesN<7>(x, u, dx);
+      default:
+        return DerivativesDynamic(x, u, dx);
+    }
+  }
+  /// The chain as one state-space model (block by block, for analysis).
   StateSpace ToStateSpace() const;
+  /// The multiplied-out transfer function that is simulated.
+  const TransferFunction& combined() const { return combined_; }
   const std::vector<TransferFunction>& transfer_functions() const { return tfs_; }
 
  private:
-  std::array<CompanionBlock, 4> blocks_{};
-  std::array<int, 4> offset_{};
-  int count_ = 0;
+  template <int N>
+  double OutputN(const double* x) const {
+    double y = 0.0;
+    for (int i = 0; i < N; ++i) y += c_[i] * x[i];
+    return y;
+  }
+  double OutputDynamic(const double* x) const {
+    double y = 0.0;
+    for (int i = 0; i < order_; ++i) y += c_[i] * x[i];
+    return y;
+  }
+  template <int N>
+  double DerivativesN(const double* x, double u, double* dx) const {
+    double last = u;
+    double rate = 0.0;
+    for (int i = 0; i < N; ++i) last -= a_[i] * x[i];
+    for (int i = 0; i + 1 < N; ++i) rate += c_[i] * x[i + 1];
+    rate += c_[N - 1] * last;
+    for (int i = 0; i + 1 < N; ++i) dx[i] = x[i + 1];
+    dx[N - 1] = last;
+    return rate;
+  }
+  double DerivativesDynamic(const double* x, double u, double* dx) const {
+    const int n = order_;
+    double last = u;
+    double rate = 0.0;
+    for (int i = 0; i < n; ++i) last -= a_[i] * x[i];
+    for (int i = 0; i + 1 < n; ++i) rate += c_[i] * x[i + 1];
+    if (n > 0) rate += c_[n - 1] * last;
+    for (int i = 0; i + 1 < n; ++i) dx[i] = x[i + 1];
+    if (n > 0) dx[n - 1] = last;
+    return rate;
+  }
+
+  std::array<double, kMaxChannelOrder> a_{};  // a_[i] multiplies x_{i+1} in x_n'
+  std::array<double, kMaxChannelOrder> c_{};
   int order_ = 0;
+  TransferFunction combined_;
   std::vector<TransferFunction> tfs_;
 };
 

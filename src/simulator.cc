@@ -23,8 +23,9 @@ void Reserve(Trajectory* tr, size_t n, Record rec) {
   if (rec == Record::kNz) return;
   tr->u_cmd.reserve(n);
   if (rec == Record::kCost) return;
-  for (auto* v : {&tr->t, &tr->r, &tr->q, &tr->alpha, &tr->eta, &tr->eta_rate, &tr->eta_hat,
-                  &tr->nz_m, &tr->q_m, &tr->lambda_hat, &tr->theta_nz, &tr->theta_q, &tr->theta_eI})
+  for (auto* v :
+       {&tr->t, &tr->r, &tr->q, &tr->alpha, &tr->eta, &tr->eta_rate, &tr->eta_hat, &tr->u_c,
+        &tr->nz_m, &tr->q_m, &tr->lambda_hat, &tr->theta_nz, &tr->theta_q, &tr->theta_eI})
     v->reserve(n);
 }
 
@@ -40,6 +41,7 @@ void Append(Trajectory* tr, double t, double r, const LoopSignals& s, Record rec
   tr->eta.push_back(s.eta);
   tr->eta_rate.push_back(s.eta_rate);
   tr->eta_hat.push_back(s.eta_hat);
+  tr->u_c.push_back(s.u_c);
   tr->nz_m.push_back(s.nz_m);
   tr->q_m.push_back(s.q_m);
   tr->lambda_hat.push_back(s.lambda_hat);
@@ -66,11 +68,12 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
     const double t = n * h;
     const double rn = r[n];
     loop.Evaluate(x, rn, &s0);
-    if (!x.allFinite() || !std::isfinite(s0.nz) || !std::isfinite(s0.u_cmd) ||
-        std::abs(s0.nz) > opt.divergence_nz) {
+    // One vectorised sum tells whether any state is non-finite.
+    const bool finite = std::isfinite(x.sum()) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
+    if (!finite || std::abs(s0.nz) > opt.divergence_nz) {
       res.status = SimStatus::kDiverged;
       std::ostringstream os;
-      if (!x.allFinite() || !std::isfinite(s0.nz) || !std::isfinite(s0.u_cmd)) {
+      if (!finite) {
         os << "non-finite state at t = " << t << " s";
       } else {
         os << "|nz| = " << std::abs(s0.nz) << " g exceeded " << opt.divergence_nz
@@ -87,16 +90,21 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
     res.final_signals = s0;
     if (n == N) break;
 
-    xs = x + (0.5 * h) * k1;
+    // The stage combinations as plain loops over the active states (the State type has a
+    // fixed capacity; only the first n entries are used).
+    const int ns = loop.num_states();
+    xs.resize(ns);
+    for (int i = 0; i < ns; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
     loop.Evaluate(xs, rn, &s);
     loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 0.5) : s.u_cmd, &s, &k2);
-    xs = x + (0.5 * h) * k2;
+    for (int i = 0; i < ns; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
     loop.Evaluate(xs, rn, &s);
     loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 0.5) : s.u_cmd, &s, &k3);
-    xs = x + h * k3;
+    for (int i = 0; i < ns; ++i) xs[i] = x[i] + h * k3[i];
     loop.Evaluate(xs, rn, &s);
     loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 1.0) : s.u_cmd, &s, &k4);
-    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    const double h6 = h / 6.0;
+    for (int i = 0; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     loop.Project(&x);
     res.steps = n + 1;
   }

@@ -14,7 +14,7 @@ enum class Record { kAll, kCost, kNz };
 /// Sampled signals at every step boundary t_n = n dt (n = 0..N inclusive, or up to the last
 /// finite sample of a diverged run).
 struct Trajectory {
-  std::vector<double> t, r, nz, q, alpha, eta, eta_rate, eta_hat, u_cmd, nz_m, q_m, lambda_hat,
+  std::vector<double> t, r, nz, q, alpha, eta, eta_rate, eta_hat, u_cmd, u_c, nz_m, q_m, lambda_hat,
       theta_nz, theta_q, theta_eI;
   size_t size() const { return nz.size(); }
 };

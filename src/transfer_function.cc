@@ -109,15 +109,4 @@ StateSpace Series(const StateSpace& g1, const StateSpace& g2) {
   return s;
 }
 
-CompanionBlock::CompanionBlock(const TransferFunction& tf) {
-  const StateSpace ss = ToStateSpace(tf);
-  n_ = ss.states();
-  if (n_ > kMaxBlockOrder) throw std::invalid_argument("transfer function order too high");
-  d_ = ss.D(0, 0);
-  for (int i = 0; i < n_; ++i) {
-    a_[i] = -ss.A(n_ - 1, i);
-    c_[i] = ss.C(0, i);
-  }
-}
-
 }  // namespace adaptune

@@ -47,45 +47,7 @@ StateSpace ToStateSpace(const TransferFunction& tf);
 /// `first` then `second` (y = second(first(u))); both SISO.
 StateSpace Series(const StateSpace& first, const StateSpace& second);
 
-/// Maximum order of one block of the runtime input channel.
+/// Maximum order of one transfer-function block of the input channel.
 inline constexpr int kMaxBlockOrder = 8;
-
-/// Runtime realisation of a proper SISO transfer function in controllable canonical form,
-/// with no heap storage so that the closed loop stays allocation-free:
-///   x_i' = x_{i+1} (i < n),  x_n' = u - sum_k a_k x_{n+1-k},  y = sum_i c_i x_i + d u.
-class CompanionBlock {
- public:
-  CompanionBlock() = default;
-  /// @throws std::invalid_argument if the order exceeds kMaxBlockOrder or tf is improper.
-  explicit CompanionBlock(const TransferFunction& tf);
-
-  int order() const { return n_; }
-  double feedthrough() const { return d_; }
-  double Output(const double* x, double u) const {
-    double y = d_ * u;
-    for (int i = 0; i < n_; ++i) y += c_[i] * x[i];
-    return y;
-  }
-  void Derivatives(const double* x, double u, double* dx) const {
-    if (n_ == 0) return;
-    double last = u;
-    for (int i = 0; i < n_; ++i) last -= a_[i] * x[i];
-    for (int i = 0; i + 1 < n_; ++i) dx[i] = x[i + 1];
-    dx[n_ - 1] = last;
-  }
-  /// d/dt of the strictly proper part of the output, given the state derivative.
-  double OutputRate(const double* dx) const {
-    double y = 0.0;
-    for (int i = 0; i < n_; ++i) y += c_[i] * dx[i];
-    return y;
-  }
-
- private:
-  int n_ = 0;
-  // a_[i] multiplies x_{i+1}: a_[0] = a_n (constant coefficient), ..., a_[n-1] = a_1.
-  std::array<double, kMaxBlockOrder> a_{};
-  std::array<double, kMaxBlockOrder> c_{};
-  double d_ = 1.0;
-};
 
 }  // namespace adaptune

@@ -1,0 +1,237 @@
+// Bad input: every class of MODEL/issue-2 error names the JSON path and the violated rule, and
+// the CLI exits 2 without writing anything under --out.
+#include "src/config.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <filesystem>
+
+#include "src/reference_model.h"
+#include "src/transfer_function.h"
+#include "tests/test_util.h"
+
+namespace adaptune {
+namespace {
+
+using testing::PaperJson;
+
+std::string ErrorOf(const Json& j) {
+  try {
+    ParseConfig(j);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+
+Json With(const std::string& path, const Json& value) {
+  Json j = PaperJson();
+  SetPath(&j, path, value);
+  return j;
+}
+
+TEST(Config, PaperCaseCarriesModelValues) {
+  const CaseConfig c = testing::PaperCase();
+  EXPECT_DOUBLE_EQ(c.plant.coef.Za, -0.704);
+  EXPECT_DOUBLE_EQ(c.plant.coef.Me, -77.38);
+  EXPECT_DOUBLE_EQ(c.plant.V, 253.7);
+  EXPECT_DOUBLE_EQ(c.baseline.ky[0], 5.0e-4);
+  EXPECT_DOUBLE_EQ(c.baseline.ky[1], 2.0e-3);
+  EXPECT_DOUBLE_EQ(c.baseline.ky[2], -5.0e-4);
+  EXPECT_DOUBLE_EQ(c.mrac.gamma[0], 1e-6);
+  EXPECT_DOUBLE_EQ(c.l1.k, 20.0);
+  EXPECT_DOUBLE_EQ(c.projection.theta_max[2], 9.0);
+  EXPECT_DOUBLE_EQ(c.sim.dt, 1e-3);
+  EXPECT_EQ(c.command.switches.size(), 2u);
+}
+
+TEST(Config, OverridesByDottedPath) {
+  Json j = PaperJson();
+  ApplyOverride(&j, "plant.Ma=-0.3");
+  ApplyOverride(&j, "mrac.gamma=[0.02,0.01,0.01]");
+  ApplyOverride(&j, "input.tau=0.1");
+  ApplyOverride(&j, "l1.form=predictor");  // not JSON: taken as a string
+  ApplyOverride(&j, "projection.theta_max[1]=4");
+  const CaseConfig c = ParseConfig(j);
+  EXPECT_DOUBLE_EQ(c.plant.coef.Ma, -0.3);
+  EXPECT_DOUBLE_EQ(c.design.Ma, -0.484);  // the design model is untouched
+  EXPECT_DOUBLE_EQ(c.mrac.gamma[0], 0.02);
+  EXPECT_DOUBLE_EQ(c.input.tau, 0.1);
+  EXPECT_EQ(c.l1.form, PredictorForm::kPredictor);
+  EXPECT_DOUBLE_EQ(c.projection.theta_max[1], 4.0);
+  EXPECT_EQ(c.resolved.at("plant").at("Ma").get<double>(), -0.3);
+}
+
+TEST(Config, OverrideOfUnknownPathNamesIt) {
+  Json j = PaperJson();
+  try {
+    ApplyOverride(&j, "plant.Mx=1");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.path(), "plant.Mx");
+    EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
+  }
+  EXPECT_THROW(ApplyOverride(&j, "plant.Ma"), ConfigError);
+  EXPECT_THROW(ApplyOverride(&j, "mrac.gamma[7]=1"), ConfigError);
+}
+
+TEST(Config, MissingKey) {
+  Json j = PaperJson();
+  j["plant"].erase("Mq");
+  EXPECT_EQ(ErrorOf(j), "plant.Mq: missing key");
+}
+
+TEST(Config, UnknownKey) {
+  Json j = PaperJson();
+  j["sim"]["dtt"] = 0.001;
+  EXPECT_EQ(ErrorOf(j), "sim.dtt: unknown key");
+  Json k = PaperJson();
+  k["extra"] = 1;
+  EXPECT_EQ(ErrorOf(k), "extra: unknown key");
+}
+
+TEST(Config, WrongType) {
+  EXPECT_EQ(ErrorOf(With("plant.Ma", "fast")), "plant.Ma: expected a number, got a string");
+  EXPECT_EQ(ErrorOf(With("plant.pitch_break", 1)),
+            "plant.pitch_break: expected true or false, got a number");
+  EXPECT_EQ(ErrorOf(With("mrac.gamma", Json::array({1e-6, 1e-6}))),
+            "mrac.gamma: expected 3 numbers, got 2");
+  EXPECT_EQ(ErrorOf(With("l1.form", "literal")),
+            "l1.form = \"literal\" violates l1.form in {hedged, predictor}");
+}
+
+TEST(Config, OutOfRange) {
+  EXPECT_EQ(ErrorOf(With("sim.dt", -0.001)), "sim.dt = -0.001 violates sim.dt > 0");
+  EXPECT_EQ(ErrorOf(With("l1.k", -5)), "l1.k = -5 violates l1.k > 0");
+  EXPECT_EQ(ErrorOf(With("projection.lambda_min", 5.0)),
+            "projection.lambda_min = 5 violates projection.lambda_min < projection.lambda_max "
+            "(= 5)");
+  EXPECT_EQ(ErrorOf(With("mrac.gamma", Json::array({1e-6, -1.0, 1e-6}))),
+            "mrac.gamma[1] = -1 violates mrac.gamma[1] >= 0");
+  EXPECT_EQ(ErrorOf(With("input.tau", -0.1)), "input.tau = -0.1 violates input.tau >= 0");
+}
+
+TEST(Config, ImproperOrUnstableTransferFunction) {
+  const std::string improper =
+      ErrorOf(With("input.structural_filter", Json{{"num", {1.0, 2.0, 3.0}}, {"den", {1.0, 1.0}}}));
+  EXPECT_EQ(improper.rfind("input.structural_filter: improper transfer function", 0), 0u)
+      << improper;
+  const std::string unstable =
+      ErrorOf(With("input.actuator.den", Json::array({1.0, -81.0, 3564.0, 19800.0})));
+  EXPECT_EQ(unstable.rfind("input.actuator.den: unstable transfer function", 0), 0u) << unstable;
+  const std::string biproper =
+      ErrorOf(With("input.actuator", Json{{"num", {1.0, 1.0}}, {"den", {1.0, 2.0}}}));
+  EXPECT_NE(biproper.find("must be strictly proper"), std::string::npos) << biproper;
+}
+
+TEST(Config, Q0MustBePositiveDefinite) {
+  EXPECT_EQ(ErrorOf(With("reference.Q0", Json::array({{1, 0, 0}, {0, -1, 0}, {0, 0, 1}}))),
+            "reference.Q0: must be positive definite");
+  EXPECT_EQ(ErrorOf(With("reference.Q0", Json::array({{1, 0.5, 0}, {0, 1, 0}, {0, 0, 1}}))),
+            "reference.Q0: must be symmetric");
+}
+
+TEST(Config, ReferenceModelMustBeHurwitz) {
+  // A positive load-factor integral gain of this size destabilises the nominal loop.
+  const std::string e = ErrorOf(With("baseline.ky", Json::array({5e-4, 2e-3, 5e-2})));
+  EXPECT_EQ(e.rfind("baseline.ky: reference model A_M is not Hurwitz", 0), 0u) << e;
+}
+
+TEST(Config, MalformedJsonFile) {
+  testing::TempDir dir("cfg");
+  const std::string p = dir / "bad.json";
+  std::ofstream(p) << "{ \"plant\": { \"Za\": -0.704, } ";
+  try {
+    LoadConfig(p);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("malformed JSON"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos);
+  }
+}
+
+TEST(ReferenceModel, LyapunovSolutionAndEigenvalues) {
+  const CaseConfig c = testing::PaperCase();
+  const ReferenceModel m = ReferenceModel::Build(c.design, c.plant.V / c.plant.g, c.baseline, c.Q0);
+  const Eigen::Matrix3d residual = m.A_M.transpose() * m.P + m.P * m.A_M + c.Q0;
+  EXPECT_LT(residual.cwiseAbs().maxCoeff(), 1e-9 * m.P.norm());
+  Eigen::Vector3cd ev = m.A_M.eigenvalues();
+  std::sort(ev.data(), ev.data() + 3, [](auto a, auto b) { return a.imag() < b.imag(); });
+  // MODEL.md section 5: -0.473 +- 1.003j, -0.580.
+  EXPECT_NEAR(ev[0].real(), -0.473, 5e-4);
+  EXPECT_NEAR(ev[0].imag(), -1.003, 5e-4);
+  EXPECT_NEAR(ev[1].real(), -0.580, 5e-4);
+  EXPECT_NEAR(ev[2].imag(), 1.003, 5e-4);
+}
+
+TEST(TransferFunction, StateSpaceAndSeriesMatchTheProductOfResponses) {
+  const InputChannelParams p;
+  const InputChannel ch = InputChannel::FromParams(p);
+  const StateSpace ss = ch.ToStateSpace();
+  EXPECT_EQ(ss.states(), 5);
+  for (double w : {0.1, 1.0, 10.0, 100.0}) {
+    const std::complex<double> want =
+        p.structural_filter.At(w) * p.computer_delay.At(w) * p.actuator.At(w);
+    EXPECT_LT(std::abs(ss.At(w)(0) - want), 1e-12 * std::abs(want)) << w;
+  }
+  // The Pade section is all-pass: unit magnitude, phase of a 26 ms delay at low frequency.
+  EXPECT_NEAR(std::abs(p.computer_delay.At(3.0)), 1.0, 1e-12);
+  EXPECT_NEAR(std::arg(p.computer_delay.At(1.0)), -0.026, 1e-5);
+}
+
+// The CLI turns each bad input into exit code 2, one message naming the field, and writes
+// nothing under --out.
+TEST(Cli, BadInputExitsTwoAndWritesNothing) {
+  testing::TempDir dir("cli");
+  const std::string out = dir / "out";
+  struct Case {
+    std::string args;
+    std::string expect;
+  };
+  Json bad = PaperJson();
+  bad["sim"]["dt"] = -1;
+  const std::string bad_cfg = testing::WriteJson(dir, "bad.json", bad);
+  const std::vector<Case> cases = {
+      {"--config " + bad_cfg, "sim.dt = -1 violates sim.dt > 0"},
+      {"--set plant.Mx=1", "plant.Mx: unknown key"},
+      {"--set sim.dt=\\\"x\\\"", "sim.dt: expected a number, got a string"},
+      {"--set projection.lambda_min=6", "violates projection.lambda_min < projection.lambda_max"},
+      {"--controller pid", "--controller = \"pid\" violates"},
+      {"--command steps:1", "--command"},
+      {"--config /nonexistent.json", "/nonexistent.json: cannot open file"},
+  };
+  for (const auto& c : cases) {
+    const std::string base = c.args.rfind("--config", 0) == 0
+                                 ? "simulate "
+                                 : "simulate --config " + testing::PaperConfigPath() + " ";
+    const auto r = testing::RunCli(base + c.args + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.args;
+  }
+}
+
+TEST(Cli, SimulateWritesTimeseriesAndSummary) {
+  testing::TempDir dir("sim");
+  const auto r =
+      testing::RunCli("simulate --config " + testing::PaperConfigPath() +
+                      " --controller l1 --set input.tau=0.05 --every 10 --out " + dir.str());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string csv = testing::ReadText(dir / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  for (const char* col : {"t", "r", "nz", "q", "alpha", "eta", "u_cmd", "nz_m", "nz_des",
+                          "lambda_hat", "theta_nz", "theta_q", "theta_eI"}) {
+    EXPECT_NE(("," + header + ",").find("," + std::string(col) + ","), std::string::npos) << col;
+  }
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2501);
+  const Json s = ReadJsonFile(dir / "summary.json");
+  EXPECT_EQ(s.at("status"), "ok");
+  EXPECT_EQ(s.at("controller"), "l1");
+  EXPECT_EQ(s.at("provenance").at("config").at("input").at("tau"), 0.05);
+  EXPECT_TRUE(s.at("provenance").contains("version"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "timeseries.csv.tmp"));
+}
+
+}  // namespace
+}  // namespace adaptune

@@ -1,0 +1,82 @@
+#pragma once
+// Helpers shared by the tests: the paper case, running the CLI, temporary directories.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "src/config.h"
+
+namespace adaptune::testing {
+
+inline std::string PaperConfigPath() { return std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json"; }
+inline CaseConfig PaperCase() { return LoadConfig(PaperConfigPath()); }
+inline Json PaperJson() { return ReadJsonFile(PaperConfigPath()); }
+
+/// True when the reduced CI profile is selected (ADAPTUNE_PROFILE=ci).
+inline bool CiProfile() {
+  const char* p = std::getenv("ADAPTUNE_PROFILE");
+  return p != nullptr && std::string(p) == "ci";
+}
+
+/// A fresh empty directory under the system temp dir, removed at destruction.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    path_ =
+        std::filesystem::temp_directory_path() /
+        ("adaptune-" + tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter()++));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string str() const { return path_.string(); }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  static int& counter() {
+    static int c = 0;
+    return c;
+  }
+  std::filesystem::path path_;
+};
+
+struct CliResult {
+  int exit_code;
+  std::string output;  // stdout and stderr together
+};
+
+/// Runs `adaptune <args>` through the shell, capturing the output.
+inline CliResult RunCli(const std::string& args) {
+  const std::string cmd = std::string(ADAPTUNE_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  CliResult r{-1, ""};
+  if (!pipe) return r;
+  char buf[4096];
+  while (fgets(buf, sizeof buf, pipe)) r.output += buf;
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+/// Writes `j` to a file in `dir` and returns its path.
+inline std::string WriteJson(const TempDir& dir, const std::string& name, const Json& j) {
+  const std::string p = dir / name;
+  std::ofstream(p) << j.dump(2);
+  return p;
+}
+
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace adaptune::testing
