@@ -78,6 +78,7 @@ TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
 
 TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required) {
   TdmCheck res;
+  res.required = required;
   const double step = cfg.tdm.scan_step;
   const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
   for (int k = 0; k <= kmax; ++k) {
@@ -99,6 +100,11 @@ Json TdmResult::MarginJson() const {
   return margin_s;
 }
 
+Json TdmCheck::MarginJson() const {
+  if (satisfied) return ">= " + FormatNumber(required);
+  return margin_s;
+}
+
 Json ToJson(const DelayVerdict& v) {
   return Json{{"tau_s", v.tau},
               {"stable", v.stable},
@@ -113,6 +119,16 @@ Json ToJson(const TdmResult& r) {
   return Json{{"time_delay_margin_s", r.MarginJson()},
               {"at_least", r.at_least},
               {"simulations", r.simulations()},
+              {"tried", tried}};
+}
+
+Json ToJson(const TdmCheck& c) {
+  Json tried = Json::array();
+  for (const auto& v : c.tried) tried.push_back(ToJson(v));
+  return Json{{"time_delay_margin_s", c.MarginJson()},
+              {"required_s", c.required},
+              {"satisfied", c.satisfied},
+              {"simulations", c.simulations()},
               {"tried", tried}};
 }
 

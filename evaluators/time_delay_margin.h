@@ -44,12 +44,17 @@ TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind);
 /// interval so that the violation `required - margin_s` can be graded.
 struct TdmCheck {
   bool satisfied = false;
+  double required = 0.0;  // s
   double margin_s = 0.0;  // the margin if below `required`, else `required` (a lower bound)
   std::vector<DelayVerdict> tried;
+  int simulations() const { return static_cast<int>(tried.size()); }
+  /// The margin as JSON: a number when below `required`, else the string ">= required".
+  Json MarginJson() const;
 };
 TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required);
 
 Json ToJson(const DelayVerdict& v);
 Json ToJson(const TdmResult& r);
+Json ToJson(const TdmCheck& c);
 
 }  // namespace adaptune
