@@ -1,17 +1,58 @@
-// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
+// adaptune cost: the tuning cost J of one controller (MODEL.md section 11), as DIR/cost.json.
+#include <chrono>
 #include <iostream>
 
+#include "evaluators/tracking_cost.h"
 #include "src/cli/common.h"
 
 namespace adaptune::cli {
+namespace {
+
+struct CostOptions {
+  CaseOptions c;
+  std::string controller = "mrac";
+  std::string out;
+};
+
+int Run(const CostOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const ControllerKind kind = ParseController(o.controller);
+  OutputDir out(o.out);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const CostTerms c = TuningCost(cfg, kind);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  Json j = ToJson(c);
+  j["controller"] = Name(kind);
+  j["command"] = ToJson(cfg.command);
+  j["horizon_s"] = cfg.sim.horizon;
+  j["weights"] = {{"w_inf", cfg.cost.w_inf},
+                  {"w_2", cfg.cost.w_2},
+                  {"w_u", cfg.cost.w_u},
+                  {"diverged_penalty", cfg.cost.diverged_penalty}};
+  j["wall_time_s"] = wall;
+  j["provenance"] = Provenance(cfg);
+  out.Create();
+  out.WriteJson("cost.json", j);
+  std::cout << Name(kind) << ": J = " << c.J << " (linf " << c.linf << ", rms " << c.rms
+            << ", control " << c.control << ")"
+            << (c.diverged ? "; DIVERGED at t = " + FormatNumber(c.survived_s) + " s" : "")
+            << "\nwrote " << out.Path("cost.json") << "\n";
+  return 0;
+}
+
+}  // namespace
 
 void RegisterCost(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("cost", "(being built)");
-  sub->allow_extras();
-  sub->callback([] {
-    std::cerr << "adaptune cost: not built yet\n";
-    ExitCode() = 3;
-  });
+  auto o = std::make_shared<CostOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "cost", "tuning cost J = w_inf max|e| + w_2 rms(e) + w_u rms(u - u_ideal)/max|u_ideal|");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+      ->capture_default_str();
+  sub->add_option("--out", o->out, "output directory")->required();
+  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli
