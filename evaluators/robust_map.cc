@@ -1,0 +1,605 @@
+#include "evaluators/robust_map.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iomanip>
+#include <set>
+#include <sstream>
+
+namespace adaptune {
+namespace {
+
+const char* kAmplitude = "step.amplitude";
+
+// Like RequireThat, but `message` is the whole message (it already names the field).
+void Check(bool ok, const std::string& path, const std::string& message) {
+  if (!ok) throw ConfigError(path, message);
+}
+const char* kPitchBreak = "plant.pitch_break";
+
+std::string AllowedPaths() {
+  std::string s;
+  for (const auto& p : MapAxisPaths()) {
+    s += s.empty() ? "" : ", ";
+    s += p;
+  }
+  return s;
+}
+
+void RequireKnownPath(const std::string& path, const std::string& label,
+                      const std::string& error_path) {
+  const auto& all = MapAxisPaths();
+  Check(std::find(all.begin(), all.end(), path) != all.end(), error_path,
+        label + ": unknown parameter \"" + path + "\" (one of " + AllowedPaths() + ")");
+}
+
+// Rounds v to 12 significant digits of `scale` through its decimal text, so that the value
+// the map uses is exactly the value its `--set` override reads back.
+double Snap(double v, double scale) {
+  if (!(scale > 0.0)) return v;
+  const int decimals = std::clamp(11 - static_cast<int>(std::floor(std::log10(scale))), 0, 320);
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  const double s = std::strtod(buf, nullptr);
+  return s == 0.0 ? 0.0 : s;  // no negative zero
+}
+
+void RequireIncreasing(const MapAxis& a, const std::string& error_path) {
+  for (size_t i = 1; i < a.values.size(); ++i)
+    Check(a.values[i] > a.values[i - 1], error_path,
+          error_path + ": values must be strictly increasing (" + FormatNumber(a.values[i - 1]) +
+              " then " + FormatNumber(a.values[i]) + ")");
+}
+
+// Reads a number (or, for the pitch break, false/true) from CLI text.
+double ParseValue(const std::string& text, const std::string& path, const std::string& label,
+                  const std::string& what) {
+  if (path == kPitchBreak) {
+    if (text == "false" || text == "off") return 0.0;
+    if (text == "true" || text == "on") return 1.0;
+  }
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::logic_error&) {
+    used = 0;
+  }
+  Check(used > 0 && used == text.size() && std::isfinite(v), "--axis",
+        label + ": " + what + " \"" + text + "\" is not a finite number");
+  return v;
+}
+
+std::vector<std::string> Split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::stringstream ss(s);
+  while (std::getline(ss, cur, sep)) out.push_back(cur);
+  if (!s.empty() && s.back() == sep) out.push_back("");
+  return out;
+}
+
+void SetField(const std::string& path, double v, MapCell* cell) {
+  ShortPeriodCoefficients& c = cell->truth.coef;
+  if (path == "plant.Za") {
+    c.Za = v;
+  } else if (path == "plant.Zq") {
+    c.Zq = v;
+  } else if (path == "plant.Ma") {
+    c.Ma = v;
+  } else if (path == "plant.Mq") {
+    c.Mq = v;
+  } else if (path == "plant.Ze") {
+    c.Ze = v;
+  } else if (path == "plant.Me") {
+    c.Me = v;
+  } else if (path == "plant.lambda") {
+    cell->truth.lambda = v;
+  } else if (path == kPitchBreak) {
+    cell->truth.pitch_break = v != 0.0;
+  } else if (path == kAmplitude) {
+    cell->amplitude = v;
+  } else {
+    throw std::logic_error("map axis path not handled: " + path);
+  }
+}
+
+std::string StepArgument(double t0, double amplitude) {
+  return "steps:" + FormatNumber(t0) + "=" + FormatNumber(amplitude);
+}
+
+}  // namespace
+
+const std::vector<std::string>& MapAxisPaths() {
+  static const std::vector<std::string> paths = {
+      "plant.Za", "plant.Zq",     "plant.Ma",          "plant.Mq",      "plant.Ze",
+      "plant.Me", "plant.lambda", "plant.pitch_break", "step.amplitude"};
+  return paths;
+}
+
+std::string MapAxis::Spec() const {
+  std::string s = path + "=";
+  if (range) return s + FormatNumber(min) + ":" + FormatNumber(max) + ":" + std::to_string(points);
+  for (size_t i = 0; i < values.size(); ++i) {
+    s += i ? "," : "";
+    s += FormatNumber(values[i]);
+  }
+  return s;
+}
+
+MapAxis RangeAxis(const std::string& path, double min, double max, int points,
+                  const std::string& label) {
+  RequireKnownPath(path, label, label);
+  Check(points >= 2, label,
+        label + ": points = " + std::to_string(points) + " violates points >= 2");
+  Check(std::isfinite(min) && std::isfinite(max), label, label + ": min and max must be finite");
+  Check(min < max, label,
+        label + ": min = " + FormatNumber(min) + " violates min < max = " + FormatNumber(max));
+  MapAxis a;
+  a.path = path;
+  a.range = true;
+  a.min = min;
+  a.max = max;
+  a.points = points;
+  const double scale = std::max(std::abs(min), std::abs(max));
+  a.values.resize(points);
+  for (int i = 0; i < points; ++i) {
+    if (i == 0) {
+      a.values[i] = min;
+    } else if (i == points - 1) {
+      a.values[i] = max;
+    } else {
+      a.values[i] = Snap(min + (max - min) * (static_cast<double>(i) / (points - 1)), scale);
+    }
+  }
+  RequireIncreasing(a, label);
+  return a;
+}
+
+MapAxis ListAxis(const std::string& path, const std::vector<double>& values,
+                 const std::string& label) {
+  RequireKnownPath(path, label, label);
+  Check(values.size() >= 2, label,
+        label + ": points = " + std::to_string(values.size()) +
+            " violates points >= 2 (a fixed value is a --set)");
+  MapAxis a;
+  a.path = path;
+  a.values = values;
+  a.points = static_cast<int>(values.size());
+  for (double v : values) Check(std::isfinite(v), label, label + ": values must be finite");
+  RequireIncreasing(a, label);
+  a.min = values.front();
+  a.max = values.back();
+  return a;
+}
+
+MapAxis ParseAxisSpec(const std::string& spec) {
+  const auto eq = spec.find('=');
+  Check(eq != std::string::npos && eq > 0, "--axis",
+        "--axis \"" + spec + "\" is not of the form PATH=MIN:MAX:N or PATH=v1,v2,...");
+  const std::string path = spec.substr(0, eq);
+  const std::string rest = spec.substr(eq + 1);
+  const std::string label = "--axis " + path;
+  RequireKnownPath(path, "--axis", "--axis");
+  if (rest.find(':') != std::string::npos) {
+    const auto parts = Split(rest, ':');
+    Check(parts.size() == 3, "--axis", label + ": \"" + rest + "\" is not of the form MIN:MAX:N");
+    const double min = ParseValue(parts[0], path, label, "min");
+    const double max = ParseValue(parts[1], path, label, "max");
+    size_t used = 0;
+    long n = 0;
+    try {
+      n = std::stol(parts[2], &used);
+    } catch (const std::logic_error&) {
+      used = 0;
+    }
+    Check(used > 0 && used == parts[2].size(), "--axis",
+          label + ": points \"" + parts[2] + "\" is not an integer");
+    Check(n < 100000000, "--axis", label + ": points = " + parts[2] + " is too large");
+    return RangeAxis(path, min, max, static_cast<int>(n), label);
+  }
+  std::vector<double> values;
+  for (const auto& item : Split(rest, ','))
+    values.push_back(ParseValue(item, path, label, "value"));
+  return ListAxis(path, values, label);
+}
+
+MapAxis ReadAxis(JsonReader r) {
+  const std::string path = r.String("path");
+  const std::string label = r.path();
+  RequireKnownPath(path, label, r.PathOf("path"));
+  MapAxis a;
+  if (r.Has("values")) {
+    const Json& v = r.Raw("values");
+    RequireThat(v.is_array(), r.PathOf("values"), "expected an array");
+    std::vector<double> values;
+    for (size_t i = 0; i < v.size(); ++i) {
+      const std::string p = r.PathOf("values") + "[" + std::to_string(i) + "]";
+      if (path == kPitchBreak && v[i].is_boolean()) {
+        values.push_back(v[i].get<bool>() ? 1.0 : 0.0);
+      } else {
+        RequireThat(v[i].is_number(), p, "expected a number");
+        values.push_back(v[i].get<double>());
+      }
+    }
+    a = ListAxis(path, values, label);
+  } else {
+    const double min = r.Number("min");
+    const double max = r.Number("max");
+    const int points = r.Integer("points");
+    a = RangeAxis(path, min, max, points, label);
+  }
+  r.Finish();
+  return a;
+}
+
+Json ToJson(const MapAxis& a) {
+  Json j{{"path", a.path}, {"values", a.values}, {"spec", a.Spec()}, {"points", a.points}};
+  if (a.range) {
+    j["min"] = a.min;
+    j["max"] = a.max;
+  }
+  return j;
+}
+
+std::vector<ControllerKind> ParseControllerList(const std::string& list, const std::string& field) {
+  std::vector<ControllerKind> out;
+  for (const auto& name : Split(list, ',')) {
+    const ControllerKind k = ParseController(name, field);
+    Check(k != ControllerKind::kDesired, field,
+          field + ": \"desired\" ignores the plant; map baseline, mrac or l1");
+    Check(std::find(out.begin(), out.end(), k) == out.end(), field,
+          field + ": \"" + name + "\" given twice");
+    out.push_back(k);
+  }
+  Check(!out.empty(), field, field + ": no controller given");
+  return out;
+}
+
+MapParams ReadMapParams(const CaseConfig& cfg) {
+  MapParams p;
+  JsonReader r(cfg.map, "map");
+  if (r.Has("$comment")) r.Raw("$comment");
+  if (r.Has("step_time")) p.step_time = r.NonNegative("step_time");
+  if (r.Has("step_amplitude")) {
+    p.step_amplitude = r.Number("step_amplitude");
+    RequireThat(p.step_amplitude != 0.0, "map.step_amplitude", "must be non-zero");
+  }
+  if (r.Has("after_step")) {
+    p.after_step = r.Positive("after_step");
+    Require(p.after_step >= 10 * cfg.sim.dt, "map.after_step", p.after_step,
+            "map.after_step >= 10 sim.dt");
+  }
+  if (r.Has("pitch_break")) p.pitch_break = r.Bool("pitch_break");
+  if (r.Has("max_cells")) {
+    p.max_cells = r.Integer("max_cells");
+    Require(p.max_cells >= 1, "map.max_cells", static_cast<double>(p.max_cells),
+            "map.max_cells >= 1");
+  }
+  if (r.Has("controllers")) {
+    const Json& c = r.Raw("controllers");
+    RequireThat(c.is_array() && !c.empty(), "map.controllers",
+                "expected a non-empty array of controller names");
+    std::string list;
+    for (size_t i = 0; i < c.size(); ++i) {
+      RequireThat(c[i].is_string(), "map.controllers[" + std::to_string(i) + "]",
+                  "expected a string");
+      {
+        list += i ? "," : "";
+        list += c[i].get<std::string>();
+      }
+    }
+    p.controllers = ParseControllerList(list, "map.controllers");
+  }
+  if (r.Has("grids")) {
+    JsonReader g = r.Object("grids");
+    const Json& grids = r.Raw("grids");
+    for (auto it = grids.begin(); it != grids.end(); ++it) {
+      const std::string gpath = g.PathOf(it.key());
+      const Json& axes = g.Raw(it.key());
+      RequireThat(axes.is_array() && !axes.empty(), gpath, "expected a non-empty array of axes");
+      std::vector<MapAxis> grid;
+      for (size_t i = 0; i < axes.size(); ++i)
+        grid.push_back(ReadAxis(JsonReader(axes[i], gpath + "[" + std::to_string(i) + "]")));
+      p.grids[it.key()] = grid;
+    }
+    g.Finish();
+  } else {
+    p.grids["malpha_mq"] = {RangeAxis("plant.Ma", -1.0, 0.5, 21, "map.grids.malpha_mq[0]"),
+                            RangeAxis("plant.Mq", -1.5, 0.0, 21, "map.grids.malpha_mq[1]")};
+    p.grids["lambda"] = {RangeAxis("plant.lambda", 0.2, 3.0, 29, "map.grids.lambda[0]")};
+  }
+  if (r.Has("default_grid")) p.default_grid = r.String("default_grid");
+  RequireThat(p.grids.count(p.default_grid) == 1, "map.default_grid",
+              "\"" + p.default_grid + "\" is not a key of map.grids");
+  r.Finish();
+  for (const auto& [name, grid] : p.grids) ValidateAxes(cfg, p, grid, "map.grids." + name);
+  return p;
+}
+
+Json ToJson(const MapParams& p) {
+  Json grids = Json::object();
+  for (const auto& [name, axes] : p.grids) {
+    Json a = Json::array();
+    for (const auto& ax : axes) a.push_back(ToJson(ax));
+    grids[name] = a;
+  }
+  Json ctrl = Json::array();
+  for (auto k : p.controllers) ctrl.push_back(Name(k));
+  return Json{{"step_time", p.step_time},
+              {"step_amplitude", p.step_amplitude},
+              {"after_step", p.after_step},
+              {"horizon_s", p.horizon()},
+              {"pitch_break", p.pitch_break},
+              {"controllers", ctrl},
+              {"grids", grids},
+              {"default_grid", p.default_grid},
+              {"max_cells", p.max_cells}};
+}
+
+void ValidateAxes(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                  const std::string& label) {
+  Check(!axes.empty(), label, label + ": no axis given");
+  std::set<std::string> seen;
+  double cells = 1.0;
+  for (const MapAxis& a : axes) {
+    RequireKnownPath(a.path, label, label);
+    Check(seen.insert(a.path).second, label, label + ": " + a.path + " given twice");
+    Check(a.values.size() >= 2, label, label + ": " + a.path + " needs at least 2 values");
+    cells *= static_cast<double>(a.values.size());
+    for (double v : a.values) {
+      const std::string what = label + " " + a.path + " = " + FormatNumber(v);
+      if (a.path == kAmplitude) {
+        Check(v != 0.0 && std::isfinite(v), label, what + " violates step.amplitude != 0");
+      } else if (a.path == kPitchBreak) {
+        Check(v == 0.0 || v == 1.0, label,
+              what + " violates plant.pitch_break in {0, 1} (or false/true)");
+      } else {
+        // The same rules as the config's own plant section (ReadPlant), so that every cell
+        // is a valid `--set` of the case.
+        Json plant = cfg.resolved.at("plant");
+        plant["pitch_break"] = p.pitch_break;
+        plant[a.path.substr(6)] = v;
+        try {
+          ReadPlant(JsonReader(plant, "plant"));
+        } catch (const ConfigError& e) {
+          throw ConfigError(label, what + " is not admissible: " + e.what());
+        }
+      }
+    }
+  }
+  char count[64];
+  std::snprintf(count, sizeof count, "%.0f", cells);
+  Check(cells <= static_cast<double>(p.max_cells), label,
+        label + ": " + std::string(count) +
+            " cells violates cells <= map.max_cells = " + std::to_string(p.max_cells));
+}
+
+MapCell MakeCell(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                 const std::vector<double>& coords) {
+  if (coords.size() != axes.size()) throw std::logic_error("MakeCell: one coordinate per axis");
+  MapCell cell;
+  cell.coords = coords;
+  cell.truth = cfg.plant;
+  cell.truth.pitch_break = p.pitch_break;
+  cell.amplitude = p.step_amplitude;
+  const bool break_on_axis =
+      std::any_of(axes.begin(), axes.end(), [](const MapAxis& a) { return a.path == kPitchBreak; });
+  if (!break_on_axis)
+    cell.overrides.push_back(std::string(kPitchBreak) + "=" + (p.pitch_break ? "true" : "false"));
+  for (size_t i = 0; i < axes.size(); ++i) {
+    SetField(axes[i].path, coords[i], &cell);
+    if (axes[i].path == kPitchBreak) {
+      cell.overrides.push_back(std::string(kPitchBreak) + "=" +
+                               (coords[i] != 0.0 ? "true" : "false"));
+    } else if (axes[i].path != kAmplitude) {
+      cell.overrides.push_back(axes[i].path + "=" + FormatNumber(coords[i]));
+    }
+  }
+  cell.command = StepArgument(p.step_time, cell.amplitude);
+  return cell;
+}
+
+std::vector<double> NominalCoordinates(const CaseConfig& cfg, const MapParams& p,
+                                       const std::vector<MapAxis>& axes) {
+  std::vector<double> c;
+  for (const MapAxis& a : axes) {
+    const ShortPeriodCoefficients& k = cfg.plant.coef;
+    const std::string& f = a.path;
+    c.push_back(f == "plant.Za"       ? k.Za
+                : f == "plant.Zq"     ? k.Zq
+                : f == "plant.Ma"     ? k.Ma
+                : f == "plant.Mq"     ? k.Mq
+                : f == "plant.Ze"     ? k.Ze
+                : f == "plant.Me"     ? k.Me
+                : f == "plant.lambda" ? cfg.plant.lambda
+                : f == kPitchBreak    ? (p.pitch_break ? 1.0 : 0.0)
+                                      : p.step_amplitude);
+  }
+  return c;
+}
+
+std::string CellOutcome::Brief() const {
+  // Six significant digits: the metrics are multiples of dt = 1 ms up to round-off.
+  auto s = [](double v) {
+    if (!std::isfinite(v)) return std::string("never");
+    std::ostringstream t;
+    t << std::setprecision(6) << v << " s";
+    return t.str();
+  };
+  std::ostringstream os;
+  os << std::setprecision(4) << "level " << LevelName(level) << " (" << Name(status)
+     << "): overshoot " << 100.0 * metrics.overshoot << " %, rise80 " << s(metrics.rise80_s)
+     << ", settle5 " << s(metrics.settle5_s) << ", settle1 " << s(metrics.settle1_s);
+  return os.str();
+}
+
+CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
+                         const MapCell& cell) {
+  const ClosedLoop loop = kind == ControllerKind::kDesired
+                              ? DesiredLoop(cfg)
+                              : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
+  SimOptions opt;
+  opt.dt = cfg.sim.dt;
+  opt.divergence_nz = cfg.sim.divergence_nz;
+  opt.record = Record::kNz;
+  const std::vector<double> r =
+      StepCommand(p.step_time, cell.amplitude).Sample(cfg.sim.dt, StepsFor(p.horizon(), opt.dt));
+  const SimulationResult run = Simulate(loop, r, opt);
+  // The sample times exactly as the simulator forms them (t_n = n dt).
+  const std::vector<double>& nz = run.traj.nz;
+  std::vector<double> t(nz.size());
+  for (size_t n = 0; n < t.size(); ++n) t[n] = static_cast<int>(n) * opt.dt;
+  CellOutcome out;
+  out.status = run.status;
+  out.t_end = run.t_end;
+  out.metrics = ComputeStepMetrics(t, nz, p.step_time, cell.amplitude, !run.ok());
+  out.level = HandlingQualityLevel(out.metrics, cfg.levels);
+  return out;
+}
+
+size_t MapResult::num_cells() const {
+  size_t n = axes.empty() ? 0 : 1;
+  for (const auto& a : axes) n *= a.values.size();
+  return n;
+}
+
+std::vector<size_t> MapResult::shape() const {
+  std::vector<size_t> s;
+  for (const auto& a : axes) s.push_back(a.values.size());
+  return s;
+}
+
+std::vector<size_t> MapResult::Index(size_t k) const {
+  std::vector<size_t> idx(axes.size());
+  for (size_t i = axes.size(); i-- > 0;) {
+    idx[i] = k % axes[i].values.size();
+    k /= axes[i].values.size();
+  }
+  return idx;
+}
+
+std::vector<double> MapResult::Coordinates(size_t k) const {
+  const auto idx = Index(k);
+  std::vector<double> c(axes.size());
+  for (size_t i = 0; i < axes.size(); ++i) c[i] = axes[i].values[idx[i]];
+  return c;
+}
+
+std::array<size_t, 4> MapResult::LevelCounts(size_t c) const {
+  std::array<size_t, 4> n{};
+  for (const auto& o : outcomes.at(c)) ++n[std::clamp(o.level, 1, 4) - 1];
+  return n;
+}
+
+size_t MapResult::Diverged(size_t c) const {
+  size_t n = 0;
+  for (const auto& o : outcomes.at(c)) n += o.status == SimStatus::kDiverged;
+  return n;
+}
+
+int MapResult::Find(ControllerKind kind) const {
+  for (size_t i = 0; i < controllers.size(); ++i)
+    if (controllers[i] == kind) return static_cast<int>(i);
+  return -1;
+}
+
+std::vector<Regression> MapResult::WorseThanBaseline() const {
+  std::vector<Regression> out;
+  const int b = Find(ControllerKind::kBaseline);
+  if (b < 0) return out;
+  for (size_t c = 0; c < controllers.size(); ++c) {
+    if (!IsAdaptive(controllers[c])) continue;
+    for (size_t k = 0; k < num_cells(); ++k) {
+      const int lc = outcomes[c][k].level, lb = outcomes[b][k].level;
+      if (lc > lb) out.push_back({controllers[c], k, lc, lb});
+    }
+  }
+  return out;
+}
+
+std::string MapResult::Brief() const {
+  std::ostringstream os;
+  os << num_cells() << " cells x " << controllers.size() << " controllers in " << elapsed_s
+     << " s:";
+  for (size_t c = 0; c < controllers.size(); ++c) {
+    const auto n = LevelCounts(c);
+    os << (c ? ";" : "") << " " << Name(controllers[c]) << " levels 1/2/3/worse " << n[0] << "/"
+       << n[1] << "/" << n[2] << "/" << n[3];
+  }
+  return os.str();
+}
+
+MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                      const std::vector<ControllerKind>& controllers, const MapOptions& options) {
+  ValidateAxes(cfg, p, axes, "axes");
+  RequireThat(!controllers.empty(), "controllers", "no controller given");
+  const auto t0 = std::chrono::steady_clock::now();
+  MapResult res;
+  res.axes = axes;
+  res.controllers = controllers;
+  res.threads = options.threads;
+  const size_t nc = controllers.size();
+  const size_t ncell = res.num_cells();
+  res.outcomes.assign(nc, std::vector<CellOutcome>(ncell));
+  res.nominal.resize(nc);
+  // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
+  // loop. Each writes only its own slot.
+  const size_t grid_tasks = nc * ncell;
+  const size_t total = grid_tasks + nc + 1;
+  const MapCell nominal = MakeCell(cfg, p, {}, {});
+  std::atomic<size_t> done{0};
+  auto run = [&](size_t task) {
+    if (task < grid_tasks) {
+      const size_t c = task / ncell, k = task % ncell;
+      const MapCell cell = MakeCell(cfg, p, axes, res.Coordinates(k));
+      res.outcomes[c][k] = EvaluateCell(cfg, p, controllers[c], cell);
+    } else if (task < grid_tasks + nc) {
+      const size_t c = task - grid_tasks;
+      res.nominal[c] = EvaluateCell(cfg, p, controllers[c], nominal);
+    } else {
+      res.desired = EvaluateCell(cfg, p, ControllerKind::kDesired, nominal);
+    }
+    const size_t d = ++done;
+    if (options.progress) options.progress(d, total);
+  };
+  auto parallel = [&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, total, 1),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i != r.end(); ++i) run(i);
+                      });
+  };
+  if (options.threads == 1) {
+    for (size_t i = 0; i < total; ++i) run(i);
+  } else if (options.threads <= 0) {
+    parallel();
+  } else {
+    // A local arena rather than a process-wide tbb::global_control: the library must not
+    // change the parallelism of a caller that runs other work (a tuner, a test).
+    tbb::task_arena arena(options.threads);
+    arena.execute(parallel);
+  }
+  res.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+Json ToJson(const CellOutcome& c) {
+  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
+  return Json{{"status", Name(c.status)},
+              {"level", c.level},
+              {"overshoot", c.metrics.overshoot},
+              {"rise80_s", num(c.metrics.rise80_s)},
+              {"settle5_s", num(c.metrics.settle5_s)},
+              {"settle1_s", num(c.metrics.settle1_s)},
+              {"t_end_s", c.t_end}};
+}
+
+}  // namespace adaptune

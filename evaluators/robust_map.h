@@ -1,0 +1,178 @@
+#pragma once
+#include <array>
+#include <cstddef>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "evaluators/step_metrics.h"
+#include "src/closed_loop.h"
+#include "src/config.h"
+#include "src/simulator.h"
+
+namespace adaptune {
+
+/// One axis of a robust-performance grid (MODEL.md section 14): a plant parameter, the step
+/// amplitude or the pitch break, and the values it takes.
+///
+/// Paths: plant.Za, plant.Zq, plant.Ma, plant.Mq, plant.Ze, plant.Me, plant.lambda (the true
+/// plant's field of that name), plant.pitch_break (values 0 = off, 1 = on) and step.amplitude
+/// (g, the map's step command). A range `{min, max, points}` gives `points` equally spaced
+/// values with the end points exact and the inner points rounded to 12 significant digits of
+/// max(|min|, |max|), so that each value prints short and reads back bit-identically (a cell's
+/// `--set plant.Ma=-0.775` then reproduces it exactly). An explicit list is used as given.
+struct MapAxis {
+  std::string path;
+  std::vector<double> values;  // strictly increasing, at least 2
+  bool range = false;          // given as {min, max, points} (else an explicit list)
+  double min = 0.0, max = 0.0;
+  int points = 0;
+  /// The CLI form: `plant.Ma=-1:0.5:21` or `plant.lambda=0.5,1`.
+  std::string Spec() const;
+};
+
+/// The axis paths a map understands, in the order listed above.
+const std::vector<std::string>& MapAxisPaths();
+
+/// Builds a range axis. `label` names the field in errors (`--axis plant.Ma`,
+/// `map.grids.lambda[0]`). @throws ConfigError for an unknown path, points < 2 or min >= max.
+MapAxis RangeAxis(const std::string& path, double min, double max, int points,
+                  const std::string& label);
+/// Builds a list axis. @throws ConfigError for an unknown path, fewer than 2 values or values
+/// that are not strictly increasing.
+MapAxis ListAxis(const std::string& path, const std::vector<double>& values,
+                 const std::string& label);
+
+/// Parses the CLI form `PATH=MIN:MAX:N` or `PATH=v1,v2,...` (plant.pitch_break also takes
+/// false/true). @throws ConfigError naming `--axis` and the parameter.
+MapAxis ParseAxisSpec(const std::string& spec);
+
+/// Reads `{"path": P, "min": a, "max": b, "points": n}` or `{"path": P, "values": [...]}`.
+MapAxis ReadAxis(JsonReader r);
+Json ToJson(const MapAxis& a);
+
+/// The `map` section of the config (configs/README.md). Every key is optional; the defaults
+/// below are MODEL.md section 14 and equal configs/paper.json, so that a config written before
+/// the section existed (e.g. an early tuned.json) still maps the paper's scenario.
+struct MapParams {
+  double step_time = 1.0;       // s, time of the step
+  double step_amplitude = 1.0;  // g
+  double after_step = 30.0;     // s, the run lasts step_time + after_step
+  bool pitch_break = false;     // applied to the truth plant of every cell
+  std::vector<ControllerKind> controllers{ControllerKind::kBaseline, ControllerKind::kMrac,
+                                          ControllerKind::kL1};
+  std::map<std::string, std::vector<MapAxis>> grids;  // named default grids
+  std::string default_grid = "malpha_mq";
+  long max_cells = 100000;  // guard against an accidental huge N-D grid
+
+  double horizon() const { return step_time + after_step; }
+};
+
+/// Reads and validates `cfg.map` (path "map"); missing grids default to MODEL.md section 14:
+/// malpha_mq = plant.Ma in [-1, 0.5] x plant.Mq in [-1.5, 0], 21 x 21; lambda = plant.lambda in
+/// [0.2, 3.0], 29 points. @throws ConfigError naming the field.
+MapParams ReadMapParams(const CaseConfig& cfg);
+Json ToJson(const MapParams& p);
+
+/// Parses `baseline,mrac,l1` (`desired` is rejected: it ignores the truth plant).
+/// @throws ConfigError naming `field`.
+std::vector<ControllerKind> ParseControllerList(const std::string& list,
+                                                const std::string& field = "--controllers");
+
+/// Checks a set of axes against the case: no path twice, every value admissible for its field
+/// (e.g. plant.lambda > 0, plant.Me != 0, step.amplitude != 0, pitch_break 0 or 1), and the
+/// product of the axis sizes at most max_cells. @throws ConfigError naming the axis (`label`
+/// prefix, e.g. `--axis` or `map.grids.lambda`).
+void ValidateAxes(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                  const std::string& label);
+
+/// What one cell of the grid is: the truth plant (cfg.plant with map.pitch_break, then every
+/// axis value set), the step amplitude, and how to re-run it alone:
+///   adaptune simulate --config <resolved config> --controller K --command <command>
+///                     --horizon <horizon> --set <overrides[0]> --set <overrides[1]> ...
+struct MapCell {
+  std::vector<double> coords;  // one value per axis
+  PlantParams truth;
+  double amplitude = 1.0;              // g
+  std::vector<std::string> overrides;  // `--set` assignments, e.g. "plant.Ma=-0.775"
+  std::string command;                 // `--command` form, e.g. "steps:1=1"
+};
+
+/// The cell at `coords` (empty axes and coords: the nominal cell, the case's own plant).
+MapCell MakeCell(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                 const std::vector<double>& coords);
+
+/// The case's own value of each axis (cfg.plant's field, map.step_amplitude, map.pitch_break
+/// as 0/1): where the nominal cell sits on the grid (it need not be a grid point).
+std::vector<double> NominalCoordinates(const CaseConfig& cfg, const MapParams& p,
+                                       const std::vector<MapAxis>& axes);
+
+/// The outcome of one controller on one cell.
+struct CellOutcome {
+  SimStatus status = SimStatus::kOk;
+  double t_end = 0.0;  // s, last sample (the horizon unless diverged)
+  StepMetrics metrics;
+  int level = 4;  // 1, 2, 3, or 4 for worse than level 3 (always 4 when diverged)
+  std::string Brief() const;
+};
+
+/// Runs `kind` on `cell`: ClosedLoop(cfg, kind, cell.truth, cfg.input.tau) on a step of
+/// cell.amplitude at p.step_time over p.horizon(), metrics from t = step_time, level by
+/// cfg.levels. The controllers keep their nominal design (cfg.design, gains) untouched.
+CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
+                         const MapCell& cell);
+
+/// A cell where an adaptive controller's level is worse (larger) than the baseline's.
+struct Regression {
+  ControllerKind controller;
+  size_t cell;
+  int level, baseline_level;
+};
+
+/// The whole grid. Cells are numbered row-major, the last axis varying fastest.
+struct MapResult {
+  std::vector<MapAxis> axes;
+  std::vector<ControllerKind> controllers;
+  std::vector<std::vector<CellOutcome>> outcomes;  // [controller][cell]
+  std::vector<CellOutcome> nominal;                // [controller], on MakeCell(cfg, p, {}, {})
+  CellOutcome desired;                             // the desired loop on the same step
+  double elapsed_s = 0.0;
+  int threads = 0;  // as requested (0: oneTBB's default)
+
+  size_t num_cells() const;
+  std::vector<size_t> shape() const;
+  /// Axis indices of cell `k`.
+  std::vector<size_t> Index(size_t k) const;
+  std::vector<double> Coordinates(size_t k) const;
+  /// Cells at level 1, 2, 3 and worse than 3 for controller `c` (they sum to num_cells()).
+  std::array<size_t, 4> LevelCounts(size_t c) const;
+  size_t Diverged(size_t c) const;
+  /// Index of `kind` in controllers, or -1.
+  int Find(ControllerKind kind) const;
+  /// Every (adaptive controller, cell) whose level is worse than the baseline's on that cell;
+  /// empty if the baseline was not mapped.
+  std::vector<Regression> WorseThanBaseline() const;
+  std::string Brief() const;
+};
+
+/// Progress report: runs done and total. Called from worker threads, so it must be
+/// thread-safe; calls may arrive out of order.
+using MapProgress = std::function<void(size_t done, size_t total)>;
+
+struct MapOptions {
+  int threads = 0;  // 0: oneTBB's default, 1: a serial loop, N: a task arena of N threads
+  MapProgress progress;
+};
+
+/// Evaluates every controller on every cell (and the nominal cell, and the desired loop) in
+/// parallel with oneTBB. Each run is independent and writes only its own slot, so the result
+/// is bit-identical whatever the thread count. @throws ConfigError from ValidateAxes.
+MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                      const std::vector<ControllerKind>& controllers,
+                      const MapOptions& options = {});
+
+/// Outcome as JSON: status, metrics (null when never reached), level.
+Json ToJson(const CellOutcome& c);
+
+}  // namespace adaptune
