@@ -506,6 +506,20 @@ TEST(RobustMap, TwoDimensionalMapIsIndependentOfThreads) {
   EXPECT_GE(ExpectBaselineStatusMatchesStability(cfg, p, m1), 1u);
 }
 
+TEST(RobustMap, MracWithoutAdaptationMapsExactlyAsTheBaseline) {
+  // Gamma = 0 and gamma_lambda = 0 keep theta = 0 and lambda_hat = 1, so u_cmd = u_BL: on
+  // every truth plant the MRAC loop must reproduce the baseline's run, diverged cells included.
+  const CaseConfig cfg = Paper({"mrac.gamma=[0,0,0]", "mrac.gamma_lambda=0"});
+  const MapParams p = ReadMapParams(cfg);
+  const MapResult m =
+      EvaluateMap(cfg, p, {ParseAxisSpec("plant.Ma=-1:0.5:4"), ParseAxisSpec("plant.Mq=-1.5:0:3")},
+                  {ControllerKind::kBaseline, ControllerKind::kMrac});
+  for (size_t k = 0; k < m.num_cells(); ++k)
+    ExpectSameOutcome(m.outcomes[1][k], m.outcomes[0][k], "cell " + std::to_string(k));
+  EXPECT_GE(m.Diverged(0), 1u);  // the corner (0.5, 0)
+  EXPECT_TRUE(m.WorseThanBaseline().empty());
+}
+
 // ---------------------------------------------------------------------------------------------
 // The subcommand
 
