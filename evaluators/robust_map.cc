@@ -442,8 +442,20 @@ std::string CellOutcome::Brief() const {
   return os.str();
 }
 
-CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
-                         const MapCell& cell) {
+namespace {
+
+// The sample times exactly as the simulator forms them (t_n = n dt), n = 0..steps.
+std::vector<double> SampleTimes(double dt, int steps) {
+  std::vector<double> t(steps + 1);
+  for (int n = 0; n <= steps; ++n) t[n] = n * dt;
+  return t;
+}
+
+// EvaluateCell with the command samples `r` and the times `t` of a full run precomputed, so
+// that a map shares them between runs instead of allocating them per run.
+CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
+                       const MapCell& cell, const std::vector<double>& r,
+                       const std::vector<double>& t) {
   const ClosedLoop loop = kind == ControllerKind::kDesired
                               ? DesiredLoop(cfg)
                               : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
@@ -451,19 +463,27 @@ CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKi
   opt.dt = cfg.sim.dt;
   opt.divergence_nz = cfg.sim.divergence_nz;
   opt.record = Record::kNz;
-  const std::vector<double> r =
-      StepCommand(p.step_time, cell.amplitude).Sample(cfg.sim.dt, StepsFor(p.horizon(), opt.dt));
   const SimulationResult run = Simulate(loop, r, opt);
-  // The sample times exactly as the simulator forms them (t_n = n dt).
   const std::vector<double>& nz = run.traj.nz;
-  std::vector<double> t(nz.size());
-  for (size_t n = 0; n < t.size(); ++n) t[n] = static_cast<int>(n) * opt.dt;
   CellOutcome out;
   out.status = run.status;
   out.t_end = run.t_end;
-  out.metrics = ComputeStepMetrics(t, nz, p.step_time, cell.amplitude, !run.ok());
+  out.metrics = nz.size() == t.size()
+                    ? ComputeStepMetrics(t, nz, p.step_time, cell.amplitude, !run.ok())
+                    : ComputeStepMetrics(std::vector<double>(t.begin(), t.begin() + nz.size()), nz,
+                                         p.step_time, cell.amplitude, !run.ok());
   out.level = HandlingQualityLevel(out.metrics, cfg.levels);
   return out;
+}
+
+}  // namespace
+
+CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
+                         const MapCell& cell) {
+  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
+  return EvaluateOn(cfg, p, kind, cell,
+                    StepCommand(p.step_time, cell.amplitude).Sample(cfg.sim.dt, steps),
+                    SampleTimes(cfg.sim.dt, steps));
 }
 
 size_t MapResult::num_cells() const {
@@ -556,17 +576,31 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   const size_t grid_tasks = nc * ncell;
   const size_t total = grid_tasks + nc + 1;
   const MapCell nominal = MakeCell(cfg, p, {}, {});
+  // Shared, read-only inputs of every run: the sample times and the command per amplitude.
+  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
+  const std::vector<double> times = SampleTimes(cfg.sim.dt, steps);
+  std::map<double, std::vector<double>> commands;
+  auto add_command = [&](double a) {
+    if (!commands.count(a)) commands[a] = StepCommand(p.step_time, a).Sample(cfg.sim.dt, steps);
+  };
+  add_command(p.step_amplitude);
+  for (const MapAxis& a : axes)
+    if (a.path == kAmplitude)
+      for (double v : a.values) add_command(v);
+  auto evaluate = [&](ControllerKind kind, const MapCell& cell) {
+    return EvaluateOn(cfg, p, kind, cell, commands.at(cell.amplitude), times);
+  };
   std::atomic<size_t> done{0};
   auto run = [&](size_t task) {
     if (task < grid_tasks) {
       const size_t c = task / ncell, k = task % ncell;
       const MapCell cell = MakeCell(cfg, p, axes, res.Coordinates(k));
-      res.outcomes[c][k] = EvaluateCell(cfg, p, controllers[c], cell);
+      res.outcomes[c][k] = evaluate(controllers[c], cell);
     } else if (task < grid_tasks + nc) {
       const size_t c = task - grid_tasks;
-      res.nominal[c] = EvaluateCell(cfg, p, controllers[c], nominal);
+      res.nominal[c] = evaluate(controllers[c], nominal);
     } else {
-      res.desired = EvaluateCell(cfg, p, ControllerKind::kDesired, nominal);
+      res.desired = evaluate(ControllerKind::kDesired, nominal);
     }
     const size_t d = ++done;
     if (options.progress) options.progress(d, total);
