@@ -1,5 +1,7 @@
 // adaptune map: robust-performance maps (paper Figs. 12-13). Every controller on every cell of
 // a grid of truth-plant parameters, a 1 g step classified into handling-quality levels.
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -373,6 +375,7 @@ int Run(const MapCliOptions& o) {
   ProgressPrinter printer(o.quiet);
   MapOptions mo;
   mo.threads = o.threads;
+  const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
   const MapResult m = EvaluateMap(cfg, p, axes, controllers, mo);
   const MapCell nominal = MakeCell(cfg, p, {}, {});
@@ -473,7 +476,7 @@ int Run(const MapCliOptions& o) {
       {"figures", figures},
       {"timing",
        {{"elapsed_s", m.elapsed_s},
-        {"threads", o.threads},
+        {"threads", threads},
         {"runs", m.num_cells() * m.controllers.size() + m.controllers.size() + 1}}},
       {"provenance", Provenance(cfg)}};
   out.WriteJson("map.json", jmap);
@@ -488,7 +491,8 @@ int Run(const MapCliOptions& o) {
   s << "), " << ScenarioText(p) << ", " << FormatNumber(p.horizon()) << " s runs\n";
   const size_t runs = m.num_cells() * m.controllers.size() + m.controllers.size() + 1;
   s << std::fixed << std::setprecision(2) << "evaluated " << runs << " runs in " << m.elapsed_s
-    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, --threads " << o.threads << ")\n";
+    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, " << threads
+    << (threads == 1 ? " thread" : " threads") << ")\n";
   s << "fraction of cells at level     1      2      3  worse  (diverged)\n";
   for (size_t c = 0; c < m.controllers.size(); ++c) {
     const auto n = m.LevelCounts(c);
