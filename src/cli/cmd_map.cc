@@ -509,6 +509,19 @@ int Run(const MapCliOptions& o) {
   if (m.Find(ControllerKind::kBaseline) < 0) {
     s << "adaptive worse than baseline: baseline not mapped\n";
   } else {
+    const size_t b = m.Find(ControllerKind::kBaseline);
+    s << "adaptive against baseline, by level:";
+    for (size_t c = 0; c < m.controllers.size(); ++c) {
+      if (!IsAdaptive(m.controllers[c])) continue;
+      size_t better = 0, same = 0;
+      for (size_t k = 0; k < m.num_cells(); ++k) {
+        better += m.outcomes[c][k].level < m.outcomes[b][k].level;
+        same += m.outcomes[c][k].level == m.outcomes[b][k].level;
+      }
+      s << " " << Name(m.controllers[c]) << " better in " << better << ", same level in " << same
+        << ";";
+    }
+    s << "\n";
     s << "adaptive worse than baseline: " << worse.size() << " cell(s)";
     for (size_t c = 0; c < m.controllers.size(); ++c)
       if (IsAdaptive(m.controllers[c]))
