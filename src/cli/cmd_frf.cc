@@ -1,17 +1,217 @@
-// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
-#include <iostream>
+// adaptune frf: the chirp runs, their frequency responses nz/r by Welch periodogram, the
+// deviation from the desired loop's exact response against the MUAD envelopes (Figs. 10-11).
+#include <tbb/global_control.h>
 
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "evaluators/frequency_response.h"
 #include "src/cli/common.h"
 
 namespace adaptune::cli {
+namespace {
+
+struct FrfOptions {
+  CaseOptions c;
+  std::string controllers = "desired,baseline,mrac,l1";
+  int threads = 0;
+  std::string out;
+};
+
+std::vector<ControllerKind> ParseControllers(const std::string& list) {
+  std::vector<ControllerKind> kinds;
+  std::set<ControllerKind> seen;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const ControllerKind k = ParseController(item, "--controllers");
+    RequireThat(seen.insert(k).second, "--controllers", "\"" + item + "\" is listed twice");
+    kinds.push_back(k);
+  }
+  RequireThat(!kinds.empty(), "--controllers", "no controller given (e.g. desired,baseline)");
+  return kinds;
+}
+
+const char* Colour(ControllerKind k) {
+  switch (k) {
+    case ControllerKind::kDesired:
+      return "black";
+    case ControllerKind::kBaseline:
+      return "#d62728";
+    case ControllerKind::kMrac:
+      return "#2ca02c";
+    case ControllerKind::kL1:
+      return "#1f77b4";
+  }
+  return "gray";
+}
+
+std::string FrfCsv(const FrfResult& res) {
+  std::ostringstream csv;
+  csv << "controller,omega_rad_s,magnitude_db,phase_deg,coherence,deviation_db,deviation_deg,"
+         "muad_upper_gain_db,muad_lower_gain_db,muad_upper_phase_deg,muad_lower_phase_deg,"
+         "window_s,segments,desired_magnitude_db,desired_phase_deg\n";
+  for (const FrfRun& run : res.runs) {
+    for (size_t i = 0; i < res.omega.size(); ++i) {
+      csv << Name(run.kind) << ',' << Csv(res.omega[i]) << ',' << Csv(run.magnitude_db[i]) << ','
+          << Csv(run.phase_deg[i]) << ',' << Csv(run.estimate.coherence[i]) << ','
+          << Csv(run.deviation_db[i]) << ',' << Csv(run.deviation_deg[i]) << ','
+          << Csv(res.muad.upper_gain_db[i]) << ',' << Csv(res.muad.lower_gain_db[i]) << ','
+          << Csv(res.muad.upper_phase_deg[i]) << ',' << Csv(res.muad.lower_phase_deg[i]) << ','
+          << Csv(run.estimate.window_s[i]) << ',' << run.estimate.segments[i] << ','
+          << Csv(res.desired_db[i]) << ',' << Csv(res.desired_deg[i]) << '\n';
+    }
+  }
+  return csv.str();
+}
+
+// The chirp and every controller's nz at the analysis sample time.
+std::string ChirpCsv(const FrfResult& res) {
+  std::ostringstream csv;
+  csv << "t,r";
+  for (const FrfRun& run : res.runs) csv << ",nz_" << Name(run.kind);
+  csv << '\n';
+  const FrfRun& first = res.runs.front();
+  for (size_t i = 0; i < first.t.size(); ++i) {
+    csv << Csv(first.t[i]) << ',' << Csv(first.r[i]);
+    for (const FrfRun& run : res.runs) csv << ',' << (i < run.nz.size() ? Csv(run.nz[i]) : "nan");
+    csv << '\n';
+  }
+  return csv.str();
+}
+
+// Plot of column `col` of frf.csv for one controller (rows of other controllers are NaN).
+std::string Series(const std::string& csv, ControllerKind k, const std::string& col,
+                   const std::string& title, const std::string& style) {
+  return "'" + csv + "' using 2:(strcol(1) eq '" + Name(k) + "' ? column('" + col +
+         "') : NaN) with lines " + style +
+         (style.find(" lc ") == std::string::npos ? std::string(" lc rgb '") + Colour(k) + "'"
+                                                  : "") +
+         " title '" + title + "'";
+}
+
+std::string Fig10Body(const FrfResult& res, const std::string& frf_csv,
+                      const std::string& chirp_csv) {
+  std::ostringstream g;
+  g << "set datafile separator ','\nset datafile columnheaders\nset grid\nset key top right\n"
+    << "set multiplot title 'Fig. 10: chirp in n_{z,cmd} and the closed-loop frequency response "
+       "n_z/n_{z,cmd} (plant with pitch break)'\n"
+    << "set origin 0,0.5\nset size 1,0.45\nset xlabel 't (s)'\nset ylabel 'n_z (g)'\n"
+    << "set key horizontal top left\n"
+    << "plot '" << chirp_csv << "' using 't':'r' with lines lw 1 lc rgb 'gray' title 'command r'";
+  for (const FrfRun& run : res.runs)
+    g << ", '' using 't':'nz_" << Name(run.kind) << "' with lines lw 1.2 lc rgb '"
+      << Colour(run.kind) << "' title '" << Name(run.kind) << "'";
+  g << "\nset logscale x\nset xrange [" << res.omega.front() << ":" << res.omega.back() << "]\n"
+    << "set xlabel 'omega (rad/s)'\nset key vertical bottom left\n"
+    << "set origin 0,0\nset size 0.5,0.5\nset ylabel 'magnitude (dB)'\n"
+    << "plot ";
+  for (const FrfRun& run : res.runs)
+    g << Series(frf_csv, run.kind, "magnitude_db", Name(run.kind), "lw 1.5") << ", ";
+  g << Series(frf_csv, res.runs.front().kind, "desired_magnitude_db", "desired (exact)",
+              "lw 2 dt 2 lc rgb 'gray50'");
+  g << "\nset origin 0.5,0\nset ylabel 'phase (deg)'\n"
+    << "plot ";
+  for (const FrfRun& run : res.runs)
+    g << Series(frf_csv, run.kind, "phase_deg", Name(run.kind), "lw 1.5") << ", ";
+  g << Series(frf_csv, res.runs.front().kind, "desired_phase_deg", "desired (exact)",
+              "lw 2 dt 2 lc rgb 'gray50'");
+  g << "\nunset multiplot\nunset logscale x\nunset xrange\n";
+  return g.str();
+}
+
+std::string Fig11Body(const FrfResult& res, const FrfParams& p, const std::string& frf_csv) {
+  const ControllerKind k0 = res.runs.front().kind;
+  std::ostringstream g;
+  g << "set datafile separator ','\nset datafile columnheaders\nset grid\nset logscale x\n"
+    << "set xrange [" << res.omega.front() << ":" << res.omega.back() << "]\n"
+    << "set multiplot layout 3,1 title 'Fig. 11: deviation from the desired loop (measured / "
+       "exact desired) against the MUAD envelopes, and coherence'\n"
+    << "set key outside right\nset ylabel 'magnitude deviation (dB)'\nunset xlabel\n"
+    << "plot "
+    << Series(frf_csv, k0, "muad_upper_gain_db", "MUAD upper", "lw 2 dt 2 lc rgb 'gray40'") << ", "
+    << Series(frf_csv, k0, "muad_lower_gain_db", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'");
+  for (const FrfRun& run : res.runs)
+    g << ", " << Series(frf_csv, run.kind, "deviation_db", Name(run.kind), "lw 1.8");
+  g << "\nset ylabel 'phase deviation (deg)'\n"
+    << "plot "
+    << Series(frf_csv, k0, "muad_upper_phase_deg", "MUAD upper", "lw 2 dt 2 lc rgb 'gray40'")
+    << ", "
+    << Series(frf_csv, k0, "muad_lower_phase_deg", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'");
+  for (const FrfRun& run : res.runs)
+    g << ", " << Series(frf_csv, run.kind, "deviation_deg", Name(run.kind), "lw 1.8");
+  g << "\nset ylabel 'coherence'\nset xlabel 'omega (rad/s)'\nset yrange [0:1.05]\n"
+    << "plot " << p.coherence_min << " with lines lw 1 dt 3 lc rgb 'gray40' title 'trusted above'";
+  for (const FrfRun& run : res.runs)
+    g << ", " << Series(frf_csv, run.kind, "coherence", Name(run.kind), "lw 1.8");
+  g << "\nunset multiplot\nunset logscale x\nunset xrange\nunset yrange\n";
+  return g.str();
+}
+
+// Both figures as PNG and SVG in one gnuplot run; written to temporary names, then renamed.
+std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res,
+                                      const FrfParams& p) {
+  const std::string frf_csv = out.Path("frf.csv"), chirp_csv = out.Path("chirp.csv");
+  const std::vector<std::pair<std::string, std::string>> figs = {
+      {"fig10_chirp_response", Fig10Body(res, frf_csv, chirp_csv)},
+      {"fig11_muad_deviation", Fig11Body(res, p, frf_csv)}};
+  std::ostringstream g;
+  std::vector<std::string> names;
+  for (const auto& [name, body] : figs) {
+    g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\nset output '"
+      << out.Path(name + ".png.tmp") << "'\n"
+      << body << "set output\n";
+    g << "set terminal svg size 1400,1000 dynamic font 'Sans,10'\nset output '"
+      << out.Path(name + ".svg.tmp") << "'\n"
+      << body << "set output\n";
+    names.push_back(name + ".png");
+    names.push_back(name + ".svg");
+  }
+  RunGnuplot(g.str(), out.dir());
+  for (const auto& n : names) std::filesystem::rename(out.Path(n + ".tmp"), out.Path(n));
+  return names;
+}
+
+int Run(const FrfOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const FrfParams p = ReadFrf(cfg);
+  const std::vector<ControllerKind> kinds = ParseControllers(o.controllers);
+  Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
+  OutputDir out(o.out);
+
+  std::optional<tbb::global_control> limit;
+  if (o.threads > 0) limit.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+  const FrfResult res = FrequencyResponseStudy(cfg, p, kinds);
+
+  out.Create();
+  out.WriteText("frf.csv", FrfCsv(res));
+  out.WriteText("chirp.csv", ChirpCsv(res));
+  Json j = ToJson(res, p);
+  j["provenance"] = Provenance(cfg);
+  out.WriteJson("frf.json", j);
+  const std::vector<std::string> figs = WriteFigures(out, res, p);
+  std::cout << res.Brief() << "\nwrote " << out.Path("frf.json") << ", frf.csv, chirp.csv";
+  for (const auto& f : figs) std::cout << ", " << f;
+  std::cout << "\n";
+  return 0;
+}
+
+}  // namespace
 
 void RegisterFrf(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("frf", "(being built)");
-  sub->allow_extras();
-  sub->callback([] {
-    std::cerr << "adaptune frf: not built yet\n";
-    ExitCode() = 3;
-  });
+  auto o = std::make_shared<FrfOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "frf", "chirp frequency responses nz/r, deviation from the desired loop, MUAD (Figs. 10-11)");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controllers", o->controllers,
+                  "comma-separated list of desired, baseline, mrac, l1")
+      ->capture_default_str();
+  sub->add_option("--threads", o->threads, "worker threads (0: all cores)")->capture_default_str();
+  sub->add_option("--out", o->out, "output directory")->required();
+  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli
