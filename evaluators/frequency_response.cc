@@ -82,6 +82,9 @@ FrfParams ReadFrf(const CaseConfig& cfg) {
       s.min_segments >= 2, r.PathOf("min_segments"), s.min_segments,
       r.PathOf("min_segments") + " >= 2 (one segment gives a coherence of 1 whatever the data)");
   s.min_periods = r.NonNegative("min_periods");
+  s.max_periods = r.Positive("max_periods");
+  Require(s.max_periods > s.min_periods, r.PathOf("max_periods"), s.max_periods,
+          r.PathOf("max_periods") + " > " + r.PathOf("min_periods"));
   s.sample_time = r.Positive("sample_time");
   const int factor = DecimationFactor(s.sample_time, cfg.sim.dt);
   RequireThat(factor >= 1 && std::abs(factor * cfg.sim.dt - s.sample_time) <= 1e-9 * s.sample_time,
@@ -131,6 +134,7 @@ Json ToJson(const FrfParams& p) {
               {"overlap", s.overlap},
               {"min_segments", s.min_segments},
               {"min_periods", s.min_periods},
+              {"max_periods", s.max_periods},
               {"sample_time", s.sample_time},
               {"zero_pad", s.zero_pad},
               {"combine",
@@ -274,7 +278,8 @@ SpectralEstimate EstimateFrequencyResponse(const std::vector<double>& x,
     for (size_t k = 0; k < per_window.size(); ++k) {
       const SpectralEstimate& w = per_window[k];
       const double c = w.coherence[i];
-      if (!std::isfinite(c) || omega[i] * w.window_s[i] / (2.0 * M_PI) < o.min_periods) continue;
+      const double periods = omega[i] * w.window_s[i] / (2.0 * M_PI);
+      if (!std::isfinite(c) || periods < o.min_periods || periods > o.max_periods) continue;
       double score = c;
       if (o.combine == WindowCombine::kInverseVariance) {
         // The random error of |H| from K averages goes as sqrt((1 - g2) / (2 K g2)), so its

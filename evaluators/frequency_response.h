@@ -23,6 +23,7 @@ struct SpectralOptions {
   double overlap = 0.8;       // fraction of a window shared by neighbouring segments
   int min_segments = 3;       // a window needs this many segments (coherence of 1 is vacuous)
   double min_periods = 2.0;   // a window is used at omega only if omega T / (2 pi) >= this
+  double max_periods = 1e3;   // ... and omega T / (2 pi) <= this (bounds the sweep per window)
   double sample_time = 0.02;  // s, both signals are block-averaged down to this before the FFT
   int zero_pad = 4;           // FFT length >= zero_pad * window samples (power of two)
   WindowCombine combine = WindowCombine::kBestCoherence;

@@ -83,22 +83,41 @@ std::string ChirpCsv(const FrfResult& res) {
   return csv.str();
 }
 
-// Plot of column `col` of frf.csv for one controller (rows of other controllers are NaN).
+// Plot of column `col` of frf.csv for one controller (rows of other controllers are NaN, which
+// gnuplot leaves out and breaks the line at). With min_coherence >= 0, only those points.
 std::string Series(const std::string& csv, ControllerKind k, const std::string& col,
-                   const std::string& title, const std::string& style) {
-  return "'" + csv + "' using 2:(strcol(1) eq '" + Name(k) + "' ? column('" + col +
-         "') : NaN) with lines " + style +
-         (style.find(" lc ") == std::string::npos ? std::string(" lc rgb '") + Colour(k) + "'"
-                                                  : "") +
-         " title '" + title + "'";
+                   const std::string& title, const std::string& style,
+                   double min_coherence = -1.0) {
+  std::ostringstream s;
+  s << "'" << csv << "' using 2:(strcol(1) eq '" << Name(k) << "'";
+  if (min_coherence >= 0.0) s << " && column('coherence') >= " << min_coherence;
+  s << " ? column('" << col << "') : NaN) with lines " << style;
+  if (style.find(" lc ") == std::string::npos) s << " lc rgb '" << Colour(k) << "'";
+  if (title.empty())
+    s << " notitle";
+  else
+    s << " title '" << title << "'";
+  return s.str();
 }
 
-std::string Fig10Body(const FrfResult& res, const std::string& frf_csv,
+// Each controller thin over every resolved point, thick where its coherence is trusted.
+std::string Trusted(const FrfResult& res, const FrfParams& p, const std::string& csv,
+                    const std::string& col) {
+  std::ostringstream g;
+  for (const FrfRun& run : res.runs) {
+    g << ", " << Series(csv, run.kind, col, "", "lw 0.8") << ", "
+      << Series(csv, run.kind, col, Name(run.kind), "lw 2.2", p.coherence_min);
+  }
+  return g.str();
+}
+
+std::string Fig10Body(const FrfResult& res, const FrfParams& p, const std::string& frf_csv,
                       const std::string& chirp_csv) {
   std::ostringstream g;
-  g << "set datafile separator ','\nset datafile columnheaders\nset grid\nset key top right\n"
+  g << "set datafile separator ','\nset datafile columnheaders\nset grid\n"
     << "set multiplot title 'Fig. 10: chirp in n_{z,cmd} and the closed-loop frequency response "
-       "n_z/n_{z,cmd} (plant with pitch break)'\n"
+       "n_z/n_{z,cmd} (thick where coherence >= "
+    << p.coherence_min << ")'\n"
     << "set origin 0,0.5\nset size 1,0.45\nset xlabel 't (s)'\nset ylabel 'n_z (g)'\n"
     << "set key horizontal top left\n"
     << "plot '" << chirp_csv << "' using 't':'r' with lines lw 1 lc rgb 'gray' title 'command r'";
@@ -108,18 +127,16 @@ std::string Fig10Body(const FrfResult& res, const std::string& frf_csv,
   g << "\nset logscale x\nset xrange [" << res.omega.front() << ":" << res.omega.back() << "]\n"
     << "set xlabel 'omega (rad/s)'\nset key vertical bottom left\n"
     << "set origin 0,0\nset size 0.5,0.5\nset ylabel 'magnitude (dB)'\n"
-    << "plot ";
-  for (const FrfRun& run : res.runs)
-    g << Series(frf_csv, run.kind, "magnitude_db", Name(run.kind), "lw 1.5") << ", ";
-  g << Series(frf_csv, res.runs.front().kind, "desired_magnitude_db", "desired (exact)",
-              "lw 2 dt 2 lc rgb 'gray50'");
-  g << "\nset origin 0.5,0\nset ylabel 'phase (deg)'\n"
-    << "plot ";
-  for (const FrfRun& run : res.runs)
-    g << Series(frf_csv, run.kind, "phase_deg", Name(run.kind), "lw 1.5") << ", ";
-  g << Series(frf_csv, res.runs.front().kind, "desired_phase_deg", "desired (exact)",
-              "lw 2 dt 2 lc rgb 'gray50'");
-  g << "\nunset multiplot\nunset logscale x\nunset xrange\n";
+    << "plot "
+    << Series(frf_csv, res.runs.front().kind, "desired_magnitude_db", "desired (exact)",
+              "lw 5 lc rgb 'gray80'")
+    << Trusted(res, p, frf_csv, "magnitude_db") << "\n"
+    << "set origin 0.5,0\nset ylabel 'phase (deg)'\n"
+    << "plot "
+    << Series(frf_csv, res.runs.front().kind, "desired_phase_deg", "desired (exact)",
+              "lw 5 lc rgb 'gray80'")
+    << Trusted(res, p, frf_csv, "phase_deg") << "\n"
+    << "unset multiplot\nunset logscale x\nunset xrange\n";
   return g.str();
 }
 
@@ -128,26 +145,28 @@ std::string Fig11Body(const FrfResult& res, const FrfParams& p, const std::strin
   std::ostringstream g;
   g << "set datafile separator ','\nset datafile columnheaders\nset grid\nset logscale x\n"
     << "set xrange [" << res.omega.front() << ":" << res.omega.back() << "]\n"
+    << "set lmargin 12\nset rmargin 22\n"
     << "set multiplot layout 3,1 title 'Fig. 11: deviation from the desired loop (measured / "
-       "exact desired) against the MUAD envelopes, and coherence'\n"
+       "exact desired) against the MUAD envelopes; thick where coherence >= "
+    << p.coherence_min << "'\n"
     << "set key outside right\nset ylabel 'magnitude deviation (dB)'\nunset xlabel\n"
     << "plot "
     << Series(frf_csv, k0, "muad_upper_gain_db", "MUAD upper", "lw 2 dt 2 lc rgb 'gray40'") << ", "
-    << Series(frf_csv, k0, "muad_lower_gain_db", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'");
-  for (const FrfRun& run : res.runs)
-    g << ", " << Series(frf_csv, run.kind, "deviation_db", Name(run.kind), "lw 1.8");
-  g << "\nset ylabel 'phase deviation (deg)'\n"
+    << Series(frf_csv, k0, "muad_lower_gain_db", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'")
+    << Trusted(res, p, frf_csv, "deviation_db") << "\n"
+    << "set ylabel 'phase deviation (deg)'\nset yrange [-180:180]\nset ytics 45\n"
     << "plot "
     << Series(frf_csv, k0, "muad_upper_phase_deg", "MUAD upper", "lw 2 dt 2 lc rgb 'gray40'")
     << ", "
-    << Series(frf_csv, k0, "muad_lower_phase_deg", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'");
-  for (const FrfRun& run : res.runs)
-    g << ", " << Series(frf_csv, run.kind, "deviation_deg", Name(run.kind), "lw 1.8");
-  g << "\nset ylabel 'coherence'\nset xlabel 'omega (rad/s)'\nset yrange [0:1.05]\n"
+    << Series(frf_csv, k0, "muad_lower_phase_deg", "MUAD lower", "lw 2 dt 4 lc rgb 'gray40'")
+    << Trusted(res, p, frf_csv, "deviation_deg") << "\n"
+    << "set ylabel 'coherence'\nset xlabel 'omega (rad/s)'\nset yrange [0:1.05]\n"
+    << "set ytics 0.2\n"
     << "plot " << p.coherence_min << " with lines lw 1 dt 3 lc rgb 'gray40' title 'trusted above'";
   for (const FrfRun& run : res.runs)
     g << ", " << Series(frf_csv, run.kind, "coherence", Name(run.kind), "lw 1.8");
-  g << "\nunset multiplot\nunset logscale x\nunset xrange\nunset yrange\n";
+  g << "\nunset multiplot\nunset logscale x\nunset xrange\nunset yrange\nset ytics auto\n"
+    << "unset lmargin\nunset rmargin\n";
   return g.str();
 }
 
@@ -156,7 +175,7 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
                                       const FrfParams& p) {
   const std::string frf_csv = out.Path("frf.csv"), chirp_csv = out.Path("chirp.csv");
   const std::vector<std::pair<std::string, std::string>> figs = {
-      {"fig10_chirp_response", Fig10Body(res, frf_csv, chirp_csv)},
+      {"fig10_chirp_response", Fig10Body(res, p, frf_csv, chirp_csv)},
       {"fig11_muad_deviation", Fig11Body(res, p, frf_csv)}};
   std::ostringstream g;
   std::vector<std::string> names;

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -247,6 +249,68 @@ TEST(FrequencyResponse, BadSettingsNameTheField) {
   EXPECT_NE(ErrorOf({"frf.combine=\"mean\""}).find("frf.combine"), std::string::npos);
   EXPECT_NE(ErrorOf({"frf.overlap=1"}).find("frf.overlap = 1 violates frf.overlap < 1"),
             std::string::npos);
+  EXPECT_NE(ErrorOf({"frf.max_periods=2"})
+                .find("frf.max_periods = 2 violates frf.max_periods > "
+                      "frf.min_periods"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf({"frf.muad.upper_gain.delay_exponent_s=\"x\""})
+                .find("frf.muad.upper_gain.delay_exponent_s"),
+            std::string::npos);
+}
+
+TEST(FrequencyResponse, MaxPeriodsLimitsTheWindowsUsed) {
+  const CaseConfig cfg = Paper();
+  FrfParams p = ReadFrf(cfg);
+  p.spectral.max_periods = 8.0;
+  const std::vector<double> r = ChirpSamples(cfg, p);
+  const std::vector<double> y =
+      RunLti(ToStateSpace(TransferFunction{{9.0}, {1.0, 1.8, 9.0}}), r, cfg.sim.dt);
+  const std::vector<double> w = LogGrid(p.omega_min, p.omega_max, p.points);
+  const SpectralEstimate e = EstimateFrequencyResponse(r, y, cfg.sim.dt, w, p.spectral);
+  int resolved = 0;
+  for (size_t i = 0; i < w.size(); ++i) {
+    if (!e.resolved(i)) continue;
+    ++resolved;
+    const double periods = w[i] * e.window_s[i] / (2.0 * M_PI);
+    EXPECT_GE(periods, 2.0) << w[i];
+    EXPECT_LE(periods, 8.0) << w[i];
+  }
+  // The shortest window (10 s) holds 8 periods at 5 rad/s; above that nothing qualifies.
+  EXPECT_EQ(resolved, static_cast<int>(std::count_if(w.begin(), w.end(), [](double v) {
+              return v * 80.0 / (2 * M_PI) >= 2.0 && v * 10.0 / (2 * M_PI) <= 8.0;
+            })));
+}
+
+// The paper's finding (Section 5, Fig. 11) where it holds with the default gains: below the
+// short-period frequency the adaptive loops stay close to the desired one, the baseline with
+// the pitch break does not.
+TEST(FrequencyResponse, AdaptiveLoopsTrackTheDesiredResponseBelowOneRadPerSecond) {
+  const CaseConfig cfg = Paper();
+  const FrfParams p = ReadFrf(cfg);
+  const FrfResult res = FrequencyResponseStudy(
+      cfg, p, {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1});
+  std::vector<double> worst(3, 0.0), coherence(3, 1.0);
+  for (size_t k = 0; k < 3; ++k) {
+    const FrfRun& run = res.runs[k];
+    ASSERT_TRUE(run.status == SimStatus::kOk) << run.message;
+    for (size_t i = 0; i < res.omega.size(); ++i) {
+      if (res.omega[i] > 1.0 || !run.estimate.resolved(i)) continue;
+      worst[k] = std::max(worst[k], std::abs(run.deviation_db[i]));
+      coherence[k] = std::min(coherence[k], run.estimate.coherence[i]);
+    }
+  }
+  // Measured: baseline 4.8 dB, mrac 1.1 dB, l1 0.8 dB.
+  EXPECT_GT(worst[0], 3.0);  // baseline: a bump of several dB below 1 rad/s
+  EXPECT_LT(worst[1], 1.5);  // mrac
+  EXPECT_LT(worst[2], 1.5);  // l1
+  EXPECT_LT(worst[1], worst[0] / 3.0);
+  EXPECT_LT(worst[2], worst[0] / 3.0);
+  EXPECT_GT(coherence[1], 0.9);
+  EXPECT_GT(coherence[2], 0.9);
+  std::printf(
+      "below 1 rad/s: max |deviation| baseline %.3f, mrac %.3f, l1 %.3f dB; min "
+      "coherence %.3f %.3f %.3f\n",
+      worst[0], worst[1], worst[2], coherence[0], coherence[1], coherence[2]);
 }
 
 TEST(FrequencyResponse, SameNumbersWhateverTheThreadCount) {
