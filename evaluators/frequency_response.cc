@@ -57,16 +57,19 @@ int NextPowerOfTwo(int n) {
 }  // namespace
 
 FrfParams ReadFrf(const CaseConfig& cfg) {
+  // Every key is optional: an absent key keeps the default of FrfParams (MODEL.md section 15,
+  // the values configs/paper.json spells out), so a config written before this section existed
+  // (a tuner's output, say) still runs. A present key is validated, an unknown one rejected.
   JsonReader r(cfg.frf, "frf");
   FrfParams p;
-  p.omega_min = r.Positive("omega_min");
-  p.omega_max = r.Positive("omega_max");
+  if (r.Has("omega_min")) p.omega_min = r.Positive("omega_min");
+  if (r.Has("omega_max")) p.omega_max = r.Positive("omega_max");
   Require(p.omega_max > p.omega_min, r.PathOf("omega_max"), p.omega_max,
           r.PathOf("omega_max") + " > " + r.PathOf("omega_min"));
-  p.points = r.Integer("points");
+  if (r.Has("points")) p.points = r.Integer("points");
   Require(p.points >= 2, r.PathOf("points"), p.points, r.PathOf("points") + " >= 2");
   SpectralOptions& s = p.spectral;
-  s.windows_s = r.Numbers("windows_s");
+  if (r.Has("windows_s")) s.windows_s = r.Numbers("windows_s");
   for (size_t i = 0; i < s.windows_s.size(); ++i) {
     const std::string path = r.PathOf("windows_s") + "[" + std::to_string(i) + "]";
     Require(s.windows_s[i] > 0.0, path, s.windows_s[i], path + " > 0");
@@ -75,33 +78,34 @@ FrfParams ReadFrf(const CaseConfig& cfg) {
               path + " > " + r.PathOf("windows_s") + "[" + std::to_string(i - 1) +
                   "] (ascending window lengths)");
   }
-  s.overlap = r.NonNegative("overlap");
+  if (r.Has("overlap")) s.overlap = r.NonNegative("overlap");
   Require(s.overlap < 1.0, r.PathOf("overlap"), s.overlap, r.PathOf("overlap") + " < 1");
-  s.min_segments = r.Integer("min_segments");
+  if (r.Has("min_segments")) s.min_segments = r.Integer("min_segments");
   Require(
       s.min_segments >= 2, r.PathOf("min_segments"), s.min_segments,
       r.PathOf("min_segments") + " >= 2 (one segment gives a coherence of 1 whatever the data)");
-  s.min_periods = r.NonNegative("min_periods");
-  s.max_periods = r.Positive("max_periods");
+  if (r.Has("min_periods")) s.min_periods = r.NonNegative("min_periods");
+  if (r.Has("max_periods")) s.max_periods = r.Positive("max_periods");
   Require(s.max_periods > s.min_periods, r.PathOf("max_periods"), s.max_periods,
           r.PathOf("max_periods") + " > " + r.PathOf("min_periods"));
-  s.sample_time = r.Positive("sample_time");
+  if (r.Has("sample_time")) s.sample_time = r.Positive("sample_time");
   const int factor = DecimationFactor(s.sample_time, cfg.sim.dt);
   RequireThat(factor >= 1 && std::abs(factor * cfg.sim.dt - s.sample_time) <= 1e-9 * s.sample_time,
               r.PathOf("sample_time"),
               FormatNumber(s.sample_time) +
                   " must be a whole multiple of sim.dt = " + FormatNumber(cfg.sim.dt));
-  s.zero_pad = r.Integer("zero_pad");
+  if (r.Has("zero_pad")) s.zero_pad = r.Integer("zero_pad");
   Require(s.zero_pad >= 1, r.PathOf("zero_pad"), s.zero_pad, r.PathOf("zero_pad") + " >= 1");
-  s.combine = r.Choice("combine", {"best_coherence", "inverse_variance"}) == "best_coherence"
-                  ? WindowCombine::kBestCoherence
-                  : WindowCombine::kInverseVariance;
-  p.lead_s = r.NonNegative("lead_s");
-  p.tail_s = r.NonNegative("tail_s");
-  p.coherence_min = r.NonNegative("coherence_min");
+  if (r.Has("combine"))
+    s.combine = r.Choice("combine", {"best_coherence", "inverse_variance"}) == "best_coherence"
+                    ? WindowCombine::kBestCoherence
+                    : WindowCombine::kInverseVariance;
+  if (r.Has("lead_s")) p.lead_s = r.NonNegative("lead_s");
+  if (r.Has("tail_s")) p.tail_s = r.NonNegative("tail_s");
+  if (r.Has("coherence_min")) p.coherence_min = r.NonNegative("coherence_min");
   Require(p.coherence_min <= 1.0, r.PathOf("coherence_min"), p.coherence_min,
           r.PathOf("coherence_min") + " <= 1");
-  p.muad = ReadMuad(r.Object("muad"));
+  if (r.Has("muad")) p.muad = ReadMuad(r.Object("muad"));
   r.Finish();
 
   // Cross-checks against the run: Nyquist, and every window must give min_segments segments.

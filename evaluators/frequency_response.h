@@ -43,7 +43,8 @@ struct FrfParams {
   MuadParams muad;
 };
 
-/// Reads and validates `cfg.frf` against the rest of the case (sim.dt, chirp length).
+/// Reads and validates `cfg.frf` against the rest of the case (sim.dt, chirp length). Absent
+/// keys keep the defaults above (equal to configs/paper.json's).
 /// @throws ConfigError naming the field, e.g. `frf.windows_s[3] = 80 violates ...`.
 FrfParams ReadFrf(const CaseConfig& cfg);
 Json ToJson(const FrfParams& p);

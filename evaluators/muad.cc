@@ -63,10 +63,11 @@ Json ToJson(const MuadEnvelope& e) {
 
 MuadParams ReadMuad(JsonReader r) {
   MuadParams p;
-  p.upper_gain = ReadEnvelope(r.Object("upper_gain"));
-  p.lower_gain = ReadEnvelope(r.Object("lower_gain"));
-  p.upper_phase = ReadEnvelope(r.Object("upper_phase"));
-  p.lower_phase = ReadEnvelope(r.Object("lower_phase"));
+  // An absent envelope keeps its MODEL.md default; a present one must be complete.
+  if (r.Has("upper_gain")) p.upper_gain = ReadEnvelope(r.Object("upper_gain"));
+  if (r.Has("lower_gain")) p.lower_gain = ReadEnvelope(r.Object("lower_gain"));
+  if (r.Has("upper_phase")) p.upper_phase = ReadEnvelope(r.Object("upper_phase"));
+  if (r.Has("lower_phase")) p.lower_phase = ReadEnvelope(r.Object("lower_phase"));
   r.Finish();
   return p;
 }

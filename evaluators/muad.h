@@ -26,8 +26,9 @@ struct MuadParams {
 };
 
 /// Reads `{upper_gain: {num, den, delay_exponent_s}, lower_gain: ..., upper_phase: ...,
-/// lower_phase: ...}`. Each curve must be proper, with a non-zero leading denominator
-/// coefficient and no pole or zero on the imaginary axis (its phase would be undefined there).
+/// lower_phase: ...}`; an absent curve keeps its default. Each curve must be proper, with a
+/// non-zero leading denominator coefficient and no pole or zero on the imaginary axis (its phase
+/// would be undefined there).
 /// @throws ConfigError naming the field.
 MuadParams ReadMuad(JsonReader r);
 Json ToJson(const MuadParams& p);

@@ -80,6 +80,46 @@ Agreement Compare(const SpectralEstimate& e, const std::vector<std::complex<doub
   return a;
 }
 
+TEST(FrequencyResponse, ChirpIsTheExponentialSweepOfModelSection15) {
+  const CaseConfig cfg = Paper();
+  const ChirpParams& c = cfg.chirp;
+  EXPECT_DOUBLE_EQ(c.omega_min, 0.1);
+  EXPECT_DOUBLE_EQ(c.omega_max, 10.0);
+  EXPECT_DOUBLE_EQ(c.amplitude, 2.0);
+  EXPECT_DOUBLE_EQ(c.duration, 90.0);
+  EXPECT_NEAR(c.Frequency(c.start), 0.1, 1e-15);
+  EXPECT_NEAR(c.Frequency(c.start + 45.0), 1.0, 1e-12);  // geometric mean at half time
+  EXPECT_NEAR(c.Frequency(c.start + c.duration), 10.0, 1e-12);
+  EXPECT_EQ(c.Value(c.start - 0.5), 0.0);
+  EXPECT_EQ(c.Value(c.start + c.duration + 0.5), 0.0);
+  // The phase's derivative is the instantaneous frequency: the spacing of the upward zero
+  // crossings over t' = 60..70 s (2.2 to 3.6 rad/s, outside the fades) is one period of the
+  // frequency at their midpoint, to (c T)^2 / 24 = 4e-4 relative.
+  const double h = 1e-4;
+  std::vector<double> crossings;
+  for (double t = c.start + 60.0; t < c.start + 70.0; t += h)
+    if (c.Value(t) < 0.0 && c.Value(t + h) >= 0.0) crossings.push_back(t);
+  ASSERT_GE(crossings.size(), 3u);
+  for (size_t i = 1; i < crossings.size(); ++i) {
+    const double mid = 0.5 * (crossings[i] + crossings[i - 1]);
+    const double w = 2.0 * M_PI / (crossings[i] - crossings[i - 1]);
+    EXPECT_NEAR(w / c.Frequency(mid), 1.0, 1e-3);
+  }
+  double peak = 0.0;
+  for (double t = c.start + 60.0; t < c.start + 70.0; t += 1e-3) peak = std::max(peak, c.Value(t));
+  EXPECT_NEAR(peak, 2.0, 1e-3);
+  // Raised-cosine fade: half amplitude envelope at half the fade time.
+  const double tf = c.start + 0.5 * c.fade;
+  const double phase = c.omega_min * (std::exp(std::log(100.0) / 90.0 * (tf - c.start)) - 1.0) /
+                       (std::log(100.0) / 90.0);
+  EXPECT_NEAR(c.Value(tf), 2.0 * 0.5 * std::sin(phase), 1e-12);
+  // The frf run starts it lead_s later and lasts lead + start + duration + tail.
+  const FrfParams p = ReadFrf(cfg);
+  const CommandSpec fc = FrfCommand(cfg, p);
+  EXPECT_DOUBLE_EQ(fc.chirp.start, c.start + p.lead_s);
+  EXPECT_EQ(FrfSteps(cfg, p), StepsFor(p.lead_s + c.start + c.duration + p.tail_s, cfg.sim.dt));
+}
+
 TEST(FrequencyResponse, GridAndSegmentsKnownAnswers) {
   const std::vector<double> w = LogGrid(0.1, 10.0, 3);
   ASSERT_EQ(w.size(), 3u);
@@ -256,6 +296,32 @@ TEST(FrequencyResponse, BadSettingsNameTheField) {
   EXPECT_NE(ErrorOf({"frf.muad.upper_gain.delay_exponent_s=\"x\""})
                 .find("frf.muad.upper_gain.delay_exponent_s"),
             std::string::npos);
+}
+
+TEST(FrequencyResponse, AnEmptySectionMeansThePaperDefaults) {
+  // A config from before this section existed (e.g. a tuner's output with "frf": {}) runs the
+  // same study as configs/paper.json, whose frf section spells the defaults out.
+  Json j = Paper().resolved;
+  const Json full = ToJson(ReadFrf(ParseConfig(j)));
+  j["frf"] = Json::object();
+  EXPECT_EQ(ToJson(ReadFrf(ParseConfig(j))), full);
+  j["frf"] = Json{{"points", 7},
+                  {"muad",
+                   {{"upper_phase",
+                     {{"num", {68.89, 1100.12, -275.22}},
+                      {"den", {1.0, 39.94, 9.99}},
+                      {"delay_exponent_s", -0.0059}}}}}};
+  const FrfParams p = ReadFrf(ParseConfig(j));
+  EXPECT_EQ(p.points, 7);
+  EXPECT_EQ(p.muad.upper_phase.delay_exponent_s, -0.0059);
+  EXPECT_EQ(p.muad.lower_phase.delay_exponent_s, -0.0072);
+  j["frf"] = Json{{"windows", {10, 20}}};  // a misspelt key is not silently ignored
+  try {
+    ReadFrf(ParseConfig(j));
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("frf.windows"), std::string::npos) << e.what();
+  }
 }
 
 TEST(FrequencyResponse, MaxPeriodsLimitsTheWindowsUsed) {
