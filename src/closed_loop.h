@@ -77,7 +77,8 @@ class ClosedLoop {
 };
 
 // The two functions of the RK4 inner loop are inline so that they fuse with the integrator.
-inline void ClosedLoop::Evaluate(const State& x, double r, LoopSignals* s) const {
+[[gnu::always_inline]] inline void ClosedLoop::Evaluate(const State& x, double r,
+                                                        LoopSignals* s) const {
   const Eigen::Vector2d xp(x[0], x[1]);
   s->alpha = x[0];
   s->q = x[1];
@@ -101,8 +102,8 @@ inline void ClosedLoop::Evaluate(const State& x, double r, LoopSignals* s) const
   s->u_cmd = kind_ == ControllerKind::kMrac ? s->u_c : x[i_ul1_];
 }
 
-inline void ClosedLoop::Derivatives(const State& x, double r, double u_real, LoopSignals* s,
-                                    State* dx) const {
+[[gnu::always_inline]] inline void ClosedLoop::Derivatives(const State& x, double r, double u_real,
+                                                           LoopSignals* s, State* dx) const {
   dx->resize(n_);
   const Eigen::Vector2d xp(x[0], x[1]);
   s->eta_rate = channel_.Derivatives(x.data() + i_ch_, u_real, dx->data() + i_ch_);

@@ -39,7 +39,7 @@ class InputChannel {
 
   int order() const { return order_; }
   /// eta from the states alone (valid because the chain is strictly proper).
-  double Output(const double* x) const {
+  [[gnu::always_inline]] double Output(const double* x) const {
     switch (order_) {
       case 3:
         return OutputN<3>(x);
@@ -56,7 +56,7 @@ class InputChannel {
     }
   }
   /// State derivatives for input u; returns d(eta)/dt.
-  double Derivatives(const double* x, double u, double* dx) const {
+  [[gnu::always_inline]] double Derivatives(const double* x, double u, double* dx) const {
     // Fixed orders are fully unrolled by the compiler; the paper's channel has order 5.
     switch (order_) {
       case 3:
@@ -81,7 +81,7 @@ class InputChannel {
 
  private:
   template <int N>
-  double OutputN(const double* x) const {
+  [[gnu::always_inline]] double OutputN(const double* x) const {
     double y = 0.0;
     for (int i = 0; i < N; ++i) y += c_[i] * x[i];
     return y;
@@ -92,7 +92,7 @@ class InputChannel {
     return y;
   }
   template <int N>
-  double DerivativesN(const double* x, double u, double* dx) const {
+  [[gnu::always_inline]] double DerivativesN(const double* x, double u, double* dx) const {
     double last = u;
     double rate = 0.0;
     for (int i = 0; i < N; ++i) last -= a_[i] * x[i];
