@@ -141,10 +141,16 @@ std::vector<double> TuningProblem::Decode(const Genes& genes) const {
   for (size_t i = 0; i < genes.size(); ++i) {
     // 10^log10(v) need not give v back; the image of the config's own value decodes to it
     // exactly, so that the config's gains are scored (and written to tuned.json) as they are.
+    // Likewise a gene clipped to a bound decodes to the bound as written in the config.
+    const GeneSpec& g = tuned_[i];
     if (genes[i] == config_genes_[i])
       v[i] = config_values_[i];
+    else if (g.log && genes[i] <= std::log10(g.lower))
+      v[i] = g.lower;
+    else if (g.log && genes[i] >= std::log10(g.upper))
+      v[i] = g.upper;
     else
-      v[i] = tuned_[i].log ? std::pow(10.0, genes[i]) : genes[i];
+      v[i] = g.log ? std::pow(10.0, genes[i]) : genes[i];
   }
   return v;
 }

@@ -114,6 +114,10 @@ TEST(TuningProblem, GenesMapToTheConfigFields) {
   EXPECT_NEAR(c.l1.adapt.gamma_lambda, 0.1, 1e-16);
   EXPECT_NEAR(c.l1.k, 22.6, 1e-12);
   EXPECT_EQ(c.mrac.gamma, cfg.mrac.gamma);  // MRAC untouched
+  // Genes at their bounds decode to the bounds exactly (10^log10(300) is 300.0000000000001).
+  EXPECT_EQ(p.Decode(b.upper)[4], 300.0);
+  EXPECT_EQ(p.Decode(b.lower)[0], 1e-9);
+  EXPECT_EQ(p.Decode(p.ConfigGenes())[4], 20.0);
   // tuned.json: the full config with the gains written in parses and reads them back.
   const CaseConfig back = ParseConfig(p.TunedConfig(cfg.resolved, g));
   EXPECT_EQ(back.l1.adapt.gamma, c.l1.adapt.gamma);
