@@ -1,16 +1,248 @@
-// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
+// adaptune tune: GA (or NLopt ISRES / GA + COBYLA) tuning of the adaptive gains under the
+// time-delay-margin constraint, parallel, deterministic and resumable.
+#include <oneapi/tbb/global_control.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
 
 #include "src/cli/common.h"
+#include "tuner/checkpoint.h"
+#include "tuner/tune.h"
 
 namespace adaptune::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using tuner::GaState;
+using tuner::GenerationLog;
+using tuner::Tuning;
+
+// Command-line flags that set `tuner.<key>`; the value is parsed as JSON (else taken as a
+// string), so validation names the config field whichever way a value came in.
+struct TunerFlag {
+  const char* flag;
+  const char* key;
+  const char* help;
+  bool allowed_on_resume;
+};
+constexpr TunerFlag kTunerFlags[] = {
+    {"--algorithm", "algorithm", "ga, isres or ga+cobyla", false},
+    {"--seed", "seed", "master seed of every random draw", false},
+    {"--population", "population", "population size (ISRES too)", false},
+    {"--max-generations", "max_generations", "stop after this many generations", true},
+    {"--max-stall-generations", "max_stall_generations",
+     "stop after this many generations without improvement (0: never)", true},
+    {"--function-tolerance", "function_tolerance",
+     "relative improvement of the best that resets the stall count", false},
+    {"--max-evaluations", "max_evaluations", "evaluation budget (0: none)", true},
+    {"--max-time", "max_time_s", "wall-time limit in s (0: none; not reproducible)", true},
+    {"--elite-fraction", "elite_fraction", "elites = ceil(fraction * population)", false},
+    {"--crossover-fraction", "crossover_fraction", "share of crossover children", false},
+    {"--tournament-size", "tournament_size", "individuals per tournament", false},
+    {"--crossover", "crossover", "sbx or scattered", false},
+    {"--sbx-eta", "sbx_eta", "SBX distribution index", false},
+    {"--mutation", "mutation", "polynomial or uniform", false},
+    {"--mutation-eta", "mutation_eta", "polynomial-mutation distribution index", false},
+    {"--mutation-probability", "mutation_probability", "per-gene mutation probability", false},
+    {"--initial-from-config", "initial_from_config",
+     "true: the config's gains are individual 0 of the first population", false},
+    {"--polish-evaluations", "polish_evaluations", "ga+cobyla: COBYLA's evaluations", false},
+    {"--cobyla-initial-step", "cobyla_initial_step", "COBYLA's first step / gene range", false},
+    {"--cobyla-xtol", "cobyla_xtol", "COBYLA's x tolerance (gene units)", false},
+};
+constexpr int kNumTunerFlags = sizeof(kTunerFlags) / sizeof(kTunerFlags[0]);
+
+struct TuneOptions {
+  CaseOptions c;
+  std::string controller = "mrac";
+  std::string out;
+  std::string resume;
+  int threads = 0;
+  bool quiet = false;
+  std::string values[kNumTunerFlags];
+  CLI::App* sub = nullptr;
+};
+
+std::string Duration(double s) {
+  char buf[32];
+  if (s < 120)
+    std::snprintf(buf, sizeof buf, "%.1f s", s);
+  else if (s < 7200)
+    std::snprintf(buf, sizeof buf, "%.1f min", s / 60);
+  else
+    std::snprintf(buf, sizeof buf, "%.1f h", s / 3600);
+  return buf;
+}
+
+std::string ProgressLine(const char* what, const GenerationLog& g, int planned, double elapsed,
+                         double eta) {
+  const tuner::FitnessValue& f = g.best.f;
+  const double margin =
+      f.extras.size() > tuner::TuningProblem::kMargin ? f.extras[tuner::TuningProblem::kMargin] : 0;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "%s gen %d/%d | evals %ld | best J %.6g | margin %s%.3f s (%s) | feasible %.0f%% | "
+                "elapsed %s | ETA %s",
+                what, g.generation, planned, g.evaluations, f.J, f.feasible() ? ">= " : "", margin,
+                f.feasible() ? "feasible" : "infeasible", 100.0 * g.feasible_fraction,
+                Duration(elapsed).c_str(), eta >= 0 ? Duration(eta).c_str() : "?");
+  return buf;
+}
+
+int Run(const TuneOptions& o) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto now_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  };
+  Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
+
+  Json config;
+  std::optional<GaState> resume;
+  std::string controller = o.controller;
+  double elapsed_before = 0.0;
+  const bool resuming = !o.resume.empty();
+  if (resuming) {
+    // The checkpoint fixes the problem and the algorithm; only stopping rules may change.
+    for (const char* f : {"--config", "--set", "--controller", "--out"})
+      RequireThat(o.sub->count(f) == 0, f,
+                  std::string(f) + " cannot be combined with --resume (the checkpoint fixes it)");
+    for (int i = 0; i < kNumTunerFlags; ++i)
+      RequireThat(kTunerFlags[i].allowed_on_resume || o.sub->count(kTunerFlags[i].flag) == 0,
+                  kTunerFlags[i].flag,
+                  std::string(kTunerFlags[i].flag) +
+                      " cannot be combined with --resume (only --max-generations, "
+                      "--max-stall-generations, --max-evaluations, --max-time and --threads can)");
+    const std::string path = (fs::path(o.resume) / "checkpoint.json").string();
+    RequireThat(fs::exists(path), "--resume", "no checkpoint.json in \"" + o.resume + "\"");
+    const Json cp = ReadJsonFile(path);
+    RequireThat(cp.is_object() && cp.value("format", "") == tuner::kCheckpointFormat, "--resume",
+                path + " is not a " + tuner::kCheckpointFormat + " file");
+    config = cp.at("config");
+    controller = cp.at("controller").get<std::string>();
+    resume = tuner::StateFromJson(cp.at("state"));
+    if (cp.contains("timing")) elapsed_before = cp["timing"].value("elapsed_s", 0.0);
+    resume->elapsed_s = elapsed_before;
+  } else {
+    config = ReadJsonFile(o.c.config);
+    for (const auto& s : o.c.sets) ApplyOverride(&config, s);
+  }
+  for (int i = 0; i < kNumTunerFlags; ++i)
+    if (o.sub->count(kTunerFlags[i].flag))
+      ApplyOverride(&config, std::string("tuner.") + kTunerFlags[i].key + "=" + o.values[i]);
+  const CaseConfig cfg = ParseConfig(config);
+  const ControllerKind kind = ParseController(controller);
+  RequireThat(IsAdaptive(kind), "--controller",
+              "--controller = \"" + controller + "\" violates --controller in {mrac, l1}");
+  OutputDir out(resuming ? o.resume : o.out);
+
+  std::unique_ptr<oneapi::tbb::global_control> limit;
+  if (o.threads > 0)
+    limit = std::make_unique<oneapi::tbb::global_control>(
+        oneapi::tbb::global_control::max_allowed_parallelism, o.threads);
+  const int threads = o.threads > 0 ? o.threads
+                                    : static_cast<int>(oneapi::tbb::global_control::active_value(
+                                          oneapi::tbb::global_control::max_allowed_parallelism));
+  const Tuning tuning(cfg, kind, threads);
+  if (resume) {
+    RequireThat(static_cast<int>(resume->population.size()) == tuning.ga_options().population,
+                "--resume", "the checkpoint's population does not match tuner.population");
+    RequireThat(tuning.options().algorithm != tuner::Algorithm::kIsres, "--resume",
+                "an isres run cannot be resumed (NLopt keeps ISRES's population internal)");
+  }
+  out.Create();
+
+  const std::string what =
+      std::string("[tune ") + Name(kind) + " " + tuner::Name(tuning.options().algorithm) + "]";
+  const int planned = tuning.PlannedGenerations();
+  const int first_gen = resume ? resume->generation : 0;
+  const double t_run = now_s();
+  auto progress = [&](const std::vector<GenerationLog>& log, const GaState* state) {
+    if (state) {
+      Json cp = tuning.Checkpoint(*state);
+      cp["timing"] = {{"elapsed_s", state->elapsed_s}};
+      out.WriteJson("checkpoint.json", cp);
+    }
+    out.WriteText("history.csv", tuning.HistoryCsv(log));
+    if (o.quiet) return;
+    const GenerationLog& g = log.back();
+    const double run = now_s() - t_run;
+    const int done = g.generation - first_gen;
+    const double eta = done > 0 ? run / done * std::max(0, planned - g.generation) : -1.0;
+    std::cerr << ProgressLine(what.c_str(), g, planned, elapsed_before + now_s(), eta) << "\n";
+  };
+  const tuner::TuneOutcome result = tuning.Run(resume, progress);
+  const double search_s = now_s() - t_run;
+  const tuner::TuneSummary summary = tuning.Summarise(result);
+
+  Json res = tuning.Result(result, summary);
+  res["provenance"] = Provenance(cfg);
+  res["timing"] = {
+      {"wall_s", now_s()},
+      {"search_s", search_s},
+      {"elapsed_total_s", elapsed_before + now_s()},
+      {"resumed", resuming},
+      {"threads", threads},
+      {"evaluations_per_s",
+       search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0}};
+  out.WriteText("history.csv", tuning.HistoryCsv(result.log));
+  if (result.ga) {
+    Json cp = tuning.Checkpoint(*result.ga);
+    cp["timing"] = {{"elapsed_s", elapsed_before + now_s()}};
+    out.WriteJson("checkpoint.json", cp);
+  }
+  Json tuned = tuning.TunedConfig(result.best);
+  out.WriteJson("tuned.json", tuned);
+  out.WriteJson("result.json", res);
+
+  const Json& b = res["best"];
+  std::cout << Name(kind) << " " << tuner::Name(tuning.options().algorithm) << ": "
+            << result.stop_reason << " after " << result.evaluations << " evaluations; best J "
+            << b["J"].dump() << " (linf " << b["terms"]["linf"].dump() << ", rms "
+            << b["terms"]["rms"].dump() << ", control " << b["terms"]["control"].dump()
+            << "), time-delay margin " << b["time_delay_margin_s"].dump() << " s, "
+            << (b["feasible"].get<bool>() ? "feasible" : "INFEASIBLE") << "; parameters "
+            << b["parameters"].dump() << "; config gains J " << res["config_gains"]["J"].dump()
+            << (res["config_gains"]["feasible"].get<bool>() ? " (feasible)" : " (infeasible)")
+            << "\nwrote " << out.Path("result.json") << ", " << out.Path("history.csv") << ", "
+            << out.Path("tuned.json") << (result.ga ? ", " + out.Path("checkpoint.json") : "")
+            << " in " << Duration(now_s()) << "\n";
+  return 0;
+}
+
+}  // namespace
 
 void RegisterTune(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("tune", "(being built)");
-  sub->allow_extras();
-  sub->callback([] {
-    std::cerr << "adaptune tune: not built yet\n";
-    ExitCode() = 3;
+  auto o = std::make_shared<TuneOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "tune",
+      "tune the adaptive gains (GA, ISRES or GA + COBYLA) under the delay-margin constraint");
+  o->sub = sub;
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controller", o->controller, "mrac or l1")->capture_default_str();
+  sub->add_option("--out", o->out,
+                  "output directory (result.json, history.csv, tuned.json, "
+                  "checkpoint.json)");
+  sub->add_option("--resume", o->resume,
+                  "continue the run whose checkpoint.json is in DIR (writes there)");
+  sub->add_option("--threads", o->threads,
+                  "evaluation threads (0: all cores); results do not "
+                  "depend on it")
+      ->capture_default_str();
+  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
+  for (int i = 0; i < kNumTunerFlags; ++i)
+    sub->add_option(kTunerFlags[i].flag, o->values[i],
+                    std::string(kTunerFlags[i].help) + " (tuner." + kTunerFlags[i].key + ")");
+  sub->callback([o] {
+    ExitCode() = Guarded([o] {
+      RequireThat(!o->out.empty() || !o->resume.empty(), "--out",
+                  "an output directory is required (--out DIR, or --resume DIR)");
+      return Run(*o);
+    });
   });
 }
 

@@ -1,0 +1,341 @@
+// The tuning problem and short tunings on the paper case (configs/paper.json), in-process and
+// through `adaptune tune`. ADAPTUNE_PROFILE=ci (the default) keeps the runs small; the full
+// profile runs larger ones with the same assertions.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "evaluators/tracking_cost.h"
+#include "tuner/checkpoint.h"
+#include "tuner/tune.h"
+
+namespace adaptune::tuner {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool FullProfile() {
+  const char* p = std::getenv("ADAPTUNE_PROFILE");
+  return p && std::string(p) == "full";
+}
+
+std::string PaperPath() { return std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json"; }
+
+CaseConfig Paper(const std::vector<std::string>& sets = {}) {
+  return LoadConfig(PaperPath(), sets);
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(TunerOptions, PaperDefaults) {
+  const TunerOptions o = ReadTunerOptions(Paper().tuner);
+  EXPECT_EQ(o.algorithm, Algorithm::kGa);
+  EXPECT_EQ(o.ga.population, 50);
+  EXPECT_EQ(o.ga.max_generations, 60);
+  ASSERT_EQ(o.genes_mrac.size(), 4u);
+  ASSERT_EQ(o.genes_l1.size(), 5u);
+  EXPECT_EQ(o.genes_l1[4].path, "l1.k");
+  EXPECT_TRUE(o.genes_l1[4].log);
+  EXPECT_EQ(o.genes_l1[4].lower, 1.0);
+  EXPECT_EQ(o.genes_l1[4].upper, 300.0);
+  EXPECT_EQ(o.genes_mrac[0].lower, 1e-9);
+  EXPECT_EQ(o.genes_mrac[3].upper, 1e1);
+}
+
+TEST(TunerOptions, BadValuesNameTheField) {
+  auto err = [](const std::string& set) {
+    return ErrorOf([&] { ReadTunerOptions(Paper({set}).tuner); });
+  };
+  EXPECT_EQ(err("tuner.population=3"), "tuner.population = 3 violates tuner.population >= 4");
+  EXPECT_EQ(err("tuner.algorithm=pso"),
+            "tuner.algorithm = \"pso\" violates tuner.algorithm in {ga, isres, ga+cobyla}");
+  EXPECT_EQ(err("tuner.crossover=onepoint"),
+            "tuner.crossover = \"onepoint\" violates tuner.crossover in {sbx, scattered}");
+  EXPECT_EQ(err("tuner.seed=-1"), "tuner.seed: expected an integer in [0, 2^53], got -1");
+  EXPECT_EQ(err("tuner.max_generations=2.5"),
+            "tuner.max_generations: expected an integer, got 2.5");
+  EXPECT_EQ(err("tuner.genes.mrac[1].path=mrac.sigma"),
+            "tuner.genes.mrac[1].path: \"mrac.sigma\" violates tuner.genes.mrac[1].path in "
+            "{mrac.gamma[0], mrac.gamma[1], mrac.gamma[2], mrac.gamma_lambda}");
+  EXPECT_EQ(err("tuner.genes.l1[0].path=l1.k"),
+            "tuner.genes.l1[4].path: \"l1.k\" is tuned by another gene");
+  EXPECT_EQ(err("tuner.genes.l1[4].lower=0"),
+            "tuner.genes.l1[4].lower = 0 violates tuner.genes.l1[4].lower > 0 (scale is log)");
+  EXPECT_EQ(err("tuner.genes.mrac[2].upper=1e-12"),
+            "tuner.genes.mrac[2].lower = 1e-09 violates tuner.genes.mrac[2].lower < "
+            "tuner.genes.mrac[2].upper (= 1e-12)");
+  EXPECT_EQ(
+      err("tuner.genes.l1[3].scale=cubic"),
+      "tuner.genes.l1[3].scale = \"cubic\" violates tuner.genes.l1[3].scale in {log, linear}");
+  {
+    Json j = Paper().resolved;
+    j["tuner"]["max_evaluations"] = 100;
+    j["tuner"]["algorithm"] = "ga+cobyla";
+    EXPECT_EQ(ErrorOf([&] { ReadTunerOptions(j["tuner"]); }),
+              "tuner.polish_evaluations = 200 violates tuner.polish_evaluations + "
+              "tuner.population <= tuner.max_evaluations (= 100)");
+    j = Paper().resolved;
+    j["tuner"]["populaton"] = 20;
+    EXPECT_EQ(ErrorOf([&] { ReadTunerOptions(j["tuner"]); }), "tuner.populaton: unknown key");
+  }
+  // The config's own gains must lie in the bounds when they seed the population.
+  EXPECT_EQ(ErrorOf([] { Tuning(Paper({"mrac.gamma=[1e-6,1e-6,1e-12]"}), ControllerKind::kMrac); }),
+            "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.1]; widen "
+            "the bounds or set tuner.initial_from_config = false");
+  EXPECT_EQ(ErrorOf([] { Tuning(Paper(), ControllerKind::kBaseline); }),
+            "--controller: only mrac and l1 can be tuned");
+}
+
+TEST(TuningProblem, GenesMapToTheConfigFields) {
+  const CaseConfig cfg = Paper();
+  const TunerOptions o = ReadTunerOptions(cfg.tuner);
+  const TuningProblem p(cfg, ControllerKind::kL1, o.genes_l1);
+  const Bounds b = p.Bounds();
+  ASSERT_EQ(b.size(), 5);
+  EXPECT_DOUBLE_EQ(b.lower[0], -9.0);
+  EXPECT_DOUBLE_EQ(b.upper[3], 1.0);
+  EXPECT_DOUBLE_EQ(b.upper[4], std::log10(300.0));
+  const Genes g = {-6.0, -5.5, -7.0, -1.0, std::log10(22.6)};
+  const CaseConfig c = p.Apply(g);
+  EXPECT_NEAR(c.l1.adapt.gamma[0], 1e-6, 1e-21);
+  EXPECT_NEAR(c.l1.adapt.gamma[1], std::pow(10.0, -5.5), 1e-21);
+  EXPECT_NEAR(c.l1.adapt.gamma_lambda, 0.1, 1e-16);
+  EXPECT_NEAR(c.l1.k, 22.6, 1e-12);
+  EXPECT_EQ(c.mrac.gamma, cfg.mrac.gamma);  // MRAC untouched
+  // tuned.json: the full config with the gains written in parses and reads them back.
+  const CaseConfig back = ParseConfig(p.TunedConfig(cfg.resolved, g));
+  EXPECT_EQ(back.l1.adapt.gamma, c.l1.adapt.gamma);
+  EXPECT_EQ(back.l1.k, c.l1.k);
+  // A gene with tune = false keeps the config value and leaves the search space.
+  TunerOptions fixed = o;
+  fixed.genes_l1[4].tune = false;
+  const TuningProblem q(cfg, ControllerKind::kL1, fixed.genes_l1);
+  EXPECT_EQ(q.Bounds().size(), 4);
+  EXPECT_EQ(q.Apply({-6, -6, -6, -2}).l1.k, cfg.l1.k);
+}
+
+TEST(TuningProblem, DefaultGainsAreFeasibleAndTermsAddUp) {
+  // MODEL.md section 13: MRAC at Gamma = 1e-6 is stable with a 0.3 s delay (margin 0.448 s).
+  const CaseConfig cfg = Paper();
+  const TunerOptions o = ReadTunerOptions(cfg.tuner);
+  const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
+  const FitnessValue f = p.Fitness(p.ConfigGenes());
+  EXPECT_TRUE(f.error.empty());
+  EXPECT_TRUE(f.feasible());
+  EXPECT_EQ(f.violation, 0.0);
+  EXPECT_EQ(f.extras[TuningProblem::kMargin], 0.3);      // the check stops at the requirement
+  EXPECT_EQ(f.extras[TuningProblem::kMarginRuns], 7.0);  // tau = 0, 0.05, ..., 0.3
+  EXPECT_NEAR(f.J, f.extras[0] + f.extras[1] + f.extras[2], 1e-12);
+  EXPECT_EQ(f.J, TuningCost(p.Apply(p.ConfigGenes()), ControllerKind::kMrac).J);
+  // Better than the baseline with the pitch break (0.447 + 0.178 + 0.194).
+  EXPECT_LT(f.J, 0.819);
+}
+
+TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
+  // Every gain at its upper bound: the loop diverges. Fitness returns a finite penalty graded
+  // by survival and a violation, so the GA ranks it below the feasible default gains.
+  const CaseConfig cfg = Paper();
+  const TunerOptions o = ReadTunerOptions(cfg.tuner);
+  const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
+  const Genes high = p.Bounds().upper;
+  const FitnessValue f = SafeFitness(p, high);
+  EXPECT_TRUE(f.error.empty());
+  EXPECT_EQ(f.extras[TuningProblem::kDiverged], 1.0);
+  EXPECT_GE(f.J, cfg.cost.diverged_penalty);
+  EXPECT_TRUE(std::isfinite(f.J));
+  EXPECT_FALSE(f.feasible());
+  EXPECT_NEAR(f.violation, 0.3 - f.extras[TuningProblem::kMargin], 1e-15);
+  const FitnessValue d = p.Fitness(p.ConfigGenes());
+  EXPECT_TRUE(DebBetter(d, f));
+}
+
+// A short tuning on the paper case: small population and few generations in the CI profile.
+CaseConfig ShortRun(int population, int generations, int seed) {
+  return Paper({"tuner.population=" + std::to_string(population),
+                "tuner.max_generations=" + std::to_string(generations),
+                "tuner.seed=" + std::to_string(seed)});
+}
+
+TEST(ShortTuning, L1EndsFeasibleBelowTheDefaultGains) {
+  const int P = FullProfile() ? 30 : 12, G = FullProfile() ? 10 : 4;
+  const Tuning t(ShortRun(P, G, 3), ControllerKind::kL1, 2);
+  const TuneOutcome out = t.Run();
+  const TuneSummary s = t.Summarise(out);
+  EXPECT_TRUE(s.config_gains.f.feasible());
+  EXPECT_TRUE(out.best.f.feasible());
+  EXPECT_LT(out.best.f.J, s.config_gains.f.J) << "no improvement on the default gains";
+  ASSERT_TRUE(s.margin.margin_s >= 0.3) << "full margin " << s.margin.margin_s;
+  const Json r = t.Result(out, s);
+  EXPECT_TRUE(r["best"]["feasible"].get<bool>());
+  EXPECT_EQ(r["best"]["parameters"].size(), 5u);
+  EXPECT_EQ(r["evaluations"].get<long>(), P + G * (P - t.ga_options().elite_count()));
+  std::cout << "L1 short tuning: J " << out.best.f.J << " vs default " << s.config_gains.f.J
+            << ", margin " << s.margin.margin_s << " s, parameters " << r["best"]["parameters"]
+            << "\n";
+}
+
+TEST(ShortTuning, MracReturnsItsBestByDebsRulesAndStatesFeasibility) {
+  const int P = FullProfile() ? 30 : 10, G = FullProfile() ? 8 : 2;
+  // Without the config's gains in the population, so that feasibility is not given.
+  CaseConfig cfg = ShortRun(P, G, 11);
+  Json tuner = cfg.tuner;
+  tuner["initial_from_config"] = false;
+  cfg.tuner = tuner;
+  const Tuning t(cfg, ControllerKind::kMrac, 2);
+  const TuneOutcome out = t.Run();
+  ASSERT_TRUE(out.ga.has_value());
+  for (const auto& ind : out.ga->population)
+    EXPECT_FALSE(DebBetter(ind.f, out.best.f)) << "a population member beats the returned best";
+  for (const auto& row : out.log)
+    EXPECT_FALSE(DebBetter(row.best.f, out.best.f)) << "generation " << row.generation;
+  const TuneSummary s = t.Summarise(out);
+  const Json r = t.Result(out, s);
+  const bool feasible = r["best"]["feasible"].get<bool>();
+  EXPECT_EQ(feasible, out.best.f.violation == 0.0);
+  // The statement agrees with the full margin search of the best.
+  EXPECT_EQ(feasible, s.margin.margin_s >= 0.3) << "full margin " << s.margin.margin_s;
+  std::cout << "MRAC short tuning: " << (feasible ? "feasible" : "infeasible") << ", J "
+            << out.best.f.J << ", margin " << s.margin.margin_s << " s\n";
+}
+
+// --- the command line -------------------------------------------------------------------
+
+struct Cli {
+  int code;
+  std::string err;
+};
+
+Cli RunCli(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / "stderr.txt";
+  const std::string cmd =
+      std::string(ADAPTUNE_BINARY) + " tune " + args + " > /dev/null 2> " + err.string();
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(err);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Json WithoutTiming(const fs::path& p) {
+  Json j = Json::parse(Slurp(p));
+  j.erase("timing");
+  return j;
+}
+
+class TuneCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("adaptune_tune_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+  std::string Common() const {
+    return "--config " + PaperPath() + " --controller l1 --population 6 --seed 9 --quiet";
+  }
+  fs::path dir_;
+};
+
+TEST_F(TuneCli, OneAndTwoThreadsGiveIdenticalFiles) {
+  const fs::path a = dir_ / "t1", b = dir_ / "t2";
+  ASSERT_EQ(RunCli(Common() + " --max-generations 2 --threads 1 --out " + a.string(), dir_).code,
+            0);
+  ASSERT_EQ(RunCli(Common() + " --max-generations 2 --threads 2 --out " + b.string(), dir_).code,
+            0);
+  const Json ra = WithoutTiming(a / "result.json"), rb = WithoutTiming(b / "result.json");
+  EXPECT_EQ(ra.dump(), rb.dump());
+  EXPECT_EQ(Slurp(a / "history.csv"), Slurp(b / "history.csv"));
+  EXPECT_EQ(Slurp(a / "tuned.json"), Slurp(b / "tuned.json"));
+  EXPECT_EQ(WithoutTiming(a / "checkpoint.json").dump(),
+            WithoutTiming(b / "checkpoint.json").dump());
+  EXPECT_EQ(Json::parse(Slurp(a / "result.json"))["timing"]["threads"], 1);
+  EXPECT_EQ(Json::parse(Slurp(b / "result.json"))["timing"]["threads"], 2);
+  // The keys other tools rely on.
+  for (const char* k : {"evaluations", "stop_reason", "seed", "provenance"})
+    EXPECT_TRUE(ra.contains(k)) << k;
+  for (const char* k : {"parameters", "J", "terms", "time_delay_margin_s", "feasible"})
+    EXPECT_TRUE(ra["best"].contains(k)) << k;
+  EXPECT_EQ(ra["evaluations"], 6 + 2 * 5);
+  EXPECT_EQ(ra["stop_reason"], "max_generations");
+  EXPECT_EQ(ra["seed"], 9);
+  // history.csv: a header and one row per generation 0..2.
+  const std::string h = Slurp(a / "history.csv");
+  EXPECT_EQ(std::count(h.begin(), h.end(), '\n'), 4);
+  // tuned.json is a config every subcommand accepts, with the best gains in it.
+  const CaseConfig tuned = LoadConfig((a / "tuned.json").string());
+  EXPECT_EQ(tuned.l1.k, ra["best"]["parameters"]["k"].get<double>());
+  EXPECT_EQ(tuned.l1.adapt.gamma[0], ra["best"]["parameters"]["G_nz"].get<double>());
+}
+
+TEST_F(TuneCli, ResumeAfterGenerationKEqualsUninterrupted) {
+  const fs::path full = dir_ / "full", part = dir_ / "part";
+  ASSERT_EQ(RunCli(Common() + " --max-generations 3 --threads 2 --out " + full.string(), dir_).code,
+            0);
+  // "Killed" after generation 1: the run stops there and leaves its checkpoint.
+  ASSERT_EQ(RunCli(Common() + " --max-generations 1 --threads 1 --out " + part.string(), dir_).code,
+            0);
+  const Json cp = Json::parse(Slurp(part / "checkpoint.json"));
+  EXPECT_EQ(cp["state"]["generation"], 1);
+  const Cli r = RunCli("--resume " + part.string() + " --max-generations 3 --threads 2", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(WithoutTiming(part / "result.json").dump(), WithoutTiming(full / "result.json").dump());
+  EXPECT_EQ(Slurp(part / "history.csv"), Slurp(full / "history.csv"));
+  EXPECT_EQ(Slurp(part / "tuned.json"), Slurp(full / "tuned.json"));
+  EXPECT_EQ(WithoutTiming(part / "checkpoint.json").dump(),
+            WithoutTiming(full / "checkpoint.json").dump());
+  // The checkpoint fixes the problem: other options are refused.
+  const Cli bad = RunCli("--resume " + part.string() + " --population 8", dir_);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--population cannot be combined with --resume"), std::string::npos)
+      << bad.err;
+}
+
+TEST_F(TuneCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
+  const fs::path out = dir_ / "never";
+  Cli r = RunCli(Common() + " --mutation-probability 2 --out " + out.string(), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("tuner.mutation_probability = 2 violates 0 <= tuner.mutation_probability "
+                       "<= 1"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunCli(Common() + " --population many --out " + out.string(), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("tuner.population: expected a number, got a string"), std::string::npos)
+      << r.err;
+  r = RunCli("--config " + PaperPath() + " --controller baseline --out " + out.string(), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--controller"), std::string::npos) << r.err;
+  r = RunCli(Common() + " --threads -1 --out " + out.string(), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--threads = -1 violates"), std::string::npos) << r.err;
+  r = RunCli("--resume " + (dir_ / "nothing").string(), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("no checkpoint.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+}  // namespace adaptune::tuner

@@ -1,0 +1,74 @@
+#include "tuner/problem.h"
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace adaptune::tuner {
+namespace {
+
+double OrInf(double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; }
+
+}  // namespace
+
+bool DebBetter(const FitnessValue& a, const FitnessValue& b) {
+  const double va = OrInf(a.violation), vb = OrInf(b.violation);
+  const bool fa = va <= 0.0, fb = vb <= 0.0;
+  if (fa != fb) return fa;
+  if (fa) return OrInf(a.J) < OrInf(b.J);
+  return va < vb;
+}
+
+std::vector<std::string> Problem::GeneNames() const {
+  std::vector<std::string> names;
+  for (int i = 0; i < Bounds().size(); ++i) names.push_back("x" + std::to_string(i));
+  return names;
+}
+
+FitnessValue SafeFitness(const Problem& p, const Genes& genes) {
+  try {
+    FitnessValue f = p.Fitness(genes);
+    if (std::isnan(f.J)) f.J = std::numeric_limits<double>::infinity();
+    if (std::isnan(f.violation)) f.violation = std::numeric_limits<double>::infinity();
+    return f;
+  } catch (const std::exception& e) {
+    FitnessValue f;
+    f.error = e.what();
+    f.extras.assign(p.ExtraNames().size(), std::numeric_limits<double>::quiet_NaN());
+    return f;
+  } catch (...) {
+    FitnessValue f;
+    f.error = "unknown exception";
+    f.extras.assign(p.ExtraNames().size(), std::numeric_limits<double>::quiet_NaN());
+    return f;
+  }
+}
+
+std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
+                                                     const std::vector<Genes>& points) const {
+  std::vector<FitnessValue> out(points.size());
+  if (threads_ == 1 || points.size() <= 1) {
+    for (size_t i = 0; i < points.size(); ++i) out[i] = SafeFitness(p, points[i]);
+    return out;
+  }
+  // Each task writes only its own slot; grain 1 because one point costs ~100 ms.
+  auto body = [&] {
+    oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<size_t>(0, points.size(), 1),
+                              [&](const oneapi::tbb::blocked_range<size_t>& r) {
+                                for (size_t i = r.begin(); i != r.end(); ++i)
+                                  out[i] = SafeFitness(p, points[i]);
+                              });
+  };
+  if (threads_ <= 0) {
+    body();
+  } else {
+    oneapi::tbb::task_arena arena(threads_);
+    arena.execute(body);
+  }
+  return out;
+}
+
+}  // namespace adaptune::tuner

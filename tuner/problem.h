@@ -1,0 +1,68 @@
+#pragma once
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace adaptune::tuner {
+
+using Genes = std::vector<double>;
+
+/// One evaluation of a constrained problem: minimise J subject to violation <= 0.
+/// `violation` is the total constraint violation (0 when feasible), graded so that an
+/// optimiser can rank infeasible points. `extras` are problem-defined by-products kept with
+/// the individual (for the tuning problem: the cost terms and the margin), so that the best
+/// individual never needs a re-evaluation. `error` is set when the evaluation threw: such an
+/// individual gets J = violation = +inf and is ranked last, never fatal.
+struct FitnessValue {
+  double J = std::numeric_limits<double>::infinity();
+  double violation = std::numeric_limits<double>::infinity();
+  std::vector<double> extras;
+  std::string error;
+  bool feasible() const { return violation <= 0.0; }
+  bool operator==(const FitnessValue&) const = default;
+};
+
+/// Deb's feasibility rules as a strict order: a feasible point beats an infeasible one, two
+/// feasible points compare by J, two infeasible ones by violation. NaN counts as +inf.
+bool DebBetter(const FitnessValue& a, const FitnessValue& b);
+
+/// A box in gene space.
+struct Bounds {
+  Genes lower, upper;
+  int size() const { return static_cast<int>(lower.size()); }
+};
+
+/// A user-defined problem in the shape of pagmo's: Fitness(genes) const, Bounds(), Name().
+/// Fitness must be thread-safe (no mutable state): the batch evaluator calls it concurrently.
+class Problem {
+ public:
+  virtual ~Problem() = default;
+  /// @param genes a point inside Bounds().
+  virtual FitnessValue Fitness(const Genes& genes) const = 0;
+  virtual tuner::Bounds Bounds() const = 0;
+  virtual std::string Name() const = 0;
+  /// Names of the genes (for logs); default x0, x1, ...
+  virtual std::vector<std::string> GeneNames() const;
+  /// Names of FitnessValue::extras, in order.
+  virtual std::vector<std::string> ExtraNames() const { return {}; }
+};
+
+/// Evaluates a batch of points, as pagmo's thread_bfe: `threads` = 1 runs a plain loop in the
+/// caller's thread, otherwise oneTBB's parallel_for in an arena of that many threads (0 = oneTBB's
+/// default). Each point's result depends only on that point, so the output is the same
+/// whatever the thread count. An exception from Fitness is caught per point and recorded in
+/// FitnessValue::error.
+class BatchEvaluator {
+ public:
+  explicit BatchEvaluator(int threads = 1) : threads_(threads) {}
+  std::vector<FitnessValue> operator()(const Problem& p, const std::vector<Genes>& points) const;
+  int threads() const { return threads_; }
+
+ private:
+  int threads_;
+};
+
+/// Fitness with exceptions turned into a ranked failure (what BatchEvaluator does per point).
+FitnessValue SafeFitness(const Problem& p, const Genes& genes);
+
+}  // namespace adaptune::tuner

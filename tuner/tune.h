@@ -1,0 +1,105 @@
+#pragma once
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "evaluators/time_delay_margin.h"
+#include "src/config.h"
+#include "tuner/ga.h"
+#include "tuner/tuning_problem.h"
+
+namespace adaptune::tuner {
+
+enum class Algorithm { kGa, kIsres, kGaCobyla };
+/// @throws ConfigError naming `field` unless `name` is ga, isres or ga+cobyla.
+Algorithm ParseAlgorithm(const std::string& name, const std::string& field);
+const char* Name(Algorithm a);
+
+/// The whole `tuner` section of the config (configs/README.md documents every key).
+struct TunerOptions {
+  Algorithm algorithm = Algorithm::kGa;
+  GaOptions ga;
+  bool initial_from_config = true;    // the config's gains are individual 0 of the first population
+  long polish_evaluations = 200;      // ga+cobyla: COBYLA's share of max_evaluations
+  double cobyla_initial_step = 0.05;  // fraction of each gene's range
+  double cobyla_xtol = 1e-3;          // gene units (decades for log genes)
+  std::vector<GeneSpec> genes_mrac, genes_l1;
+  const std::vector<GeneSpec>& genes(ControllerKind k) const {
+    return k == ControllerKind::kL1 ? genes_l1 : genes_mrac;
+  }
+};
+
+/// Reads and validates `tuner` strictly (every key required, unknown keys rejected).
+/// @throws ConfigError naming `tuner.<field>`.
+TunerOptions ReadTunerOptions(const Json& tuner);
+
+/// What a tuning run ends with. For ga+cobyla `log` holds the GA's generations followed by
+/// the polish's blocks; `ga` is the GA's final state (what the checkpoint stores).
+struct TuneOutcome {
+  Individual best;
+  long evaluations = 0;
+  int generations = 0;  // GA generations after the initial population (ISRES: blocks)
+  std::string stop_reason;
+  std::vector<GenerationLog> log;
+  std::optional<GaState> ga;
+};
+
+/// Measurements of the best individual made once after the search (not counted in
+/// `evaluations`): the full time-delay margin search, and the config's own gains scored for
+/// comparison.
+struct TuneSummary {
+  TdmResult margin;
+  Individual config_gains;
+};
+
+/// One tuning job: the problem, the options and the batch evaluator. Construct (validates
+/// everything, computes the desired response), then Run.
+class Tuning {
+ public:
+  /// Called after each generation (GA) or block of `population` evaluations (NLopt) with the
+  /// whole log so far and, for GA generations, the state to checkpoint.
+  using Progress = std::function<void(const std::vector<GenerationLog>& log, const GaState* state)>;
+
+  /// @param threads for the batch evaluator: 1 serial, N > 1 an arena of N, 0 oneTBB's default.
+  /// @throws ConfigError for an invalid `tuner` section or option combination.
+  Tuning(const CaseConfig& cfg, ControllerKind kind, int threads = 1);
+
+  const TuningProblem& problem() const { return problem_; }
+  const TunerOptions& options() const { return options_; }
+  /// The GA's options with the evaluation budget left to it (ga+cobyla keeps the polish's).
+  const GaOptions& ga_options() const { return ga_.options(); }
+  /// Generations (or NLopt blocks) the run plans at most, for progress estimates.
+  int PlannedGenerations() const;
+
+  /// Runs the algorithm; `resume` continues a GA state (from a checkpoint).
+  TuneOutcome Run(std::optional<GaState> resume = std::nullopt,
+                  const Progress& progress = {}) const;
+  /// The full margin of the best and the config's gains' score.
+  TuneSummary Summarise(const TuneOutcome& out) const;
+
+  /// result.json without provenance (the CLI adds it) and without timing.
+  Json Result(const TuneOutcome& out, const TuneSummary& summary) const;
+  /// history.csv: one row per generation.
+  std::string HistoryCsv(const std::vector<GenerationLog>& log) const;
+  /// tuned.json: the resolved config with the best gains written in.
+  Json TunedConfig(const Individual& best) const;
+  /// checkpoint.json without timing: format, controller, algorithm, config, state.
+  Json Checkpoint(const GaState& state) const;
+
+  /// The values of an individual's tuned gains by name.
+  Json Parameters(const Genes& x) const;
+
+ private:
+  CaseConfig cfg_;
+  ControllerKind kind_;
+  TunerOptions options_;
+  TuningProblem problem_;
+  Ga ga_;
+  BatchEvaluator eval_;
+};
+
+/// The checkpoint's format tag.
+inline constexpr const char* kCheckpointFormat = "adaptune-tune-checkpoint-1";
+
+}  // namespace adaptune::tuner

@@ -1,0 +1,187 @@
+#include "tuner/tuning_problem.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "evaluators/time_delay_margin.h"
+
+namespace adaptune::tuner {
+
+std::vector<std::string> TunablePaths(ControllerKind kind) {
+  if (kind == ControllerKind::kMrac)
+    return {"mrac.gamma[0]", "mrac.gamma[1]", "mrac.gamma[2]", "mrac.gamma_lambda"};
+  if (kind == ControllerKind::kL1)
+    return {"l1.gamma[0]", "l1.gamma[1]", "l1.gamma[2]", "l1.gamma_lambda", "l1.k"};
+  return {};
+}
+
+namespace {
+
+// The struct field behind a tunable path.
+double* Field(CaseConfig* c, const std::string& path) {
+  if (path == "mrac.gamma[0]") return &c->mrac.gamma[0];
+  if (path == "mrac.gamma[1]") return &c->mrac.gamma[1];
+  if (path == "mrac.gamma[2]") return &c->mrac.gamma[2];
+  if (path == "mrac.gamma_lambda") return &c->mrac.gamma_lambda;
+  if (path == "l1.gamma[0]") return &c->l1.adapt.gamma[0];
+  if (path == "l1.gamma[1]") return &c->l1.adapt.gamma[1];
+  if (path == "l1.gamma[2]") return &c->l1.adapt.gamma[2];
+  if (path == "l1.gamma_lambda") return &c->l1.adapt.gamma_lambda;
+  if (path == "l1.k") return &c->l1.k;
+  throw std::invalid_argument("not a tunable gain: " + path);
+}
+
+}  // namespace
+
+double GetGain(const CaseConfig& cfg, const std::string& path) {
+  return *Field(const_cast<CaseConfig*>(&cfg), path);
+}
+
+void SetGain(CaseConfig* cfg, const std::string& path, double value) { *Field(cfg, path) = value; }
+
+std::vector<GeneSpec> ReadGenes(const Json& j, ControllerKind kind, const std::string& prefix) {
+  RequireThat(j.is_array() && !j.empty(), prefix, "expected a non-empty array of genes");
+  const std::vector<std::string> allowed = TunablePaths(kind);
+  std::string allowed_list;
+  for (const auto& a : allowed) allowed_list += (allowed_list.empty() ? "" : ", ") + a;
+  std::vector<GeneSpec> out;
+  std::set<std::string> names, paths;
+  for (size_t i = 0; i < j.size(); ++i) {
+    JsonReader r(j[i], prefix + "[" + std::to_string(i) + "]");
+    GeneSpec g;
+    g.name = r.String("name");
+    RequireThat(!g.name.empty(), r.PathOf("name"), "must not be empty");
+    RequireThat(names.insert(g.name).second, r.PathOf("name"),
+                "\"" + g.name + "\" is used by another gene");
+    g.path = r.String("path");
+    RequireThat(std::find(allowed.begin(), allowed.end(), g.path) != allowed.end(),
+                r.PathOf("path"),
+                "\"" + g.path + "\" violates " + r.PathOf("path") + " in {" + allowed_list + "}");
+    RequireThat(paths.insert(g.path).second, r.PathOf("path"),
+                "\"" + g.path + "\" is tuned by another gene");
+    g.lower = r.Number("lower");
+    g.upper = r.Number("upper");
+    g.log = r.Choice("scale", {"log", "linear"}) == "log";
+    g.tune = r.Bool("tune");
+    r.Finish();
+    Require(g.lower < g.upper, r.PathOf("lower"), g.lower,
+            r.PathOf("lower") + " < " + r.PathOf("upper") + " (= " + FormatNumber(g.upper) + ")");
+    if (g.log)
+      Require(g.lower > 0, r.PathOf("lower"), g.lower, r.PathOf("lower") + " > 0 (scale is log)");
+    // The bounds must respect the field's own rule (gamma >= 0, k > 0).
+    if (g.path.ends_with(".k"))
+      Require(g.lower > 0, r.PathOf("lower"), g.lower, r.PathOf("lower") + " > 0 (l1.k > 0)");
+    else
+      Require(g.lower >= 0, r.PathOf("lower"), g.lower,
+              r.PathOf("lower") + " >= 0 (" + g.path + " >= 0)");
+    out.push_back(g);
+  }
+  return out;
+}
+
+Json ToJson(const GeneSpec& g) {
+  return Json{{"name", g.name},
+              {"path", g.path},
+              {"lower", g.lower},
+              {"upper", g.upper},
+              {"scale", g.log ? "log" : "linear"},
+              {"tune", g.tune}};
+}
+
+TuningProblem::TuningProblem(const CaseConfig& cfg, ControllerKind kind,
+                             std::vector<GeneSpec> genes)
+    : base_(cfg), kind_(kind) {
+  RequireThat(IsAdaptive(kind), "--controller", "only mrac and l1 can be tuned");
+  for (auto& g : genes)
+    if (g.tune) tuned_.push_back(g);
+  RequireThat(!tuned_.empty(), std::string("tuner.genes.") + adaptune::Name(kind),
+              "no gene has tune = true");
+  // The JSON images are not needed by the simulations; emptying them makes the per-individual
+  // copy a few hundred bytes of numbers.
+  base_.resolved = Json();
+  base_.tuner = base_.map = base_.frf = base_.report = Json::object();
+  const std::vector<double> r =
+      cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
+  desired_ = ComputeDesired(cfg, r);
+  for (const auto& s : tuned_) {
+    const double v = GetGain(base_, s.path);
+    config_values_.push_back(v);
+    config_genes_.push_back(s.log ? std::log10(v) : v);
+  }
+}
+
+tuner::Bounds TuningProblem::Bounds() const {
+  tuner::Bounds b;
+  for (const auto& g : tuned_) {
+    b.lower.push_back(g.log ? std::log10(g.lower) : g.lower);
+    b.upper.push_back(g.log ? std::log10(g.upper) : g.upper);
+  }
+  return b;
+}
+
+std::string TuningProblem::Name() const {
+  return std::string("tuning of ") + adaptune::Name(kind_) +
+         " under tdm >= " + FormatNumber(base_.tdm.required) + " s";
+}
+
+std::vector<std::string> TuningProblem::GeneNames() const {
+  std::vector<std::string> n;
+  for (const auto& g : tuned_) n.push_back(g.name);
+  return n;
+}
+
+std::vector<std::string> TuningProblem::ExtraNames() const {
+  return {"linf", "rms", "control", "margin_s", "diverged", "margin_runs"};
+}
+
+std::vector<double> TuningProblem::Decode(const Genes& genes) const {
+  if (genes.size() != tuned_.size()) throw std::invalid_argument("wrong number of genes");
+  std::vector<double> v(genes.size());
+  for (size_t i = 0; i < genes.size(); ++i) {
+    // 10^log10(v) need not give v back; the image of the config's own value decodes to it
+    // exactly, so that the config's gains are scored (and written to tuned.json) as they are.
+    if (genes[i] == config_genes_[i])
+      v[i] = config_values_[i];
+    else
+      v[i] = tuned_[i].log ? std::pow(10.0, genes[i]) : genes[i];
+  }
+  return v;
+}
+
+Genes TuningProblem::ConfigGenes() const { return config_genes_; }
+
+CaseConfig TuningProblem::Apply(const Genes& genes) const {
+  const std::vector<double> v = Decode(genes);
+  CaseConfig c = base_;
+  for (size_t i = 0; i < v.size(); ++i) SetGain(&c, tuned_[i].path, v[i]);
+  return c;
+}
+
+Json TuningProblem::TunedConfig(const Json& resolved, const Genes& genes) const {
+  Json j = resolved;
+  const std::vector<double> v = Decode(genes);
+  for (size_t i = 0; i < v.size(); ++i) SetPath(&j, tuned_[i].path, v[i]);
+  return j;
+}
+
+FitnessValue TuningProblem::Fitness(const Genes& genes) const {
+  const CaseConfig c = Apply(genes);
+  const CostTerms cost = TuningCost(c, kind_, desired_);
+  const double required = c.tdm.required;
+  const TdmCheck margin = CheckDelayMargin(c, kind_, required);
+  FitnessValue f;
+  f.J = cost.J;
+  f.violation = margin.satisfied ? 0.0 : std::max(0.0, required - margin.margin_s);
+  // A loop that fails only at exactly `required` (margin_s == required) still violates.
+  if (!margin.satisfied && f.violation == 0.0) f.violation = c.tdm.resolution;
+  f.extras = {cost.linf,
+              cost.rms,
+              cost.control,
+              margin.margin_s,
+              cost.diverged ? 1.0 : 0.0,
+              static_cast<double>(margin.tried.size())};
+  return f;
+}
+
+}  // namespace adaptune::tuner

@@ -1,0 +1,83 @@
+#pragma once
+#include <string>
+#include <vector>
+
+#include "evaluators/tracking_cost.h"
+#include "src/closed_loop.h"
+#include "src/config.h"
+#include "tuner/problem.h"
+
+namespace adaptune::tuner {
+
+/// One tunable gain (config `tuner.genes.<controller>[i]`): which config field it sets, its
+/// bounds in physical units, and whether the GA searches it on a log10 or a linear scale.
+/// A gene with `tune = false` keeps the config's value.
+struct GeneSpec {
+  std::string name;  // e.g. "G_nz"
+  std::string path;  // e.g. "mrac.gamma[0]"; one of TunablePaths(kind)
+  double lower = 0.0, upper = 0.0;
+  bool log = true;
+  bool tune = true;
+};
+
+/// The config fields a gene of `kind` may set: mrac.gamma[0..2], mrac.gamma_lambda for MRAC;
+/// l1.gamma[0..2], l1.gamma_lambda, l1.k for L1.
+std::vector<std::string> TunablePaths(ControllerKind kind);
+
+/// Reads and validates `tuner.genes.<controller>` (path `prefix`).
+/// @throws ConfigError naming the element and field.
+std::vector<GeneSpec> ReadGenes(const Json& j, ControllerKind kind, const std::string& prefix);
+Json ToJson(const GeneSpec& g);
+
+/// The value of `path` (one of TunablePaths) in the parsed case.
+double GetGain(const CaseConfig& cfg, const std::string& path);
+/// Sets the struct field behind `path`; the case's JSON image is not touched.
+void SetGain(CaseConfig* cfg, const std::string& path, double value);
+
+/// The tuning problem of the paper's Section 4 (MODEL.md sections 11-13):
+///   minimise J(genes) = TuningCost of the controller with the genes' gains
+///   subject to   time-delay margin >= tdm.required,
+/// violation = max(0, tdm.required - margin), the margin found by CheckDelayMargin (its
+/// bisection grades how far below the requirement an individual is). The desired response is
+/// computed once, here; Fitness copies a stripped CaseConfig, sets the gains in its struct
+/// fields and runs ~8 simulations. Thread-safe: no mutable state.
+/// Extras, in order: linf, rms, control (the weighted J terms), margin_s (a lower bound equal
+/// to tdm.required when satisfied), diverged (0/1, the tuning run), margin_runs.
+class TuningProblem final : public Problem {
+ public:
+  /// @throws ConfigError if no gene is tuned or kind is not adaptive.
+  TuningProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes);
+
+  FitnessValue Fitness(const Genes& genes) const override;
+  tuner::Bounds Bounds() const override;
+  std::string Name() const override;
+  std::vector<std::string> GeneNames() const override;
+  std::vector<std::string> ExtraNames() const override;
+
+  /// Physical values of the tuned genes (10^g for log genes).
+  std::vector<double> Decode(const Genes& genes) const;
+  /// Gene-space image of the case's current values of the tuned gains.
+  Genes ConfigGenes() const;
+  /// The case with the genes' gains set (struct fields only).
+  CaseConfig Apply(const Genes& genes) const;
+  /// The resolved config JSON of `cfg` with the genes' gains written at their paths: a full
+  /// config that every subcommand accepts via --config.
+  Json TunedConfig(const Json& resolved, const Genes& genes) const;
+
+  ControllerKind kind() const { return kind_; }
+  const std::vector<GeneSpec>& tuned() const { return tuned_; }
+  const DesiredResponse& desired() const { return desired_; }
+  const CaseConfig& base() const { return base_; }
+
+  enum Extra { kLinf, kRms, kControl, kMargin, kDiverged, kMarginRuns, kNumExtras };
+
+ private:
+  CaseConfig base_;  // the case with its JSON members emptied: cheap to copy
+  ControllerKind kind_;
+  std::vector<GeneSpec> tuned_;
+  DesiredResponse desired_;
+  std::vector<double> config_values_;  // the case's values of the tuned gains
+  Genes config_genes_;                 // and their gene-space image
+};
+
+}  // namespace adaptune::tuner
