@@ -54,12 +54,12 @@ TunerOptions ReadTunerOptions(const Json& tuner) {
   r.Finish();
   if (o.algorithm == Algorithm::kGaCobyla && o.ga.max_evaluations > 0) {
     // The GA needs at least its initial population from what the polish leaves.
-    RequireThat(o.polish_evaluations + o.ga.population <= o.ga.max_evaluations,
-                "tuner.polish_evaluations",
-                "tuner.polish_evaluations = " + std::to_string(o.polish_evaluations) +
-                    " violates tuner.polish_evaluations + tuner.population <= "
-                    "tuner.max_evaluations (= " +
-                    std::to_string(o.ga.max_evaluations) + ")");
+    if (o.polish_evaluations + o.ga.population > o.ga.max_evaluations)
+      throw ConfigError("tuner.polish_evaluations",
+                        "tuner.polish_evaluations = " + std::to_string(o.polish_evaluations) +
+                            " violates tuner.polish_evaluations + tuner.population <= "
+                            "tuner.max_evaluations (= " +
+                            std::to_string(o.ga.max_evaluations) + ")");
   }
   return o;
 }
@@ -116,6 +116,14 @@ int Tuning::PlannedGenerations() const {
   if (options_.algorithm == Algorithm::kGaCobyla)
     gens += static_cast<int>((options_.polish_evaluations + P - 1) / P);
   return gens;
+}
+
+long Tuning::PlannedEvaluations() const {
+  const GaOptions& g = ga_.options();
+  if (options_.algorithm == Algorithm::kIsres) return GaMaxEvaluations(options_.ga);
+  long n = GaMaxEvaluations(g);
+  if (options_.algorithm == Algorithm::kGaCobyla) n += options_.polish_evaluations;
+  return n;
 }
 
 TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress) const {

@@ -71,6 +71,8 @@ class Tuning {
   const GaOptions& ga_options() const { return ga_.options(); }
   /// Generations (or NLopt blocks) the run plans at most, for progress estimates.
   int PlannedGenerations() const;
+  /// Evaluations the run plans at most (the GA's if it runs to max_generations).
+  long PlannedEvaluations() const;
 
   /// Runs the algorithm; `resume` continues a GA state (from a checkpoint).
   TuneOutcome Run(std::optional<GaState> resume = std::nullopt,

@@ -159,7 +159,8 @@ int Run(const TuneOptions& o) {
   const std::string what =
       std::string("[tune ") + Name(kind) + " " + tuner::Name(tuning.options().algorithm) + "]";
   const int planned = tuning.PlannedGenerations();
-  const int first_gen = resume ? resume->generation : 0;
+  const long planned_evals = tuning.PlannedEvaluations();
+  const long first_evals = resume ? resume->evaluations : 0;
   const double t_run = now_s();
   auto progress = [&](const std::vector<GenerationLog>& log, const GaState* state) {
     if (state) {
@@ -171,8 +172,9 @@ int Run(const TuneOptions& o) {
     if (o.quiet) return;
     const GenerationLog& g = log.back();
     const double run = now_s() - t_run;
-    const int done = g.generation - first_gen;
-    const double eta = done > 0 ? run / done * std::max(0, planned - g.generation) : -1.0;
+    // At the rate of this invocation, up to the planned evaluations (a stall may end sooner).
+    const long done = g.evaluations - first_evals;
+    const double eta = done > 0 ? run / done * std::max(0L, planned_evals - g.evaluations) : -1.0;
     std::cerr << ProgressLine(what.c_str(), g, planned, elapsed_before + now_s(), eta) << "\n";
   };
   const tuner::TuneOutcome result = tuning.Run(resume, progress);

@@ -61,7 +61,8 @@ TEST(TunerOptions, BadValuesNameTheField) {
   EXPECT_EQ(err("tuner.algorithm=pso"),
             "tuner.algorithm = \"pso\" violates tuner.algorithm in {ga, isres, ga+cobyla}");
   EXPECT_EQ(err("tuner.crossover=onepoint"),
-            "tuner.crossover = \"onepoint\" violates tuner.crossover in {sbx, scattered}");
+            "tuner.crossover = \"onepoint\" violates tuner.crossover in {sbx, scattered, "
+            "heuristic}");
   EXPECT_EQ(err("tuner.seed=-1"), "tuner.seed: expected an integer in [0, 2^53], got -1");
   EXPECT_EQ(err("tuner.max_generations=2.5"),
             "tuner.max_generations: expected an integer, got 2.5");
@@ -143,20 +144,23 @@ TEST(TuningProblem, DefaultGainsAreFeasibleAndTermsAddUp) {
 }
 
 TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
-  // Every gain at its upper bound: the loop diverges. Fitness returns a finite penalty graded
-  // by survival and a violation, so the GA ranks it below the feasible default gains.
-  const CaseConfig cfg = Paper();
+  // MRAC with Gamma = 1e-3 I peaks near 29 g on the tuning command (J about 469 with the
+  // paper's 50 g divergence limit); with the limit at 20 g the same run ends as diverged.
+  // Fitness returns a finite penalty graded by survival and a violation, so the GA ranks it
+  // below the default gains, and nothing throws.
+  const CaseConfig cfg = Paper({"sim.divergence_nz=20"});
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
-  const Genes high = p.Bounds().upper;
-  const FitnessValue f = SafeFitness(p, high);
+  const FitnessValue f = SafeFitness(p, {-3.0, -3.0, -3.0, -2.0});
   EXPECT_TRUE(f.error.empty());
   EXPECT_EQ(f.extras[TuningProblem::kDiverged], 1.0);
   EXPECT_GE(f.J, cfg.cost.diverged_penalty);
   EXPECT_TRUE(std::isfinite(f.J));
   EXPECT_FALSE(f.feasible());
+  EXPECT_LT(f.J, 2.0 * cfg.cost.diverged_penalty);
   EXPECT_NEAR(f.violation, 0.3 - f.extras[TuningProblem::kMargin], 1e-15);
   const FitnessValue d = p.Fitness(p.ConfigGenes());
+  EXPECT_EQ(d.extras[TuningProblem::kDiverged], 0.0);
   EXPECT_TRUE(DebBetter(d, f));
 }
 
@@ -321,7 +325,7 @@ TEST_F(TuneCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(out));
-  r = RunCli(Common() + " --population many --out " + out.string(), dir_);
+  r = RunCli("--config " + PaperPath() + " --population many --out " + out.string(), dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("tuner.population: expected a number, got a string"), std::string::npos)
       << r.err;
