@@ -171,12 +171,16 @@ TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress)
   out.log = s.log;
   if (options_.algorithm == Algorithm::kGaCobyla) {
     std::vector<GenerationLog> log = s.log;
-    const NloptOutcome r = PolishCobyla(
-        problem_, out.best, options_.polish_evaluations, options_.cobyla_initial_step,
-        options_.cobyla_xtol, options_.ga.max_time_s, P, s.log.back(), [&](const GenerationLog& g) {
-          log.push_back(g);
-          if (progress) progress(log, nullptr);
-        });
+    // With a budget, COBYLA gets whatever the GA left of it (at least polish_evaluations).
+    const long polish = options_.ga.max_evaluations > 0
+                            ? options_.ga.max_evaluations - s.evaluations
+                            : options_.polish_evaluations;
+    const NloptOutcome r =
+        PolishCobyla(problem_, out.best, polish, options_.cobyla_initial_step, options_.cobyla_xtol,
+                     options_.ga.max_time_s, P, s.log.back(), [&](const GenerationLog& g) {
+                       log.push_back(g);
+                       if (progress) progress(log, nullptr);
+                     });
     out.best = r.best;
     out.evaluations += r.evaluations;
     out.stop_reason = "ga: " + s.stop_reason + "; cobyla: " + r.stop_reason;

@@ -64,6 +64,7 @@ struct TuneOptions {
   std::string resume;
   int threads = 0;
   bool quiet = false;
+  bool plot = false;
   std::string values[kNumTunerFlags];
   CLI::App* sub = nullptr;
 };
@@ -92,6 +93,26 @@ std::string ProgressLine(const char* what, const GenerationLog& g, int planned, 
                 f.feasible() ? "feasible" : "infeasible", 100.0 * g.feasible_fraction,
                 Duration(elapsed).c_str(), eta >= 0 ? Duration(eta).c_str() : "?");
   return buf;
+}
+
+std::string PlotScript(const std::string& csv, const std::string& png, const std::string& title) {
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1200,800 font 'Sans,10'\n"
+    << "set output '" << png << "'\n"
+    << "set datafile separator ','\n"
+    << "set grid\nset multiplot layout 2,1 title '" << title << "'\n"
+    << "set xlabel 'generation'\nset ylabel 'best J'\nset key top right\n"
+    << "plot '" << csv << "' using 'generation':(column('best_feasible') > 0 ? "
+    << "column('best_J') : 1/0) with linespoints lw 2 pt 7 ps 0.6 lc 'blue' "
+    << "title 'best J (feasible)', '' using 'generation':(column('best_feasible') > 0 ? 1/0 : "
+    << "column('best_J')) with points pt 6 lc 'red' title 'best J (infeasible)'\n"
+    << "set ylabel 'fraction / s'\nset yrange [0:*]\nset key top right\n"
+    << "plot '" << csv << "' using 'generation':'feasible_fraction' with linespoints lw 1.5 "
+    << "pt 7 ps 0.5 lc 'dark-green' title 'feasible fraction of the population', '' using "
+    << "'generation':'best_violation' with lines lw 1.5 lc 'red' title 'violation of the best "
+       "(s)'\n"
+    << "unset multiplot\n";
+  return g.str();
 }
 
 int Run(const TuneOptions& o) {
@@ -200,6 +221,14 @@ int Run(const TuneOptions& o) {
   Json tuned = tuning.TunedConfig(result.best);
   out.WriteJson("tuned.json", tuned);
   out.WriteJson("result.json", res);
+  if (o.plot) {
+    const std::string tmp = out.Path("convergence.png.tmp");
+    RunGnuplot(PlotScript(out.Path("history.csv"), tmp,
+                          std::string(Name(kind)) + " " + tuner::Name(tuning.options().algorithm) +
+                              ": convergence"),
+               out.dir());
+    fs::rename(tmp, out.Path("convergence.png"));
+  }
 
   const Json& b = res["best"];
   std::cout << Name(kind) << " " << tuner::Name(tuning.options().algorithm) << ": "
@@ -212,7 +241,8 @@ int Run(const TuneOptions& o) {
             << (res["config_gains"]["feasible"].get<bool>() ? " (feasible)" : " (infeasible)")
             << "\nwrote " << out.Path("result.json") << ", " << out.Path("history.csv") << ", "
             << out.Path("tuned.json") << (result.ga ? ", " + out.Path("checkpoint.json") : "")
-            << " in " << Duration(now_s()) << "\n";
+            << (o.plot ? ", " + out.Path("convergence.png") : "") << " in " << Duration(now_s())
+            << "\n";
   return 0;
 }
 
@@ -236,6 +266,7 @@ void RegisterTune(CLI::App& app) {
                   "depend on it")
       ->capture_default_str();
   sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
+  sub->add_flag("--plot", o->plot, "also write convergence.png (gnuplot) from history.csv");
   for (int i = 0; i < kNumTunerFlags; ++i)
     sub->add_option(kTunerFlags[i].flag, o->values[i],
                     std::string(kTunerFlags[i].help) + " (tuner." + kTunerFlags[i].key + ")");

@@ -213,6 +213,37 @@ TEST(ShortTuning, MracReturnsItsBestByDebsRulesAndStatesFeasibility) {
             << out.best.f.J << ", margin " << s.margin.margin_s << " s\n";
 }
 
+TEST(ShortTuning, NloptAlternativesKeepTheEvaluationBudget) {
+  // ISRES: a budget of 12 evaluations, two blocks of the population of 6. ga+cobyla: a budget
+  // of 15; the GA may use 15 - 3 = 12 and stops at 6 + 1 * 5 = 11 (a second generation would
+  // need 16); COBYLA gets the other 4.
+  CaseConfig cfg = ShortRun(6, 60, 4);
+  Json tuner = cfg.tuner;
+  tuner["max_evaluations"] = 12;
+  tuner["algorithm"] = "isres";
+  cfg.tuner = tuner;
+  const Tuning isres(cfg, ControllerKind::kMrac, 2);
+  const TuneOutcome a = isres.Run();
+  EXPECT_EQ(a.evaluations, 12);
+  EXPECT_EQ(a.stop_reason, "max_evaluations");
+  EXPECT_EQ(a.log.size(), 2u);
+  EXPECT_FALSE(a.ga.has_value());
+  for (const auto& row : a.log) EXPECT_FALSE(DebBetter(row.best.f, a.best.f));
+  EXPECT_EQ(isres.Run().best, a.best) << "ISRES is seeded";
+
+  tuner["algorithm"] = "ga+cobyla";
+  tuner["polish_evaluations"] = 3;
+  tuner["max_evaluations"] = 15;
+  cfg.tuner = tuner;
+  const Tuning gc(cfg, ControllerKind::kMrac, 2);
+  const TuneOutcome b = gc.Run();
+  EXPECT_EQ(b.evaluations, 15);
+  EXPECT_EQ(b.ga->evaluations, 11);
+  EXPECT_EQ(b.stop_reason, "ga: max_evaluations; cobyla: max_evaluations");
+  const std::vector<int> order = RankOrder(b.ga->population);
+  EXPECT_FALSE(DebBetter(b.ga->population[order[0]].f, b.best.f)) << "the polish lost the GA best";
+}
+
 // --- the command line -------------------------------------------------------------------
 
 struct Cli {
