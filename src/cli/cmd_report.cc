@@ -1,17 +1,32 @@
-// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
+// adaptune report: rebuilds DIR/report.html and DIR/report.md from the results a reproduce run
+// left in DIR, without recomputing any of them.
 #include <iostream>
 
 #include "src/cli/common.h"
+#include "src/cli/report_page.h"
 
 namespace adaptune::cli {
+namespace {
+
+struct ReportOptions {
+  std::string in;
+};
+
+int RunReport(const ReportOptions& o) {
+  CheckReportInputs(o.in);  // ConfigError naming --in before anything is written
+  WriteReport(o.in);
+  std::cout << "wrote " << o.in << "/report.html and " << o.in << "/report.md\n";
+  return 0;
+}
+
+}  // namespace
 
 void RegisterReport(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("report", "(being built)");
-  sub->allow_extras();
-  sub->callback([] {
-    std::cerr << "adaptune report: not built yet\n";
-    ExitCode() = 3;
-  });
+  auto o = std::make_shared<ReportOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "report", "rebuild report.html and report.md of a reproduce directory from its results");
+  sub->add_option("--in", o->in, "a directory written by adaptune reproduce")->required();
+  sub->callback([o] { ExitCode() = Guarded([o] { return RunReport(*o); }); });
 }
 
 }  // namespace adaptune::cli

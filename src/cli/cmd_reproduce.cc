@@ -1,17 +1,328 @@
-// PLACEHOLDER: replaced by the real subcommand in this session's work on its issue.
+// adaptune reproduce: the paper's whole study as a pipeline of the other subcommands, each run
+// as a child process of this executable with explicit arguments in its own subdirectory, then
+// the report (MODEL.md; issue 7).
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
 #include <iostream>
+#include <sstream>
 
 #include "src/cli/common.h"
+#include "src/cli/report_page.h"
+#include "src/json_reader.h"
 
 namespace adaptune::cli {
+namespace fs = std::filesystem;
+namespace {
+
+struct ReproduceOptions {
+  CaseOptions c;
+  std::string out;
+  std::string profile;
+  std::string seed;
+  int threads = 0;
+};
+
+/// One profile of the `report` section: the budget of every stage.
+struct ReproduceProfile {
+  int population = 0;
+  int max_generations = 0;
+  int max_stall_generations = 0;
+  std::vector<int> malpha_mq_points;  // points of each axis of map.grids.malpha_mq
+  int lambda_points = 0;              // points of map.grids.lambda's axis
+  std::vector<double> frf_windows_s;  // empty: the config's frf.windows_s
+};
+
+ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
+  JsonReader r(report, "report");
+  JsonReader profiles = r.Object("profiles");
+  Require(profiles.Has(name), profiles.PathOf(name), 0.0,
+          "a profile named in report.profiles (--profile)");
+  JsonReader p = profiles.Object(name);
+  ReproduceProfile out;
+  out.population = p.Integer("population");
+  Require(out.population >= 4, p.PathOf("population"), out.population, "population >= 4");
+  out.max_generations = p.Integer("max_generations");
+  Require(out.max_generations >= 1, p.PathOf("max_generations"), out.max_generations,
+          "max_generations >= 1");
+  out.max_stall_generations = p.Integer("max_stall_generations");
+  Require(out.max_stall_generations >= 0, p.PathOf("max_stall_generations"),
+          out.max_stall_generations, "max_stall_generations >= 0");
+  for (double v : p.Numbers("malpha_mq_points", 2)) {
+    Require(v >= 2 && v == std::floor(v), p.PathOf("malpha_mq_points"), v,
+            "whole numbers of points >= 2");
+    out.malpha_mq_points.push_back(static_cast<int>(v));
+  }
+  out.lambda_points = p.Integer("lambda_points");
+  Require(out.lambda_points >= 2, p.PathOf("lambda_points"), out.lambda_points,
+          "lambda_points >= 2");
+  if (p.Has("frf_windows_s")) out.frf_windows_s = p.Numbers("frf_windows_s");
+  p.Finish();
+  return out;
+}
+
+std::string DefaultProfile(const Json& report) {
+  if (report.contains("default_profile") && report["default_profile"].is_string())
+    return report["default_profile"].get<std::string>();
+  return "quick";
+}
+
+std::string Quote(const std::string& a) {
+  if (!a.empty() && a.find_first_of(" \"'$[]*?;&|<>(){}\\") == std::string::npos) return a;
+  std::string q = "'";
+  for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+std::string JoinCommand(const std::vector<std::string>& args) {
+  std::string s;
+  for (const auto& a : args) s += (s.empty() ? "" : " ") + Quote(a);
+  return s;
+}
+
+std::string Number(double v) {
+  std::ostringstream s;
+  s << std::setprecision(12) << v;
+  return s.str();
+}
+
+struct Stage {
+  std::string name;
+  std::vector<std::string> args;  // after the program name
+};
+
+class Pipeline {
+ public:
+  Pipeline(std::string dir, size_t total) : dir_(std::move(dir)), total_(total) {}
+
+  /// Runs `adaptune <args>` with DIR as working directory, stdout to logs/<name>.log,
+  /// stderr passed through. @throws std::runtime_error if it fails.
+  void Run(const Stage& s) {
+    Begin(s.name, "adaptune " + JoinCommand(s.args));
+    const std::string log = (fs::path(dir_) / "logs" / (s.name + ".log")).string();
+    const auto t0 = std::chrono::steady_clock::now();
+    const pid_t pid = fork();
+    if (pid < 0) throw std::runtime_error("fork failed for stage " + s.name);
+    if (pid == 0) {
+      if (chdir(dir_.c_str()) != 0) _exit(127);
+      const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd >= 0) {
+        dup2(fd, STDOUT_FILENO);
+        close(fd);
+      }
+      std::vector<std::string> all{"adaptune"};
+      all.insert(all.end(), s.args.begin(), s.args.end());
+      std::vector<char*> argv;
+      for (auto& a : all) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv("/proc/self/exe", argv.data());
+      _exit(127);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    End(s.name, s.args, rc, Seconds(t0), "logs/" + s.name + ".log");
+    if (rc != 0)
+      throw std::runtime_error("stage " + s.name + " failed with exit code " + std::to_string(rc) +
+                               " (see " + log + ")");
+  }
+
+  /// An in-process stage (merging the tuned gains, writing the report).
+  void RunInternal(const std::string& name, const std::string& description,
+                   const std::function<void()>& body) {
+    Begin(name, description);
+    const auto t0 = std::chrono::steady_clock::now();
+    body();
+    End(name, {}, 0, Seconds(t0), "");
+    stages_.back()["command"] = description;
+  }
+
+  Json ToJson(const std::string& profile, double total_s) const {
+    return Json{{"profile", profile}, {"stages", stages_}, {"wall_s", total_s}};
+  }
+
+ private:
+  double Seconds(std::chrono::steady_clock::time_point t0) const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  void Begin(const std::string& name, const std::string& what) {
+    ++k_;
+    std::cerr << "[reproduce " << k_ << "/" << total_ << ", " << std::fixed << std::setprecision(1)
+              << Seconds(start_) << " s] " << name << ": " << what << "\n";
+    std::cerr.unsetf(std::ios::fixed);
+  }
+  void End(const std::string& name, const std::vector<std::string>& args, int rc, double wall,
+           const std::string& log) {
+    std::cerr << "[reproduce " << k_ << "/" << total_ << ", " << std::fixed << std::setprecision(1)
+              << Seconds(start_) << " s] " << name << (rc == 0 ? " done" : " FAILED") << " in "
+              << std::setprecision(2) << wall << " s\n";
+    std::cerr.unsetf(std::ios::fixed);
+    std::vector<std::string> argv{"adaptune"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    stages_.push_back({{"stage", k_},
+                       {"name", name},
+                       {"argv", argv},
+                       {"command", "adaptune " + JoinCommand(args)},
+                       {"cwd", "."},
+                       {"exit_code", rc},
+                       {"wall_s", wall},
+                       {"stdout_log", log}});
+  }
+
+  std::string dir_;
+  size_t total_;
+  size_t k_ = 0;
+  Json stages_ = Json::array();
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+std::vector<std::string> GridAxes(const Json& grid, const std::vector<int>& points,
+                                  const std::string& field) {
+  Require(grid.is_array() && grid.size() == points.size(), field, 0.0,
+          "an array of " + std::to_string(points.size()) + " axes matching the profile");
+  std::vector<std::string> args;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Json& a = grid[i];
+    Require(a.contains("path") && a.contains("min") && a.contains("max"),
+            field + "[" + std::to_string(i) + "]", 0.0, "an axis with path, min and max");
+    args.push_back("--axis");
+    args.push_back(a["path"].get<std::string>() + "=" + Number(a["min"].get<double>()) + ":" +
+                   Number(a["max"].get<double>()) + ":" + std::to_string(points[i]));
+  }
+  return args;
+}
+
+std::string ArrayArg(const std::vector<double>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + Number(v[i]);
+  return s + "]";
+}
+
+int RunReproduce(const ReproduceOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const std::string profile_name = o.profile.empty() ? DefaultProfile(cfg.report) : o.profile;
+  const ReproduceProfile prof = ParseProfile(cfg.report, profile_name);
+  Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
+  std::string seed = o.seed;
+  if (seed.empty()) {
+    Require(cfg.tuner.contains("seed"), "tuner.seed", 0.0, "a seed in the config or --seed");
+    seed = cfg.tuner["seed"].dump();
+  }
+  Require(seed.find_first_not_of("0123456789") == std::string::npos && !seed.empty(), "--seed", 0.0,
+          "a non-negative whole number");
+  const Json& grids = cfg.map.contains("grids") ? cfg.map["grids"] : Json::object();
+  Require(grids.contains("malpha_mq"), "map.grids.malpha_mq", 0.0, "the Ma x Mq grid");
+  Require(grids.contains("lambda"), "map.grids.lambda", 0.0, "the lambda grid");
+  const auto malpha_axes =
+      GridAxes(grids["malpha_mq"], prof.malpha_mq_points, "map.grids.malpha_mq");
+  const auto lambda_axes = GridAxes(grids["lambda"], {prof.lambda_points}, "map.grids.lambda");
+  OutputDir out(o.out);
+
+  out.Create();
+  fs::create_directories(fs::path(out.dir()) / "logs");
+  out.WriteJson("config.json", cfg.resolved);
+  const std::string threads = std::to_string(o.threads);
+  const std::string tuned = "tuned_config.json";
+  const auto tune = [&](const std::string& k) {
+    return Stage{
+        "tune_" + k,
+        {"tune", "--config", "config.json", "--controller", k, "--seed", seed, "--population",
+         std::to_string(prof.population), "--max-generations", std::to_string(prof.max_generations),
+         "--max-stall-generations", std::to_string(prof.max_stall_generations), "--threads",
+         threads, "--plot", "--out", "tune_" + k}};
+  };
+  const auto tdm = [&](const std::string& k) {
+    return Stage{"tdm_" + k, {"tdm", "--config", tuned, "--controller", k, "--out", "tdm_" + k}};
+  };
+  const auto sim = [&](const std::string& k) {
+    return Stage{"sim_" + k,
+                 {"simulate", "--config", tuned, "--controller", k, "--plot", "--out", "sim_" + k}};
+  };
+  std::vector<std::string> map_m{"map", "--config", tuned};
+  map_m.insert(map_m.end(), malpha_axes.begin(), malpha_axes.end());
+  map_m.insert(map_m.end(), {"--threads", threads, "--quiet", "--out", "map_malpha_mq"});
+  std::vector<std::string> map_l{"map", "--config", tuned};
+  map_l.insert(map_l.end(), lambda_axes.begin(), lambda_axes.end());
+  map_l.insert(map_l.end(), {"--threads", threads, "--quiet", "--out", "map_lambda"});
+  std::vector<std::string> frf{"frf", "--config", tuned, "--threads", threads, "--out", "frf"};
+  if (!prof.frf_windows_s.empty())
+    frf.insert(frf.begin() + 3, {"--set", "frf.windows_s=" + ArrayArg(prof.frf_windows_s)});
+
+  const std::vector<Stage> after_merge{
+      tdm("baseline"),
+      tdm("mrac"),
+      tdm("l1"),
+      {"margins",
+       {"margins", "--config", tuned, "--controller", "baseline", "--plot", "--out", "margins"}},
+      sim("baseline"),
+      sim("mrac"),
+      sim("l1"),
+      {"map_malpha_mq", map_m},
+      {"map_lambda", map_l},
+      {"frf", frf},
+      {"l1cond", {"l1cond", "--config", tuned, "--out", "l1cond"}},
+      {"equivalence", {"equivalence", "--config", tuned, "--out", "equivalence"}}};
+  const auto t0 = std::chrono::steady_clock::now();
+  Pipeline p(out.dir(), 2 + 1 + after_merge.size() + 1);
+  std::cerr << "adaptune reproduce: profile " << profile_name << ", seed " << seed
+            << ", population " << prof.population << " x " << prof.max_generations
+            << " generations, into " << out.dir() << "\n";
+  p.Run(tune("mrac"));
+  p.Run(tune("l1"));
+  p.RunInternal("merge",
+                "tuned_config.json = config.json with mrac.* from tune_mrac/tuned.json "
+                "and l1.* from tune_l1/tuned.json",
+                [&] {
+                  Json merged = cfg.resolved;
+                  merged["mrac"] = ReadJsonFile(out.Path("tune_mrac/tuned.json")).at("mrac");
+                  merged["l1"] = ReadJsonFile(out.Path("tune_l1/tuned.json")).at("l1");
+                  ParseConfig(merged);  // the merged case must be a valid one
+                  out.WriteJson(tuned, merged);
+                });
+  for (const auto& s : after_merge) p.Run(s);
+  const auto write_pipeline = [&] {
+    Json j = p.ToJson(profile_name,
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    j["seed"] = seed;
+    j["threads"] = o.threads;
+    j["profile_settings"] = cfg.report["profiles"][profile_name];
+    j["provenance"] = Provenance(cfg);
+    out.WriteJson("pipeline.json", j);
+  };
+  write_pipeline();
+  p.RunInternal("report", "report.html and report.md from the results (adaptune report --in .)",
+                [&] { WriteReport(out.dir()); });
+  write_pipeline();
+  // The report's wall-time table reads pipeline.json: rebuild it once the report stage's own
+  // time is recorded, so that `report --in` gives the same page.
+  WriteReport(out.dir());
+  std::cout << "reproduce: profile " << profile_name << " done in "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
+            << " s; wrote " << out.Path("report.html") << " and " << out.Path("report.md") << "\n";
+  return 0;
+}
+
+}  // namespace
 
 void RegisterReproduce(CLI::App& app) {
-  CLI::App* sub = app.add_subcommand("reproduce", "(being built)");
-  sub->allow_extras();
-  sub->callback([] {
-    std::cerr << "adaptune reproduce: not built yet\n";
-    ExitCode() = 3;
-  });
+  auto o = std::make_shared<ReproduceOptions>();
+  CLI::App* sub =
+      app.add_subcommand("reproduce",
+                         "tune MRAC and L1, evaluate both (margins, histories, maps, frequency "
+                         "responses, L1 condition, equivalence) and write the report");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--out", o->out, "output directory (one subdirectory per stage)")->required();
+  sub->add_option("--profile", o->profile,
+                  "a profile of report.profiles: quick or full (default report.default_profile)");
+  sub->add_option("--seed", o->seed, "seed of both tunings (default tuner.seed)");
+  sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
+      ->capture_default_str();
+  sub->callback([o] { ExitCode() = Guarded([o] { return RunReproduce(*o); }); });
 }
 
 }  // namespace adaptune::cli

@@ -1,0 +1,823 @@
+// The MRAC-vs-L1 report: reads a reproduce directory, draws the time-history figures with
+// gnuplot and writes one self-contained HTML page and its Markdown twin. Nothing here
+// recomputes a result, and nothing depends on the time of day, so rebuilding gives the same bytes.
+#include "src/cli/report_page.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "src/cli/common.h"
+#include "src/config.h"
+#include "src/config_error.h"
+
+namespace adaptune::cli {
+namespace fs = std::filesystem;
+namespace {
+
+const char* const kControllers[] = {"mrac", "l1"};
+
+std::vector<std::string> RequiredInputs() {
+  return {"pipeline.json",
+          "config.json",
+          "tuned_config.json",
+          "tune_mrac/result.json",
+          "tune_l1/result.json",
+          "tdm_baseline/tdm.json",
+          "tdm_mrac/tdm.json",
+          "tdm_l1/tdm.json",
+          "margins/margins.json",
+          "sim_baseline/timeseries.csv",
+          "sim_mrac/timeseries.csv",
+          "sim_l1/timeseries.csv",
+          "sim_baseline/summary.json",
+          "sim_mrac/summary.json",
+          "sim_l1/summary.json",
+          "map_malpha_mq/map.json",
+          "map_lambda/map.json",
+          "frf/frf.json",
+          "frf/fig11_muad_deviation.svg",
+          "frf/fig10_chirp_response.svg",
+          "l1cond/l1cond.json",
+          "equivalence/equivalence.json"};
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string Fmt(double v, int digits = 4) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+std::string Num(const Json& j, int digits = 4) {
+  if (j.is_null()) return "n/a";
+  if (j.is_boolean()) return j.get<bool>() ? "yes" : "no";
+  if (j.is_number()) return Fmt(j.get<double>(), digits);
+  if (j.is_string()) return j.get<std::string>();
+  return j.dump();
+}
+
+std::string Esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
+}
+
+std::string MdCell(const std::string& s) {
+  std::string o;
+  for (char c : s) o += c == '|' ? std::string("\\|") : std::string(1, c);
+  return o;
+}
+
+std::string Base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v =
+        (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8 | (unsigned char)in[i + 2];
+    out += t[v >> 18 & 63];
+    out += t[v >> 12 & 63];
+    out += t[v >> 6 & 63];
+    out += t[v & 63];
+  }
+  if (i + 1 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16;
+    out += t[v >> 18 & 63];
+    out += t[v >> 12 & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8;
+    out += t[v >> 18 & 63];
+    out += t[v >> 12 & 63];
+    out += t[v >> 6 & 63];
+    out += '=';
+  }
+  return out;
+}
+
+// A gnuplot SVG drawn with a viewBox only has no intrinsic size as an <img>; give it the
+// viewBox's size so that every browser lays it out the same.
+std::string SizedSvg(std::string svg) {
+  const size_t open = svg.find("<svg");
+  if (open == std::string::npos) return svg;
+  const size_t close = svg.find('>', open);
+  const std::string tag = svg.substr(open, close - open);
+  if (tag.find(" width=") != std::string::npos) return svg;
+  const size_t vb = tag.find("viewBox=\"");
+  if (vb == std::string::npos) return svg;
+  double x = 0, y = 0, w = 0, h = 0;
+  if (std::sscanf(tag.c_str() + vb + 9, "%lf %lf %lf %lf", &x, &y, &w, &h) != 4) return svg;
+  svg.insert(open + 4, " width=\"" + Fmt(w, 10) + "\" height=\"" + Fmt(h, 10) + "\"");
+  return svg;
+}
+
+/// The page, written twice: HTML and Markdown.
+class Doc {
+ public:
+  explicit Doc(std::string dir) : dir_(std::move(dir)) {}
+
+  void Heading(int level, const std::string& text, const std::string& id = "") {
+    html_ << "<h" << level << (id.empty() ? "" : " id=\"" + id + "\"") << ">" << Esc(text) << "</h"
+          << level << ">\n";
+    md_ << std::string(level, '#') << ' ' << text << "\n\n";
+  }
+  void Para(const std::string& text) {
+    html_ << "<p>" << Esc(text) << "</p>\n";
+    md_ << text << "\n\n";
+  }
+  void List(const std::vector<std::string>& items) {
+    html_ << "<ul>\n";
+    for (const auto& i : items) {
+      html_ << "<li>" << Esc(i) << "</li>\n";
+      md_ << "- " << i << "\n";
+    }
+    html_ << "</ul>\n";
+    md_ << "\n";
+  }
+  void Table(const std::string& caption, const std::vector<std::string>& head,
+             const std::vector<std::vector<std::string>>& rows) {
+    html_ << "<table>\n<caption>" << Esc(caption) << "</caption>\n<thead><tr>";
+    for (const auto& h : head) html_ << "<th>" << Esc(h) << "</th>";
+    html_ << "</tr></thead>\n<tbody>\n";
+    for (const auto& r : rows) {
+      html_ << "<tr>";
+      for (const auto& c : r) html_ << "<td>" << Esc(c) << "</td>";
+      html_ << "</tr>\n";
+    }
+    html_ << "</tbody>\n</table>\n";
+    md_ << "*" << caption << "*\n\n|";
+    for (const auto& h : head) md_ << ' ' << MdCell(h) << " |";
+    md_ << "\n|";
+    for (size_t i = 0; i < head.size(); ++i) md_ << "---|";
+    md_ << "\n";
+    for (const auto& r : rows) {
+      md_ << "|";
+      for (const auto& c : r) md_ << ' ' << MdCell(c) << " |";
+      md_ << "\n";
+    }
+    md_ << "\n";
+  }
+  /// `rel`: a figure file relative to the directory (SVG or PNG).
+  void Figure(const std::string& rel, const std::string& caption) {
+    const std::string data = ReadFile((fs::path(dir_) / rel).string());
+    const bool svg = rel.size() > 4 && rel.substr(rel.size() - 4) == ".svg";
+    const std::string uri = svg ? "data:image/svg+xml;base64," + Base64(SizedSvg(data))
+                                : "data:image/png;base64," + Base64(data);
+    html_ << "<figure><img src=\"" << uri << "\" alt=\"" << Esc(caption) << "\" data-file=\""
+          << Esc(rel) << "\"><figcaption>" << Esc(caption) << " (" << Esc(rel)
+          << ")</figcaption></figure>\n";
+    md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "* (`" << rel << "`)\n\n";
+    linked_.push_back(rel);
+  }
+  void Pre(const std::string& summary, const std::string& text) {
+    html_ << "<details><summary>" << Esc(summary) << "</summary><pre>" << Esc(text)
+          << "</pre></details>\n";
+    md_ << "<details><summary>" << summary << "</summary>\n\n```json\n"
+        << text << "\n```\n\n"
+        << "</details>\n\n";
+  }
+
+  std::string Html(const std::string& title) const {
+    std::ostringstream o;
+    o << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>"
+      << Esc(title) << "</title>\n<style>\n"
+      << "body{font-family:sans-serif;max-width:1250px;margin:2em auto;padding:0 1em;"
+         "color:#222;line-height:1.45}\n"
+      << "table{border-collapse:collapse;margin:1em 0}caption{text-align:left;font-weight:bold;"
+         "padding:.3em 0}\n"
+      << "th,td{border:1px solid #bbb;padding:.25em .6em;text-align:left;vertical-align:top}"
+         "th{background:#eef}\n"
+      << "figure{margin:1em 0}figure img{max-width:100%;height:auto;border:1px solid #ddd}"
+         "figcaption{font-size:.9em;color:#555}\n"
+      << "pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.8em}"
+         "h2{border-bottom:2px solid #446;padding-top:.6em}\n"
+      << "</style>\n</head>\n<body>\n"
+      << html_.str()
+      << "<script>\n"
+         "// Marks every figure that decoded with a non-zero size and every table with rows, so\n"
+         "// that a headless browser's DOM dump shows whether the page rendered.\n"
+         "window.addEventListener('load', function () {\n"
+         "  var imgs = document.images, loaded = 0;\n"
+         "  for (var i = 0; i < imgs.length; ++i) {\n"
+         "    var ok = imgs[i].complete && imgs[i].naturalWidth > 0 && imgs[i].naturalHeight > 0;\n"
+         "    imgs[i].setAttribute('data-loaded', ok ? 'yes' : 'no');\n"
+         "    if (ok) ++loaded;\n"
+         "  }\n"
+         "  var tables = document.querySelectorAll('table'), rows = 0;\n"
+         "  for (var k = 0; k < tables.length; ++k) {\n"
+         "    var n = tables[k].tBodies.length ? tables[k].tBodies[0].rows.length : 0;\n"
+         "    tables[k].setAttribute('data-rows', String(n));\n"
+         "    if (n > 0) ++rows;\n"
+         "  }\n"
+         "  document.body.setAttribute('data-check', 'images=' + imgs.length + ' loaded=' +\n"
+         "      loaded + ' tables=' + tables.length + ' with_rows=' + rows);\n"
+         "});\n"
+         "</script>\n</body>\n</html>\n";
+    return o.str();
+  }
+  std::string Markdown() const { return md_.str(); }
+  const std::vector<std::string>& linked() const { return linked_; }
+
+ private:
+  std::string dir_;
+  std::ostringstream html_, md_;
+  std::vector<std::string> linked_;
+};
+
+/// A CSV with a header, as columns.
+std::map<std::string, std::vector<double>> ReadCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(line);
+    std::string n;
+    while (std::getline(ss, n, ',')) names.push_back(n);
+  }
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string v;
+    for (size_t i = 0; i < names.size() && std::getline(ss, v, ','); ++i)
+      cols[names[i]].push_back(std::strtod(v.c_str(), nullptr));
+  }
+  return cols;
+}
+
+double MaxAbs(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m = std::max(m, std::abs(x));
+  return m;
+}
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0;
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  return m;
+}
+
+std::string TfString(const Json& tf) {
+  const auto poly = [](const Json& c) {
+    std::string s;
+    const int n = static_cast<int>(c.size()) - 1;
+    for (int i = 0; i <= n; ++i) {
+      const double v = c[i].get<double>();
+      if (v == 0 && n > 0) continue;
+      std::string term = Fmt(std::abs(v), 6);
+      const int p = n - i;
+      if (p >= 1) term += p == 1 ? " s" : " s^" + std::to_string(p);
+      s += s.empty() ? (v < 0 ? "-" : "") + term : (v < 0 ? " - " : " + ") + term;
+    }
+    return s.empty() ? std::string("0") : s;
+  };
+  return "(" + poly(tf["num"]) + ") / (" + poly(tf["den"]) + ")";
+}
+
+// --- the figures of Figs. 5-9, MRAC (left) and L1 (right) -------------------------------------
+
+struct Panel {
+  std::string ylabel;
+  std::vector<std::string> curves;  // gnuplot plot elements; %F is the controller's CSV
+};
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
+    s.replace(p, from.size(), to);
+  return s;
+}
+
+void DrawFigure(const std::string& dir, const std::string& name, const std::string& title,
+                const std::vector<Panel>& rows) {
+  const std::string figs = (fs::path(dir) / "figures").string();
+  fs::create_directories(figs);
+  const std::string tmp = (fs::path(figs) / (name + ".svg.tmp")).string();
+  const std::string base = (fs::path(dir) / "sim_baseline" / "timeseries.csv").string();
+  std::ostringstream g;
+  g << "set terminal svg size 1200," << 330 * rows.size() + 60
+    << " font 'Sans,11' background '#ffffff'\n"
+    << "set output '" << tmp << "'\nset datafile separator ','\nset key autotitle columnhead\n"
+    << "set grid\nset key top right font 'Sans,9'\nset xlabel 't (s)'\n"
+    << "set multiplot layout " << rows.size() << ",2 title '" << title << "'\n";
+  for (const auto& p : rows) {
+    for (const char* k : kControllers) {
+      const std::string csv =
+          (fs::path(dir) / ("sim_" + std::string(k)) / "timeseries.csv").string();
+      g << "set title '" << (std::string(k) == "mrac" ? "MRAC with hedging" : "L1 adaptive")
+        << "'\nset ylabel '" << p.ylabel << "'\nplot ";
+      for (size_t i = 0; i < p.curves.size(); ++i)
+        g << (i ? ", " : "") << Replace(Replace(p.curves[i], "%F", csv), "%B", base);
+      g << "\n";
+    }
+  }
+  g << "unset multiplot\n";
+  RunGnuplot(g.str(), figs);
+  fs::rename(tmp, fs::path(figs) / (name + ".svg"));
+}
+
+void DrawTimeHistories(const std::string& dir) {
+  const std::string ev = " every 20 ";
+  DrawFigure(dir, "fig5_response", "Fig. 5 analogue: load factor and pitch rate, tuning command",
+             {{"n_z (g)",
+               {"'%F'" + ev + "using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r'",
+                "'%B'" + ev + "using 't':'nz' with lines lw 1.5 lc '#999999' title 'baseline'",
+                "'%F'" + ev + "using 't':'nz_des' with lines lw 2.5 lc 'black' title 'desired'",
+                "'%F'" + ev + "using 't':'nz' with lines lw 1.5 lc 'red' title 'adaptive'"}},
+              {"q (deg/s)",
+               {"'%B'" + ev +
+                    "using 't':(column('q')*180/pi) with lines lw 1.5 lc '#999999' title "
+                    "'baseline'",
+                "'%F'" + ev +
+                    "using 't':(column('q_des')*180/pi) with lines lw 2.5 lc 'black' title "
+                    "'desired'",
+                "'%F'" + ev +
+                    "using 't':(column('q')*180/pi) with lines lw 1.5 lc 'red' title "
+                    "'adaptive'"}}});
+  DrawFigure(dir, "fig6_errors", "Fig. 6 analogue: errors against the desired response",
+             {{"n_z - n_{z,des} (g)",
+               {"'%B'" + ev +
+                    "using 't':(column('nz')-column('nz_des')) with lines lw 1.5 lc "
+                    "'#999999' title 'baseline'",
+                "'%F'" + ev +
+                    "using 't':(column('nz')-column('nz_des')) with lines lw 1.5 lc "
+                    "'red' title 'adaptive'"}},
+              {"q - q_{des} (deg/s)",
+               {"'%B'" + ev +
+                    "using 't':((column('q')-column('q_des'))*180/pi) with lines lw "
+                    "1.5 lc '#999999' title 'baseline'",
+                "'%F'" + ev +
+                    "using 't':((column('q')-column('q_des'))*180/pi) with lines lw "
+                    "1.5 lc 'red' title 'adaptive'"}}});
+  DrawFigure(dir, "fig7_elevator", "Fig. 7 analogue: elevator deflection and rate",
+             {{"eta (deg)",
+               {"'%B'" + ev +
+                    "using 't':(column('eta')*180/pi) with lines lw 1.5 lc '#999999' "
+                    "title 'baseline'",
+                "'%F'" + ev +
+                    "using 't':(column('eta')*180/pi) with lines lw 1.5 lc 'red' title "
+                    "'adaptive'"}},
+              {"eta rate (deg/s)",
+               {"'%B'" + ev +
+                    "using 't':(column('eta_rate')*180/pi) with lines lw 1.5 lc "
+                    "'#999999' title 'baseline'",
+                "'%F'" + ev +
+                    "using 't':(column('eta_rate')*180/pi) with lines lw 1.5 lc 'red' "
+                    "title 'adaptive'"}}});
+  DrawFigure(dir, "fig8_9_adaptive",
+             "Figs. 8-9 analogue: adaptive parameters and control-effectiveness estimate",
+             {{"theta",
+               {"'%F'" + ev +
+                    "using 't':'theta_nz' with lines lw 1.5 lc '#1f5bd1' title "
+                    "'theta_{nz}'",
+                "'%F'" + ev +
+                    "using 't':'theta_q' with lines lw 1.5 lc '#2ca02c' title "
+                    "'theta_q'",
+                "'%F'" + ev +
+                    "using 't':'theta_eI' with lines lw 1.5 lc '#c51b8a' title "
+                    "'theta_{eI}'"}},
+              {"lambda_{hat}",
+               {"'%F'" + ev +
+                "using 't':'lambda_hat' with lines lw 1.5 lc 'black' title "
+                "'lambda_{hat}'"}}});
+}
+
+// --- comparisons ------------------------------------------------------------------------------
+
+/// "MRAC 0.203, L1 0.210: L1 higher by 3.4 %" (lower_better: which one is better).
+std::string Compare(const std::string& what, double mrac, double l1, const std::string& unit,
+                    int better /* -1 lower is better, +1 higher is better, 0 neither */) {
+  std::string s = what + ": MRAC " + Fmt(mrac) + unit + ", L1 " + Fmt(l1) + unit;
+  if (!std::isfinite(mrac) || !std::isfinite(l1)) return s;
+  const double scale = std::max(std::abs(mrac), std::abs(l1));
+  if (scale == 0 || std::abs(mrac - l1) <= 1e-9 * scale) return s + ": the same";
+  const double rel = 100.0 * std::abs(l1 - mrac) / std::max(std::abs(mrac), 1e-300);
+  s += std::string(": L1 ") + (l1 > mrac ? "higher" : "lower") + " by " + Fmt(rel, 3) +
+       " % of MRAC's";
+  if (better != 0) {
+    const bool l1_better = better < 0 ? l1 < mrac : l1 > mrac;
+    s += std::string(" (") + (l1_better ? "L1" : "MRAC") + " better)";
+  }
+  return s;
+}
+
+const Json& Controller(const Json& list, const std::string& name) {
+  for (const auto& c : list)
+    if (c.value("controller", "") == name || c.value("name", "") == name) return c;
+  throw std::runtime_error("no entry for controller " + name);
+}
+
+}  // namespace
+
+std::vector<std::string> ReportFigures() {
+  return {"figures/fig5_response.svg", "figures/fig6_errors.svg", "figures/fig7_elevator.svg",
+          "figures/fig8_9_adaptive.svg"};
+}
+
+void CheckReportInputs(const std::string& dir) {
+  if (dir.empty() || !fs::is_directory(dir))
+    throw ConfigError("--in",
+                      "--in: " + dir + " is not a directory (a reproduce output directory)");
+  for (const auto& f : RequiredInputs())
+    if (!fs::is_regular_file(fs::path(dir) / f))
+      throw ConfigError("--in", "--in: " + dir + " lacks " + f +
+                                    " (not a complete adaptune reproduce directory)");
+}
+
+void WriteReport(const std::string& dir) {
+  CheckReportInputs(dir);
+  const auto J = [&](const std::string& rel) {
+    return ReadJsonFile((fs::path(dir) / rel).string());
+  };
+  const Json pipeline = J("pipeline.json");
+  const Json tuned = J("tuned_config.json");
+  const Json report_cfg = tuned.value("report", Json::object());
+  const Json paper = report_cfg.value("paper", Json::object());
+  const Json tune[2] = {J("tune_mrac/result.json"), J("tune_l1/result.json")};
+  const Json tdm_b = J("tdm_baseline/tdm.json"), tdm_m = J("tdm_mrac/tdm.json"),
+             tdm_l = J("tdm_l1/tdm.json");
+  const Json margins = J("margins/margins.json");
+  const Json sum_b = J("sim_baseline/summary.json"), sum_m = J("sim_mrac/summary.json"),
+             sum_l = J("sim_l1/summary.json");
+  const Json map_m = J("map_malpha_mq/map.json"), map_l = J("map_lambda/map.json");
+  const Json frf = J("frf/frf.json");
+  const Json l1c = J("l1cond/l1cond.json");
+  const Json eq = J("equivalence/equivalence.json");
+  const auto ts_b = ReadCsv((fs::path(dir) / "sim_baseline/timeseries.csv").string());
+  const auto ts_m = ReadCsv((fs::path(dir) / "sim_mrac/timeseries.csv").string());
+  const auto ts_l = ReadCsv((fs::path(dir) / "sim_l1/timeseries.csv").string());
+
+  DrawTimeHistories(dir);
+
+  Doc d(dir);
+  const std::string title =
+      "MRAC with hedging vs L1 adaptive control: reproduction of Bierling "
+      "et al., \"Similarities of Hedging and L1 Adaptive Control\"";
+  d.Heading(1, title);
+  const Json& prov = pipeline["provenance"];
+  d.Para("Profile " + pipeline.value("profile", std::string("?")) + ", tuning seed " +
+         Num(pipeline["seed"]) + ", adaptune " + prov.value("version", std::string("?")) +
+         " (git " + prov.value("git_commit", std::string("?")) +
+         "). Every number below is read "
+         "from the result files of this directory (named with each table); `adaptune report "
+         "--in DIR` rebuilds this page from them. Pipeline wall time " +
+         Fmt(pipeline.value("wall_s", 0.0), 3) + " s.");
+
+  // 1. The case.
+  d.Heading(2, "1. The case", "case");
+  const Json& pl = tuned["plant"];
+  const Json& de = tuned["design"];
+  std::vector<std::vector<std::string>> rows;
+  for (const char* k : {"Za", "Zq", "Ma", "Mq", "Ze", "Me"})
+    rows.push_back({k, Num(pl[k], 6), Num(de[k], 6)});
+  rows.push_back({"V (m/s), g (m/s^2)", Num(pl["V"], 6) + ", " + Num(pl["g"], 6), "same"});
+  rows.push_back({"lambda (true control effectiveness)", Num(pl["lambda"]), "1 (assumed)"});
+  rows.push_back({"pitch break (eq. 31)",
+                  std::string(pl["pitch_break"].get<bool>() ? "on" : "off") +
+                      ", alpha_b = " + Num(pl["alpha_break_deg"]) +
+                      " deg, f = -2 Ma0 (alpha - alpha_b), Ma0 = " + Num(pl["pitch_break_Ma0"]),
+                  "not modelled"});
+  d.Table("Short-period plant (tuned_config.json: plant = truth, design = the controllers' model)",
+          {"coefficient", "plant (truth)", "design (controllers)"}, rows);
+  const Json& in = tuned["input"];
+  d.Table(
+      "Input channel u_cmd -> [tau] -> structural filter -> computer delay -> actuator -> eta "
+      "(tuned_config.json: input)",
+      {"element", "transfer function"},
+      {{"structural filter", TfString(in["structural_filter"])},
+       {"computer delay (2nd-order Pade)", TfString(in["computer_delay"])},
+       {"actuator", TfString(in["actuator"])},
+       {"pure delay tau (only for the margin)", Num(in["tau"]) + " s"}});
+  const Json& bl = tuned["baseline"];
+  d.Table(
+      "Baseline controller u_BL = ky' [nz, q, eI] + kr r (eq. 32) and its analytic margins "
+      "(margins/margins.json)",
+      {"quantity", "value"},
+      {{"ky", bl["ky"].dump()},
+       {"kr", Num(bl["kr"])},
+       {"gain crossover", Num(margins["crossover_rad_s"]) + " rad/s"},
+       {"phase margin", Num(margins["phase_margin_deg"]) + " deg"},
+       {"gain margin", Num(margins["gain_margin_db"]) + " dB at " +
+                           Num(margins["phase_crossover_rad_s"]) + " rad/s"},
+       {"analytic time-delay margin", Num(margins["time_delay_margin_s"]) + " s"}});
+  d.Figure("margins/bode.png", "Baseline loop broken at u_cmd: Bode plot");
+  const Json& cost = tuned["cost"];
+  d.Para("Where the paper leaves gaps, MODEL.md fixes them; the choices and why:");
+  d.List(
+      {"Structural filter: its transfer function is lost in the paper (Table 2 shows \"0\"); "
+       "here " +
+           TfString(in["structural_filter"]) + ", a config value.",
+       "Baseline gains: the paper gives none; ky = " + bl["ky"].dump() +
+           " was chosen so that the nominal loop has the paper's baseline time-delay margin "
+           "(analytic " +
+           Num(margins["time_delay_margin_s"]) +
+           " s here, paper 1.19 s) and HQ "
+           "level 1 on a 1 g step.",
+       "Tuning command: " + sum_m["command"].value("description", std::string("?")) + " over " +
+           Num(sum_m["horizon_s"]) + " s (not given in the paper).",
+       "Tuning cost J = w_inf max|e| + w_2 rms(e) + w_u rms(u_cmd - u_des)/max|u_des| with "
+       "w_inf = " +
+           Num(cost["w_inf"]) + ", w_2 = " + Num(cost["w_2"]) + ", w_u = " + Num(cost["w_u"]) +
+           " (weights not given in the paper), e against the desired "
+           "response = the baseline on the nominal plant without the pitch break.",
+       "Time-delay margin: the largest tau for which every delay in [0, tau] is stable, "
+       "stability judged by the envelope of |nz| over the last two " +
+           Num(tdm_b["settings"]["window_s"]) + " s windows of a " +
+           Num(tdm_b["settings"]["horizon_s"]) + " s run, found by a " +
+           Num(tdm_b["settings"]["scan_step_s"]) + " s scan and bisection to " +
+           Num(tdm_b["settings"]["resolution_s"]) + " s; pitch break " +
+           (tdm_b["settings"]["pitch_break"].get<bool>() ? "on" : "off") +
+           ". Tuning constraint: margin >= " + Num(tdm_b["settings"]["required_s"]) + " s.",
+       "Gains in this page's units (rad, g): the paper's Gamma of about 250 does not transfer; "
+       "the plant's load-factor gain is about 1500 g/rad, so the tuned Gamma are of order "
+       "1e-6 and are searched on a log scale.",
+       "Pitch break read with consistent units: alpha_b in rad, Ma0 fixed at the nominal Ma so "
+       "the break does not move when Ma is varied on a map."});
+
+  // 2. Table 3.
+  d.Heading(2, "2. Tuned parameters (Table 3 analogue)", "table3");
+  const Json p3 = paper.value("table3", Json::object());
+  const auto paper_val = [&](const char* k, const std::string& key) {
+    if (!p3.contains(k) || !p3[k].contains(key)) return std::string("n/a");
+    return Num(p3[k][key]);
+  };
+  const Json& bm = tune[0]["best"];
+  const Json& bl1 = tune[1]["best"];
+  const auto par = [](const Json& best, const char* k) {
+    return best["parameters"].contains(k) ? Num(best["parameters"][k]) : std::string("-");
+  };
+  rows.clear();
+  for (const char* k : {"G_nz", "G_q", "G_eI", "gamma_lambda", "k"})
+    rows.push_back({k, par(bm, k), par(bl1, k), paper_val("mrac", k), paper_val("l1", k)});
+  rows.push_back({"sigma (fixed)", Num(tuned["mrac"]["sigma"]), Num(tuned["l1"]["sigma"]),
+                  paper_val("mrac", "sigma"), paper_val("l1", "sigma")});
+  rows.push_back({"J", Num(bm["J"]), Num(bl1["J"]), paper_val("mrac", "J"), paper_val("l1", "J")});
+  for (const char* t : {"linf", "rms", "control"})
+    rows.push_back(
+        {std::string("J term ") + t, Num(bm["terms"][t]), Num(bl1["terms"][t]), "n/a", "n/a"});
+  rows.push_back({"J of the untuned config gains", Num(tune[0]["config_gains"]["J"]),
+                  Num(tune[1]["config_gains"]["J"]), "n/a", "n/a"});
+  rows.push_back(
+      {"feasible (margin >= required)", Num(bm["feasible"]), Num(bl1["feasible"]), "", ""});
+  rows.push_back({"evaluations / generations",
+                  Num(tune[0]["evaluations"]) + " / " + Num(tune[0]["generations"]),
+                  Num(tune[1]["evaluations"]) + " / " + Num(tune[1]["generations"]), "", ""});
+  rows.push_back({"stop reason", Num(tune[0]["stop_reason"]), Num(tune[1]["stop_reason"]), "", ""});
+  rows.push_back({"seed, population",
+                  Num(tune[0]["seed"]) + ", " + Num(tune[0]["options"]["population"]),
+                  Num(tune[1]["seed"]) + ", " + Num(tune[1]["options"]["population"]), "", ""});
+  d.Table(
+      "Tuned gains and tracking cost (tune_mrac/result.json, tune_l1/result.json; paper "
+      "values from the config's report.paper.table3, Gamma in the paper's units)",
+      {"parameter", "MRAC (this run)", "L1 (this run)", "MRAC (paper)", "L1 (paper)"}, rows);
+  d.Figure("tune_mrac/convergence.png", "MRAC tuning convergence");
+  d.Figure("tune_l1/convergence.png", "L1 tuning convergence");
+
+  // 3. Table 4.
+  d.Heading(2, "3. Time-delay margins (Table 4 analogue)", "table4");
+  const Json p4 = paper.value("table4", Json::object());
+  const auto tdm_str = [](const Json& t) {
+    return (t.value("at_least", false) ? ">= " : "") + Num(t["time_delay_margin_s"]) + " s";
+  };
+  const auto p4v = [&](const char* k) {
+    return p4.contains(k) ? Num(p4[k]) + " s" : std::string("n/a");
+  };
+  d.Table(
+      "Simulated time-delay margins with the tuned gains (tdm_*/tdm.json)",
+      {"controller", "this run", "paper", "simulations"},
+      {{"baseline", tdm_str(tdm_b) + " (analytic " + Num(margins["time_delay_margin_s"]) + " s)",
+        p4v("baseline"), Num(tdm_b["simulations"])},
+       {"MRAC", tdm_str(tdm_m), p4v("mrac"), Num(tdm_m["simulations"])},
+       {"L1", tdm_str(tdm_l), p4v("l1"), Num(tdm_l["simulations"])}});
+
+  // 4. Time histories.
+  d.Heading(2, "4. Time histories on the tuning command (Figs. 5-9)", "histories");
+  d.Para(
+      "The tuning command on the true plant with the pitch break, tuned gains; MRAC left, L1 "
+      "right, the baseline in grey for comparison (sim_*/timeseries.csv).");
+  const auto track_row = [&](const std::string& name, const Json& s,
+                             const std::map<std::string, std::vector<double>>& ts) {
+    const Json& c = s["tracking_cost"];
+    return std::vector<std::string>{name,
+                                    Num(s["status"]),
+                                    Num(c["J"]),
+                                    Num(c["terms"]["linf"]),
+                                    Num(c["terms"]["rms"]),
+                                    Num(c["terms"]["control"]),
+                                    Fmt(MaxAbsDiff(ts.at("nz"), ts.at("nz_des"))),
+                                    Fmt(MaxAbs(ts.at("eta")) * 180 / M_PI),
+                                    Fmt(MaxAbs(ts.at("eta_rate")) * 180 / M_PI)};
+  };
+  d.Table("Tracking on the tuning command (sim_*/summary.json, sim_*/timeseries.csv)",
+          {"controller", "status", "J", "max|e|", "rms(e)", "control term", "max|nz - nz_des| (g)",
+           "max|eta| (deg)", "max|eta rate| (deg/s)"},
+          {track_row("baseline", sum_b, ts_b), track_row("MRAC", sum_m, ts_m),
+           track_row("L1", sum_l, ts_l)});
+  const auto figs = ReportFigures();
+  d.Figure(figs[0], "Load factor and pitch rate against the reference and the desired response");
+  d.Figure(figs[1], "Errors against the desired response");
+  d.Figure(figs[2], "Elevator deflection and rate");
+  d.Figure(figs[3], "Adaptive parameters theta and the estimate lambda_hat");
+
+  // 5. Maps.
+  d.Heading(2, "5. Robust-performance maps (Figs. 12-13)", "maps");
+  const auto map_section = [&](const Json& m, const std::string& rel, const std::string& name) {
+    std::string axes;
+    for (const auto& a : m["axes"])
+      axes += (axes.empty() ? "" : " x ") + a["path"].get<std::string>() + " in [" +
+              Num(a["values"].front()) + ", " + Num(a["values"].back()) + "], " +
+              std::to_string(a["values"].size()) + " points";
+    d.Para(name + ": " + axes + "; 1 g step at " + Num(m["scenario"]["step_time_s"]) + " s, " +
+           Num(m["scenario"]["horizon_s"]) + " s runs, pitch break " +
+           (m["scenario"]["pitch_break"].get<bool>() ? "on" : "off") + ".");
+    std::vector<std::vector<std::string>> r;
+    const auto& base_lv = m["controllers"]["baseline"]["level"];
+    for (const char* k : {"baseline", "mrac", "l1"}) {
+      if (!m["controllers"].contains(k)) continue;
+      const Json& c = m["controllers"][k];
+      const Json& n = c["level_counts"];
+      std::string vs = "-";
+      if (std::string(k) != "baseline") {
+        int better = 0, same = 0, worse = 0;
+        for (size_t i = 0; i < c["level"].size(); ++i) {
+          const int a = c["level"][i].get<int>(), b = base_lv[i].get<int>();
+          (a < b ? better : a == b ? same : worse)++;
+        }
+        vs = std::to_string(better) + " / " + std::to_string(same) + " / " + std::to_string(worse);
+      }
+      r.push_back({k, Num(n[0]), Num(n[1]), Num(n[2]), Num(n[3]), Num(c["diverged"]),
+                   Num(c["nominal"]["level"]), vs});
+    }
+    d.Table("Cells per handling-quality level (" + rel + "/map.json)",
+            {"controller", "level 1", "level 2", "level 3", "worse than 3", "diverged",
+             "nominal cell level", "vs baseline: better / same / worse"},
+            r);
+    for (const auto& f : m["figures"]) {
+      const std::string fn = f.get<std::string>();
+      if (fn.size() > 4 && fn.substr(fn.size() - 4) == ".svg")
+        d.Figure(rel + "/" + fn, name + ": " + fn.substr(0, fn.size() - 4));
+    }
+  };
+  map_section(map_m, "map_malpha_mq", "Ma x Mq map (Fig. 12)");
+  map_section(map_l, "map_lambda", "Control-effectiveness map (Fig. 13)");
+
+  // 6. Frequency response.
+  d.Heading(2, "6. Frequency-response deviation against MUAD bounds (Figs. 10-11)", "frf");
+  rows.clear();
+  for (const auto& c : frf["controllers"]) {
+    const Json& s = c["summary"];
+    rows.push_back({c["controller"].get<std::string>(), Num(c["status"]), Num(s["reliable_points"]),
+                    Num(s["mean_coherence"], 3), Num(s["max_abs_deviation_db"], 3),
+                    Num(s["max_abs_deviation_deg"], 3), Num(s["min_deviation_db"], 3),
+                    Num(s["inside_muad"])});
+  }
+  d.Table(
+      "Deviation of nz/r from the desired loop's exact response (frf/frf.json; points with "
+      "coherence below frf.coherence_min are not trusted)",
+      {"controller", "status", "trusted points", "mean coherence", "max |dev| (dB)",
+       "max |dev| (deg)", "deepest dip (dB)", "inside MUAD"},
+      rows);
+  d.Figure("frf/fig11_muad_deviation.svg", "Deviation with MUAD bounds and coherence (Fig. 11)");
+  d.Figure("frf/fig10_chirp_response.svg", "Chirp responses (Fig. 10)");
+
+  // 7. L1 condition.
+  d.Heading(2, "7. The L1 stability condition (eq. 16, 17, 24, 25)", "l1cond");
+  rows.clear();
+  for (const auto& c : l1c["cases"])
+    rows.push_back({c["name"].get<std::string>(), c["description"].get<std::string>(),
+                    Num(c["G_l1"]["norm"]), Num(c["known_lambda"]["value"]),
+                    Num(c["known_lambda"]["satisfied"]), Num(c["C_minus_1_l1"]["norm"]),
+                    Num(c["unknown_lambda"]["value"]), Num(c["unknown_lambda"]["satisfied"])});
+  d.Table("L1-norm conditions, alpha = sum theta_max = " + Num(l1c["alpha"]) +
+              ", ||H||_L1 = " + Num(l1c["H_l1"]["norm"]) + " (l1cond/l1cond.json)",
+          {"case", "C(s)", "||G||_L1", "||G||_L1 alpha (eq. 16, < 1)", "holds", "||C - 1||_L1",
+           "eq. 24 value (< 1)", "holds"},
+          rows);
+
+  // 8. Equivalence.
+  d.Heading(2, "8. The equivalence checks of MODEL.md section 8", "equivalence");
+  rows.clear();
+  for (const auto& c : eq["checks"]) {
+    const Json& df = c["max_abs_difference"];
+    std::string extra;
+    if (c.contains("bandwidth_check"))
+      extra = "; bandwidth vs lambda_hat k: max error " +
+              Num(c["bandwidth_check"]["max_relative_error"]) + " of k on " +
+              Num(c["bandwidth_check"]["samples"]) + " samples; lambda_hat in [" +
+              Num(c["activity"]["lambda_hat_min"]) + ", " + Num(c["activity"]["lambda_hat_max"]) +
+              "]";
+    rows.push_back({c["id"].get<std::string>(), c["claim"].get<std::string>(),
+                    c["setup"].get<std::string>(), Num(df["nz"], 3), Num(df["q"], 3),
+                    Num(df["theta_nz"], 3), Num(df["lambda_hat"], 3),
+                    c["criterion"].get<std::string>() + extra, Num(c["holds"])});
+  }
+  d.Table("Measured max |differences| over the run (equivalence/equivalence.json)",
+          {"check", "claim", "setup", "nz (g)", "q (rad/s)", "theta_nz", "lambda_hat", "criterion",
+           "holds"},
+          rows);
+
+  // 9. Differences.
+  d.Heading(2, "9. Where MRAC and L1 differ", "differences");
+  std::vector<std::string> diffs;
+  diffs.push_back(Compare("Tuned cost J", bm["J"].get<double>(), bl1["J"].get<double>(), "", -1));
+  for (const char* t : {"linf", "rms", "control"})
+    diffs.push_back(Compare(std::string("J term ") + t, bm["terms"][t].get<double>(),
+                            bl1["terms"][t].get<double>(), "", -1));
+  for (const char* k : {"G_nz", "G_q", "G_eI", "gamma_lambda"})
+    diffs.push_back(Compare(std::string("Tuned ") + k, bm["parameters"][k].get<double>(),
+                            bl1["parameters"][k].get<double>(), "", 0));
+  if (bl1["parameters"].contains("k"))
+    diffs.push_back("L1 filter gain k = " + Num(bl1["parameters"]["k"]) +
+                    " rad/s (MRAC has no filter)");
+  diffs.push_back(Compare("Time-delay margin", tdm_m["time_delay_margin_s"].get<double>(),
+                          tdm_l["time_delay_margin_s"].get<double>(), " s", +1));
+  diffs.push_back(Compare("max|nz - nz_des| on the tuning command",
+                          MaxAbsDiff(ts_m.at("nz"), ts_m.at("nz_des")),
+                          MaxAbsDiff(ts_l.at("nz"), ts_l.at("nz_des")), " g", -1));
+  diffs.push_back(Compare("Peak elevator rate", MaxAbs(ts_m.at("eta_rate")) * 180 / M_PI,
+                          MaxAbs(ts_l.at("eta_rate")) * 180 / M_PI, " deg/s", -1));
+  diffs.push_back(Compare("Final lambda_hat", ts_m.at("lambda_hat").back(),
+                          ts_l.at("lambda_hat").back(), "", 0));
+  for (const auto& [m, name] : {std::pair{&map_m, "Ma x Mq map"}, {&map_l, "lambda map"}}) {
+    const Json& c = (*m)["controllers"];
+    if (!c.contains("mrac") || !c.contains("l1")) continue;
+    diffs.push_back(Compare(std::string(name) + ": cells at level 1",
+                            c["mrac"]["level_counts"][0].get<double>(),
+                            c["l1"]["level_counts"][0].get<double>(), "", +1));
+    diffs.push_back(Compare(std::string(name) + ": cells worse than level 3",
+                            c["mrac"]["level_counts"][3].get<double>(),
+                            c["l1"]["level_counts"][3].get<double>(), "", -1));
+  }
+  {
+    const Json& fm = Controller(frf["controllers"], "mrac")["summary"];
+    const Json& fl = Controller(frf["controllers"], "l1")["summary"];
+    diffs.push_back(Compare("Max |frequency-response deviation|",
+                            fm["max_abs_deviation_db"].get<double>(),
+                            fl["max_abs_deviation_db"].get<double>(), " dB", -1));
+    diffs.push_back("Inside the MUAD bounds: MRAC " + Num(fm["inside_muad"]) + ", L1 " +
+                    Num(fl["inside_muad"]));
+    const Json& cm = Controller(l1c["cases"], "mrac");
+    const Json& cl = Controller(l1c["cases"], "l1");
+    diffs.push_back(Compare("L1 condition eq. 16 value (C = channel vs C = k/(s+k) channel)",
+                            cm["known_lambda"]["value"].get<double>(),
+                            cl["known_lambda"]["value"].get<double>(), "", -1));
+  }
+  d.Para("Computed from the numbers above (relative differences of L1 to MRAC):");
+  d.List(diffs);
+
+  // 10. Provenance.
+  d.Heading(2, "10. Provenance", "provenance");
+  rows.clear();
+  for (const auto& s : pipeline["stages"])
+    rows.push_back({Num(s["stage"]), s["name"].get<std::string>(), s["command"].get<std::string>(),
+                    Num(s["exit_code"]), Fmt(s["wall_s"].get<double>(), 3)});
+  d.Table("Stages run by adaptune reproduce, from " + dir.substr(0, 0) +
+              "the output directory (pipeline.json)",
+          {"#", "stage", "command (cwd: the output directory)", "exit code", "wall time (s)"},
+          rows);
+  d.Table("Versions and settings (pipeline.json)", {"item", "value"},
+          {{"program", prov.value("program", std::string("adaptune"))},
+           {"version", prov.value("version", std::string("?"))},
+           {"git commit", prov.value("git_commit", std::string("?"))},
+           {"profile", Num(pipeline["profile"])},
+           {"profile settings", pipeline["profile_settings"].dump()},
+           {"seed", Num(pipeline["seed"])},
+           {"threads (0: all cores)", Num(pipeline["threads"])},
+           {"total wall time (s)", Fmt(pipeline.value("wall_s", 0.0), 4)}});
+  d.Pre("Resolved config with the tuned gains (tuned_config.json)", tuned.dump(2));
+
+  WriteFileAtomic((fs::path(dir) / "report.html").string(), d.Html(title));
+  WriteFileAtomic((fs::path(dir) / "report.md").string(), d.Markdown());
+}
+
+}  // namespace adaptune::cli
