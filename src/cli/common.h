@@ -68,6 +68,7 @@ void RegisterMap(CLI::App& app);
 void RegisterFrf(CLI::App& app);
 void RegisterReproduce(CLI::App& app);
 void RegisterReport(CLI::App& app);
+void RegisterEquivalence(CLI::App& app);
 
 /// Set by a subcommand's callback; main returns it.
 int& ExitCode();

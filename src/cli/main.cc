@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   RegisterFrf(app);
   RegisterReproduce(app);
   RegisterReport(app);
+  RegisterEquivalence(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
