@@ -41,8 +41,14 @@ struct ReproduceProfile {
 ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
   JsonReader r(report, "report");
   JsonReader profiles = r.Object("profiles");
-  Require(profiles.Has(name), profiles.PathOf(name), 0.0,
-          "a profile named in report.profiles (--profile)");
+  RequireThat(
+      profiles.Has(name), profiles.PathOf(name),
+      "no such profile (--profile " + name + "); the config defines " + [&] {
+        std::string names;
+        for (const auto& [k, v] : report["profiles"].items())
+          names += (names.empty() ? "" : ", ") + k;
+        return names;
+      }());
   JsonReader p = profiles.Object(name);
   ReproduceProfile out;
   out.population = p.Integer("population");
@@ -183,13 +189,14 @@ class Pipeline {
 
 std::vector<std::string> GridAxes(const Json& grid, const std::vector<int>& points,
                                   const std::string& field) {
-  Require(grid.is_array() && grid.size() == points.size(), field, 0.0,
-          "an array of " + std::to_string(points.size()) + " axes matching the profile");
+  RequireThat(grid.is_array() && grid.size() == points.size(), field,
+              "must be an array of " + std::to_string(points.size()) +
+                  " axes (one per point count of the profile)");
   std::vector<std::string> args;
   for (size_t i = 0; i < points.size(); ++i) {
     const Json& a = grid[i];
-    Require(a.contains("path") && a.contains("min") && a.contains("max"),
-            field + "[" + std::to_string(i) + "]", 0.0, "an axis with path, min and max");
+    RequireThat(a.contains("path") && a.contains("min") && a.contains("max"),
+                field + "[" + std::to_string(i) + "]", "must be an axis with path, min and max");
     args.push_back("--axis");
     args.push_back(a["path"].get<std::string>() + "=" + Number(a["min"].get<double>()) + ":" +
                    Number(a["max"].get<double>()) + ":" + std::to_string(points[i]));
@@ -210,14 +217,15 @@ int RunReproduce(const ReproduceOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   std::string seed = o.seed;
   if (seed.empty()) {
-    Require(cfg.tuner.contains("seed"), "tuner.seed", 0.0, "a seed in the config or --seed");
+    RequireThat(cfg.tuner.contains("seed"), "tuner.seed",
+                "missing: give a seed in the config or --seed");
     seed = cfg.tuner["seed"].dump();
   }
-  Require(seed.find_first_not_of("0123456789") == std::string::npos && !seed.empty(), "--seed", 0.0,
-          "a non-negative whole number");
+  RequireThat(seed.find_first_not_of("0123456789") == std::string::npos && !seed.empty(), "--seed",
+              "must be a non-negative whole number, not '" + seed + "'");
   const Json& grids = cfg.map.contains("grids") ? cfg.map["grids"] : Json::object();
-  Require(grids.contains("malpha_mq"), "map.grids.malpha_mq", 0.0, "the Ma x Mq grid");
-  Require(grids.contains("lambda"), "map.grids.lambda", 0.0, "the lambda grid");
+  RequireThat(grids.contains("malpha_mq"), "map.grids.malpha_mq", "missing: the Ma x Mq grid");
+  RequireThat(grids.contains("lambda"), "map.grids.lambda", "missing: the lambda grid");
   const auto malpha_axes =
       GridAxes(grids["malpha_mq"], prof.malpha_mq_points, "map.grids.malpha_mq");
   const auto lambda_axes = GridAxes(grids["lambda"], {prof.lambda_points}, "map.grids.lambda");
@@ -241,7 +249,7 @@ int RunReproduce(const ReproduceOptions& o) {
   };
   const auto sim = [&](const std::string& k) {
     return Stage{"sim_" + k,
-                 {"simulate", "--config", tuned, "--controller", k, "--plot", "--out", "sim_" + k}};
+                 {"simulate", "--config", tuned, "--controller", k, "--out", "sim_" + k}};
   };
   std::vector<std::string> map_m{"map", "--config", tuned};
   map_m.insert(map_m.end(), malpha_axes.begin(), malpha_axes.end());
@@ -266,7 +274,10 @@ int RunReproduce(const ReproduceOptions& o) {
       {"map_lambda", map_l},
       {"frf", frf},
       {"l1cond", {"l1cond", "--config", tuned, "--out", "l1cond"}},
-      {"equivalence", {"equivalence", "--config", tuned, "--out", "equivalence"}}};
+      // The checks set their own adaptation gains; they run on the case as given (its l1.k), as
+      // the core tests do: with a tuned k at its upper bound, k dt = 0.3 and the sampled
+      // bandwidth check is no longer accurate to 0.2 %.
+      {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}};
   const auto t0 = std::chrono::steady_clock::now();
   Pipeline p(out.dir(), 2 + 1 + after_merge.size() + 1);
   std::cerr << "adaptune reproduce: profile " << profile_name << ", seed " << seed

@@ -328,7 +328,7 @@ void DrawFigure(const std::string& dir, const std::string& name, const std::stri
   g << "set terminal svg size 1200," << 330 * rows.size() + 60
     << " font 'Sans,11' background '#ffffff'\n"
     << "set output '" << tmp << "'\nset datafile separator ','\nset key autotitle columnhead\n"
-    << "set grid\nset key top right font 'Sans,9'\nset xlabel 't (s)'\n"
+    << "set grid\nset format y '%.3g'\nset key top right font 'Sans,9'\nset xlabel 't (s)'\n"
     << "set multiplot layout " << rows.size() << ",2 title '" << title << "'\n";
   for (const auto& p : rows) {
     for (const char* k : kControllers) {
@@ -394,22 +394,24 @@ void DrawTimeHistories(const std::string& dir) {
                 "'%F'" + ev +
                     "using 't':(column('eta_rate')*180/pi) with lines lw 1.5 lc 'red' "
                     "title 'adaptive'"}}});
+  // The adaptive parameters can chatter fast (a large tuned gain): every 2nd sample, no aliasing.
+  const std::string ev2 = " every 2 ";
   DrawFigure(dir, "fig8_9_adaptive",
              "Figs. 8-9 analogue: adaptive parameters and control-effectiveness estimate",
              {{"theta",
-               {"'%F'" + ev +
-                    "using 't':'theta_nz' with lines lw 1.5 lc '#1f5bd1' title "
+               {"'%F'" + ev2 +
+                    "using 't':'theta_nz' with lines lw 1 lc '#1f5bd1' title "
                     "'theta_{nz}'",
-                "'%F'" + ev +
-                    "using 't':'theta_q' with lines lw 1.5 lc '#2ca02c' title "
+                "'%F'" + ev2 +
+                    "using 't':'theta_q' with lines lw 1 lc '#2ca02c' title "
                     "'theta_q'",
-                "'%F'" + ev +
-                    "using 't':'theta_eI' with lines lw 1.5 lc '#c51b8a' title "
+                "'%F'" + ev2 +
+                    "using 't':'theta_eI' with lines lw 1 lc '#c51b8a' title "
                     "'theta_{eI}'"}},
-              {"lambda_{hat}",
-               {"'%F'" + ev +
-                "using 't':'lambda_hat' with lines lw 1.5 lc 'black' title "
-                "'lambda_{hat}'"}}});
+              {"lambda_{hat} - 1",
+               {"'%F'" + ev2 +
+                "using 't':(column('lambda_hat')-1) with lines lw 1.5 lc 'black' "
+                "title 'lambda_{hat} - 1'"}}});
 }
 
 // --- comparisons ------------------------------------------------------------------------------
@@ -741,6 +743,10 @@ void WriteReport(const std::string& dir) {
                     Num(df["theta_nz"], 3), Num(df["lambda_hat"], 3),
                     c["criterion"].get<std::string>() + extra, Num(c["holds"])});
   }
+  d.Para(
+      "Each check sets its own adaptation gains (column setup) on the case as given "
+      "(config.json, l1.k = " +
+      Num(eq["provenance"]["config"]["l1"]["k"]) + "), not the tuned gains.");
   d.Table("Measured max |differences| over the run (equivalence/equivalence.json)",
           {"check", "claim", "setup", "nz (g)", "q (rad/s)", "theta_nz", "lambda_hat", "criterion",
            "holds"},
