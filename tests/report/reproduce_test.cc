@@ -1,0 +1,232 @@
+// adaptune reproduce / report end to end (issue 7): the quick profile produces every file the
+// report links, the page renders in headless Chromium (every figure decoded with a size, every
+// table with rows), `report --in` rebuilds the same bytes, and bad input is refused by name
+// before anything is written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <regex>
+#include <set>
+#include <string>
+
+#include "tests/test_util.h"
+
+namespace adaptune {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CiProfile;
+using testing::PaperConfigPath;
+using testing::ReadText;
+using testing::RunCli;
+using testing::TempDir;
+
+size_t Count(const std::string& s, const std::string& what) {
+  size_t n = 0;
+  for (size_t p = s.find(what); p != std::string::npos; p = s.find(what, p + what.size())) ++n;
+  return n;
+}
+
+// The quick profile as configured; in CI smaller budgets and grids (every stage still runs and
+// writes every file the report links).
+std::string ReproduceArgs(const std::string& out) {
+  std::string a =
+      "reproduce --config " + PaperConfigPath() + " --profile quick --threads 2 --out " + out;
+  if (CiProfile())
+    a += " --set report.profiles.quick.population=6 --set report.profiles.quick.max_generations=2"
+         " --set report.profiles.quick.malpha_mq_points=[5,5]"
+         " --set report.profiles.quick.lambda_points=5";
+  return a;
+}
+
+std::string Chromium() {
+  for (const char* p : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
+    if (fs::exists(p)) return p;
+  return "";
+}
+
+std::string RunCapture(const std::string& cmd) {
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  if (!pipe) return out;
+  char buf[65536];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
+  pclose(pipe);
+  return out;
+}
+
+TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes) {
+  TempDir tmp("reproduce");
+  const std::string out = tmp / "run";
+  const auto run = RunCli(ReproduceArgs(out));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  // Progress on stderr: every stage announced as k/n.
+  EXPECT_NE(run.output.find("[reproduce 1/16"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("[reproduce 16/16"), std::string::npos) << run.output;
+
+  // pipeline.json: every stage with its command line, exit code 0 and a wall time.
+  const Json pipeline = ReadJsonFile(out + "/pipeline.json");
+  ASSERT_EQ(pipeline["stages"].size(), 16u);
+  std::set<std::string> names;
+  for (const auto& s : pipeline["stages"]) {
+    names.insert(s["name"].get<std::string>());
+    EXPECT_EQ(s["exit_code"], 0) << s.dump();
+    EXPECT_GE(s["wall_s"].get<double>(), 0.0);
+    EXPECT_FALSE(s["command"].get<std::string>().empty());
+  }
+  for (const char* n : {"tune_mrac", "tune_l1", "merge", "tdm_baseline", "tdm_mrac", "tdm_l1",
+                        "margins", "sim_baseline", "sim_mrac", "sim_l1", "map_malpha_mq",
+                        "map_lambda", "frf", "l1cond", "equivalence", "report"})
+    EXPECT_TRUE(names.count(n)) << n;
+  EXPECT_EQ(pipeline["seed"], "1");
+
+  // Same seed and budget for both tunings; the merged config carries each one's gains.
+  const Json tm = ReadJsonFile(out + "/tune_mrac/result.json");
+  const Json tl = ReadJsonFile(out + "/tune_l1/result.json");
+  EXPECT_EQ(tm["seed"], tl["seed"]);
+  EXPECT_EQ(tm["options"]["population"], tl["options"]["population"]);
+  EXPECT_EQ(tm["options"]["max_generations"], tl["options"]["max_generations"]);
+  const Json merged = ReadJsonFile(out + "/tuned_config.json");
+  EXPECT_EQ(merged["mrac"]["gamma"][0].get<double>(),
+            tm["best"]["parameters"]["G_nz"].get<double>());
+  EXPECT_EQ(merged["l1"]["k"].get<double>(), tl["best"]["parameters"]["k"].get<double>());
+
+  // Known answers that do not depend on the tuning: the baseline margin (MODEL.md: simulated
+  // 1.184 s) and the equivalence checks.
+  const Json tdm = ReadJsonFile(out + "/tdm_baseline/tdm.json");
+  EXPECT_NEAR(tdm["time_delay_margin_s"].get<double>(), 1.184, 0.003);
+  const Json eq = ReadJsonFile(out + "/equivalence/equivalence.json");
+  ASSERT_EQ(eq["checks"].size(), 3u);
+  EXPECT_TRUE(eq["all_hold"].get<bool>()) << eq["checks"].dump();
+  EXPECT_LT(eq["checks"][0]["max_abs_difference"]["nz"].get<double>(), 1e-10);
+  EXPECT_LT(eq["checks"][1]["max_abs_difference"]["nz"].get<double>(), 1e-9);
+  EXPECT_GT(eq["checks"][2]["max_abs_difference"]["nz"].get<double>(), 1e-4);
+
+  // Every file the Markdown links and every figure the HTML embeds exists.
+  const std::string md = ReadText(out + "/report.md");
+  const std::string html = ReadText(out + "/report.html");
+  const std::regex md_link(R"re(\]\(([^)]+)\))re");
+  size_t md_links = 0;
+  for (auto it = std::sregex_iterator(md.begin(), md.end(), md_link); it != std::sregex_iterator();
+       ++it, ++md_links)
+    EXPECT_TRUE(fs::is_regular_file(out + "/" + (*it)[1].str())) << (*it)[1].str();
+  const std::regex data_file(R"re(data-file="([^"]+)")re");
+  size_t embedded = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), data_file);
+       it != std::sregex_iterator(); ++it, ++embedded)
+    EXPECT_TRUE(fs::is_regular_file(out + "/" + (*it)[1].str())) << (*it)[1].str();
+  // Bode, 2 convergence, 4 histories, 3 level maps, lambda metrics, 2 frequency-response figures.
+  EXPECT_EQ(embedded, 13u);
+  EXPECT_EQ(md_links, embedded);
+  // Self-contained: no resource fetched from anywhere.
+  EXPECT_EQ(Count(html, "src=\"http"), 0u);
+  EXPECT_EQ(Count(html, "href=\"http"), 0u);
+  EXPECT_EQ(Count(html, "<img src=\"data:image/"), embedded);
+  // Every section the issue lists, and the paper's Table 4 next to ours.
+  for (const char* h : {"1. The case", "Table 3 analogue", "Table 4 analogue", "Figs. 5-9",
+                        "Figs. 12-13", "Figs. 10-11", "L1 stability condition",
+                        "equivalence checks", "Where MRAC and L1 differ", "Provenance"})
+    EXPECT_NE(html.find(h), std::string::npos) << h;
+  EXPECT_NE(html.find("<td>1.19 s</td>"), std::string::npos);
+  EXPECT_NE(html.find("<td>0.31 s</td>"), std::string::npos);
+
+  // Headless Chromium: the page's own script marks every image and table.
+  const std::string chromium = Chromium();
+  ASSERT_FALSE(chromium.empty())
+      << "chromium not installed: ADAPTUNE_WITH_BROWSER=1 bash scripts/install-deps.sh";
+  TempDir profile("chromium-profile");
+  const std::string dom =
+      RunCapture("timeout 120 " + chromium +
+                 " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+                 "--disable-background-networking --disable-component-update --disable-sync "
+                 "--user-data-dir=" +
+                 profile.str() + " --virtual-time-budget=10000 --dump-dom file://" + out +
+                 "/report.html 2>/dev/null");
+  const size_t images = Count(html, "<img ");
+  const size_t tables = Count(html, "<table>");
+  ASSERT_GT(tables, 10u);
+  const std::string expect =
+      "data-check=\"images=" + std::to_string(images) + " loaded=" + std::to_string(images) +
+      " tables=" + std::to_string(tables) + " with_rows=" + std::to_string(tables) + "\"";
+  EXPECT_NE(dom.find(expect), std::string::npos)
+      << "expected " << expect << " in the DOM; got "
+      << (dom.find("data-check") == std::string::npos
+              ? std::string("no data-check (") + std::to_string(dom.size()) + " bytes)"
+              : dom.substr(dom.find("data-check"), 120));
+  EXPECT_EQ(Count(dom, "data-loaded=\"yes\""), images);
+  EXPECT_EQ(Count(dom, "data-loaded=\"no\""), 0u);
+  EXPECT_EQ(Count(dom, "data-rows=\"0\""), 0u);
+
+  // report --in rebuilds the same page from the same results, byte for byte.
+  const auto again = RunCli("report --in " + out);
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_TRUE(ReadText(out + "/report.html") == html) << "report.html differs after report --in";
+  EXPECT_TRUE(ReadText(out + "/report.md") == md) << "report.md differs after report --in";
+}
+
+TEST(Report, RefusesADirectoryThatIsNotAReproduceOutput) {
+  TempDir tmp("report-bad");
+  auto r = RunCli("report --in " + tmp / "missing");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--in: " + tmp / "missing" + " is not a directory"), std::string::npos)
+      << r.output;
+  r = RunCli("report --in " + tmp.str());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("lacks pipeline.json"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(tmp / "report.html"));
+}
+
+TEST(Reproduce, BadProfileOrSeedIsRefusedByNameBeforeWriting) {
+  TempDir tmp("reproduce-bad");
+  const std::string base = "reproduce --config " + PaperConfigPath() + " --out " + tmp / "out";
+  auto r = RunCli(base + " --profile nosuch");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("report.profiles.nosuch"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the config defines full, quick"), std::string::npos) << r.output;
+  r = RunCli(base + " --set report.profiles.quick.population=2");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("report.profiles.quick.population = 2 violates population >= 4"),
+            std::string::npos)
+      << r.output;
+  r = RunCli(base + " --set report.profiles.quick.malpha_mq_points=[5]");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("report.profiles.quick.malpha_mq_points"), std::string::npos) << r.output;
+  r = RunCli(base + " --seed abc");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--seed"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
+TEST(Equivalence, ThreeChecksOfModelSection8HoldWithMeasuredDifferences) {
+  TempDir tmp("equivalence");
+  const auto r = RunCli("equivalence --config " + PaperConfigPath() + " --out " + tmp / "eq");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json j = ReadJsonFile(tmp / "eq/equivalence.json");
+  ASSERT_EQ(j["checks"].size(), 3u);
+  const Json& c1 = j["checks"][0];
+  const Json& c2 = j["checks"][1];
+  const Json& c3 = j["checks"][2];
+  EXPECT_EQ(c1["id"], "8.1");
+  EXPECT_LT(c1["max_abs_difference"]["nz"].get<double>(), 1e-10);
+  EXPECT_GT(c1["activity"]["max_abs_theta_nz"].get<double>(), 1e-5);
+  EXPECT_LT(c2["max_abs_difference"]["nz"].get<double>(), 1e-9);
+  EXPECT_LT(c2["max_abs_difference"]["u_c"].get<double>(), 1e-11);
+  EXPECT_GT(c3["max_abs_difference"]["nz"].get<double>(), 1e-4);
+  EXPECT_GT(c3["activity"]["lambda_hat_max"].get<double>() -
+                c3["activity"]["lambda_hat_min"].get<double>(),
+            0.05);
+  EXPECT_GT(c3["bandwidth_check"]["samples"].get<int>(), 50);
+  EXPECT_LT(c3["bandwidth_check"]["max_relative_error"].get<double>(), 2e-3);
+  EXPECT_TRUE(j["all_hold"].get<bool>());
+  EXPECT_TRUE(j.contains("provenance"));
+  // A bad horizon is refused by name and writes nothing.
+  const auto bad =
+      RunCli("equivalence --config " + PaperConfigPath() + " --horizon 0 --out " + tmp / "bad");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--horizon"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(tmp / "bad"));
+}
+
+}  // namespace
+}  // namespace adaptune
