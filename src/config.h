@@ -24,7 +24,7 @@ struct CostParams {
   double w_inf = 1.0;
   double w_2 = 1.0;
   double w_u = 1.0;
-  double diverged_penalty = 1e6;  // J of a run that diverges at t = 0; graded down by survival
+  double diverged_penalty = 1e6;  // J = penalty (2 - t_end/T): 2x at t = 0, 1x at the horizon
 };
 
 /// Table 5 bounds of one handling-quality level (strict inequalities).
