@@ -246,6 +246,25 @@ SpectralEstimate WelchEstimate(const std::vector<double>& x, const std::vector<d
   return e;
 }
 
+namespace {
+
+// An estimate with every grid point unresolved (NaN), the starting point of each estimate.
+SpectralEstimate UnresolvedEstimate(const std::vector<double>& omega) {
+  SpectralEstimate e;
+  e.omega = omega;
+  const size_t np = omega.size();
+  e.gxx.assign(np, kNaN);
+  e.gyy.assign(np, kNaN);
+  e.gxy.assign(np, {kNaN, kNaN});
+  e.H.assign(np, {kNaN, kNaN});
+  e.coherence.assign(np, kNaN);
+  e.window_s.assign(np, kNaN);
+  e.segments.assign(np, 0);
+  return e;
+}
+
+}  // namespace
+
 SpectralEstimate EstimateFrequencyResponse(const std::vector<double>& x,
                                            const std::vector<double>& y, double dt,
                                            const std::vector<double>& omega,
@@ -263,16 +282,8 @@ SpectralEstimate EstimateFrequencyResponse(const std::vector<double>& x,
     per_window.push_back(WelchEstimate(xd, yd, ts, tw, o.overlap, o.zero_pad, omega));
   }
 
-  SpectralEstimate e;
-  e.omega = omega;
+  SpectralEstimate e = UnresolvedEstimate(omega);
   const size_t np = omega.size();
-  e.gxx.assign(np, kNaN);
-  e.gyy.assign(np, kNaN);
-  e.gxy.assign(np, {kNaN, kNaN});
-  e.H.assign(np, {kNaN, kNaN});
-  e.coherence.assign(np, kNaN);
-  e.window_s.assign(np, kNaN);
-  e.segments.assign(np, 0);
   for (size_t i = 0; i < np; ++i) {
     // Windows in ascending length; a later (longer) one wins a tie.
     int best = -1;
@@ -417,15 +428,7 @@ FrfRun RunFrequencyResponse(const CaseConfig& cfg, const FrfParams& p, Controlle
 
   const size_t np = omega.size();
   if (!sim.ok()) {
-    SpectralEstimate& e = run.estimate;
-    e.omega = omega;
-    e.gxx.assign(np, kNaN);
-    e.gyy.assign(np, kNaN);
-    e.gxy.assign(np, {kNaN, kNaN});
-    e.H.assign(np, {kNaN, kNaN});
-    e.coherence.assign(np, kNaN);
-    e.window_s.assign(np, kNaN);
-    e.segments.assign(np, 0);
+    run.estimate = UnresolvedEstimate(omega);
   } else {
     run.estimate = EstimateFrequencyResponse(r, nz_full, cfg.sim.dt, omega, p.spectral);
   }
