@@ -63,9 +63,4 @@ Json ToJson(const ProjectionParams& p) {
               {"lambda_max", p.lambda_max}};
 }
 
-void Projection::Clip(double* theta, double* lambda_hat) const {
-  for (int i = 0; i < 3; ++i) theta[i] = std::clamp(theta[i], -p_.theta_max[i], p_.theta_max[i]);
-  *lambda_hat = std::clamp(*lambda_hat, p_.lambda_min, p_.lambda_max);
-}
-
 }  // namespace adaptune

@@ -1,5 +1,6 @@
 #pragma once
 #include <Eigen/Core>
+#include <algorithm>
 #include <string>
 
 #include "src/json_reader.h"
@@ -55,7 +56,10 @@ class Projection {
   double LambdaDerivative(double lambda_hat, double d) const {
     return Limit(lambda_hat, d, p_.lambda_min, p_.lambda_max);
   }
-  void Clip(double* theta, double* lambda_hat) const;
+  void Clip(double* theta, double* lambda_hat) const {
+    for (int i = 0; i < 3; ++i) theta[i] = std::clamp(theta[i], -p_.theta_max[i], p_.theta_max[i]);
+    *lambda_hat = std::clamp(*lambda_hat, p_.lambda_min, p_.lambda_max);
+  }
   const ProjectionParams& params() const { return p_; }
 
  private:

@@ -50,36 +50,19 @@ ClosedLoop::ClosedLoop(const CaseConfig& cfg, ControllerKind kind, const PlantPa
       ref_(ReferenceModel::Build(cfg.design, cfg.plant.V / cfg.plant.g, cfg.baseline, cfg.Q0)),
       projection_(cfg.projection),
       tau_(tau) {
-  const int nc = channel_.order();
-  i_ch_ = 3;
-  n_ = 3 + nc;
-  if (IsAdaptive(kind)) {
-    i_model_ = n_;
-    i_ref_ = i_model_ + nc;
-    i_theta_ = i_ref_ + 3;
-    i_lambda_ = i_theta_ + 3;
-    n_ = i_lambda_ + 1;
-    if (kind == ControllerKind::kMrac) {
-      adapt_ = cfg.mrac;
-    } else {
-      adapt_ = cfg.l1.adapt;
-      k_ = cfg.l1.k;
-      form_ = cfg.l1.form;
-      i_ul1_ = n_;
-      n_ += 1;
-    }
+  layout_ = MakeLayout(kind, channel_.order());
+  if (kind == ControllerKind::kMrac) adapt_ = cfg.mrac;
+  if (kind == ControllerKind::kL1) {
+    adapt_ = cfg.l1.adapt;
+    k_ = cfg.l1.k;
+    form_ = cfg.l1.form;
   }
 }
 
 State ClosedLoop::InitialState() const {
-  State x = State::Zero(n_);
-  if (i_lambda_ >= 0) x[i_lambda_] = 1.0;
+  State x = State::Zero(layout_.size);
+  if (layout_.lambda >= 0) x[layout_.lambda] = 1.0;
   return x;
-}
-
-void ClosedLoop::Project(State* x) const {
-  if (i_theta_ < 0) return;
-  projection_.Clip(x->data() + i_theta_, x->data() + i_lambda_);
 }
 
 }  // namespace adaptune

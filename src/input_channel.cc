@@ -87,15 +87,4 @@ DelayLine::DelayLine(double tau, double dt, int expected_steps) : tau_(tau), tau
   if (active()) samples_.reserve(expected_steps + 2);
 }
 
-double DelayLine::At(int step, double fraction) const {
-  const double s = step + fraction - tau_steps_;
-  if (s < 0.0) return 0.0;
-  const int newest = static_cast<int>(samples_.size()) - 1;
-  const double i0 = std::floor(s);
-  const int i = static_cast<int>(i0);
-  if (i >= newest) return samples_[newest];
-  const double w = s - i0;
-  return samples_[i] + w * (samples_[i + 1] - samples_[i]);
-}
-
 }  // namespace adaptune

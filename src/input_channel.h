@@ -1,5 +1,6 @@
 #pragma once
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include "src/transfer_function.h"
@@ -42,35 +43,59 @@ class InputChannel {
   [[gnu::always_inline]] double Output(const double* x) const {
     switch (order_) {
       case 3:
-        return OutputN<3>(x);
+        return Output<3>(x);
       case 4:
-        return OutputN<4>(x);
+        return Output<4>(x);
       case 5:
-        return OutputN<5>(x);
+        return Output<5>(x);
       case 6:
-        return OutputN<6>(x);
+        return Output<6>(x);
       case 7:
-        return OutputN<7>(x);
+        return Output<7>(x);
       default:
         return OutputDynamic(x);
     }
   }
   /// State derivatives for input u; returns d(eta)/dt.
   [[gnu::always_inline]] double Derivatives(const double* x, double u, double* dx) const {
-    // Fixed orders are fully unrolled by the compiler; the paper's channel has order 5.
     switch (order_) {
       case 3:
-        return DerivativesN<3>(x, u, dx);
+        return Derivatives<3>(x, u, dx);
       case 4:
-        return DerivativesN<4>(x, u, dx);
+        return Derivatives<4>(x, u, dx);
       case 5:
-        return DerivativesN<5>(x, u, dx);
+        return Derivatives<5>(x, u, dx);
       case 6:
-        return DerivativesN<6>(x, u, dx);
+        return Derivatives<6>(x, u, dx);
       case 7:
-        return DerivativesN<7>(x, u, dx);
+        return Derivatives<7>(x, u, dx);
       default:
         return DerivativesDynamic(x, u, dx);
+    }
+  }
+  /// The same for a channel known to have order N (N = 0: the order of this channel, chosen at
+  /// run time). The simulator instantiates its kernel for N = 3..7, so that every loop here is
+  /// unrolled; the sums are pairwise, so that their latency grows with log2(N), not N.
+  template <int N>
+  [[gnu::always_inline]] double Output(const double* x) const {
+    if constexpr (N == 0) {
+      return Output(x);
+    } else {
+      return PairwiseDot<N>(c_.data(), x);
+    }
+  }
+  template <int N>
+  [[gnu::always_inline]] double Derivatives(const double* x, double u, double* dx) const {
+    if constexpr (N == 0) {
+      return Derivatives(x, u, dx);
+    } else {
+      // u enters last: it is the end of the closed loop's critical path.
+      const double last = u - PairwiseDot<N>(a_.data(), x);
+      double rate = c_[N - 1] * last;
+      if constexpr (N > 1) rate += PairwiseDot<N - 1>(c_.data(), x + 1);
+      for (int i = 0; i + 1 < N; ++i) dx[i] = x[i + 1];
+      dx[N - 1] = last;
+      return rate;
     }
   }
   /// The chain as one state-space model (block by block, for analysis).
@@ -81,26 +106,18 @@ class InputChannel {
 
  private:
   template <int N>
-  [[gnu::always_inline]] double OutputN(const double* x) const {
-    double y = 0.0;
-    for (int i = 0; i < N; ++i) y += c_[i] * x[i];
-    return y;
+  [[gnu::always_inline]] static double PairwiseDot(const double* a, const double* x) {
+    if constexpr (N == 1) {
+      return a[0] * x[0];
+    } else {
+      constexpr int kHalf = N / 2;
+      return PairwiseDot<kHalf>(a, x) + PairwiseDot<N - kHalf>(a + kHalf, x + kHalf);
+    }
   }
   double OutputDynamic(const double* x) const {
     double y = 0.0;
     for (int i = 0; i < order_; ++i) y += c_[i] * x[i];
     return y;
-  }
-  template <int N>
-  [[gnu::always_inline]] double DerivativesN(const double* x, double u, double* dx) const {
-    double last = u;
-    double rate = 0.0;
-    for (int i = 0; i < N; ++i) last -= a_[i] * x[i];
-    for (int i = 0; i + 1 < N; ++i) rate += c_[i] * x[i + 1];
-    rate += c_[N - 1] * last;
-    for (int i = 0; i + 1 < N; ++i) dx[i] = x[i + 1];
-    dx[N - 1] = last;
-    return rate;
   }
   double DerivativesDynamic(const double* x, double u, double* dx) const {
     const int n = order_;
@@ -129,7 +146,16 @@ class DelayLine {
   bool active() const { return tau_ > 0.0; }
   void Push(double u) { samples_.push_back(u); }
   /// Delayed value at time (step + fraction) * dt.
-  double At(int step, double fraction) const;
+  double At(int step, double fraction) const {
+    const double s = step + fraction - tau_steps_;
+    if (s < 0.0) return 0.0;
+    const int newest = static_cast<int>(samples_.size()) - 1;
+    const double i0 = std::floor(s);
+    const int i = static_cast<int>(i0);
+    if (i >= newest) return samples_[newest];
+    const double w = s - i0;
+    return samples_[i] + w * (samples_[i + 1] - samples_[i]);
+  }
 
  private:
   double tau_;

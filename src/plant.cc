@@ -50,6 +50,10 @@ ShortPeriodPlant::ShortPeriodPlant(const PlantParams& p)
       lambda_(p.lambda),
       pitch_break_(p.pitch_break),
       alpha_b_(p.alpha_break_deg * M_PI / 180.0),
-      Ma0_(p.pitch_break_Ma0) {}
+      Ma0_(p.pitch_break_Ma0),
+      ze_lambda_(p.coef.Ze * p.lambda),
+      me_lambda_(p.coef.Me * p.lambda),
+      nz_alpha_(-v_over_g_ * p.coef.Za),
+      nz_eta_(-v_over_g_ * p.coef.Ze * p.lambda) {}
 
 }  // namespace adaptune

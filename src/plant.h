@@ -49,14 +49,17 @@ class ShortPeriodPlant {
     return alpha >= alpha_b_ ? -2.0 * Ma0_ * (alpha - alpha_b_) : 0.0;
   }
   Eigen::Vector2d Derivatives(const Eigen::Vector2d& x, double eta) const {
-    const double le = lambda_ * eta;
-    return {c_.Za * x[0] + (1.0 + c_.Zq) * x[1] + c_.Ze * le,
-            c_.Ma * x[0] + c_.Mq * x[1] + c_.Me * le + PitchBreak(x[0])};
+    return {AlphaRate(x[0], x[1], eta), PitchRate(x[0], x[1], eta)};
   }
-  /// Load factor in g.
-  double LoadFactor(const Eigen::Vector2d& x, double eta) const {
-    return -v_over_g_ * (c_.Za * x[0] + c_.Ze * lambda_ * eta);
+  double AlphaRate(double alpha, double q, double eta) const {
+    return (c_.Za * alpha + (1.0 + c_.Zq) * q) + ze_lambda_ * eta;
   }
+  double PitchRate(double alpha, double q, double eta) const {
+    return (c_.Ma * alpha + c_.Mq * q + PitchBreak(alpha)) + me_lambda_ * eta;
+  }
+  /// Load factor in g. The eta term comes last: it is the end of the simulator's critical path.
+  double LoadFactor(const Eigen::Vector2d& x, double eta) const { return LoadFactor(x[0], eta); }
+  double LoadFactor(double alpha, double eta) const { return nz_alpha_ * alpha + nz_eta_ * eta; }
   const ShortPeriodCoefficients& coefficients() const { return c_; }
   double v_over_g() const { return v_over_g_; }
   double lambda() const { return lambda_; }
@@ -68,6 +71,8 @@ class ShortPeriodPlant {
   bool pitch_break_;
   double alpha_b_;
   double Ma0_;
+  // Products that every evaluation needs, formed once.
+  double ze_lambda_, me_lambda_, nz_alpha_, nz_eta_;
 };
 
 }  // namespace adaptune

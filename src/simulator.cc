@@ -1,5 +1,6 @@
 #include "src/simulator.h"
 
+#include <array>
 #include <cmath>
 #include <sstream>
 
@@ -50,26 +51,36 @@ void Append(Trajectory* tr, double t, double r, const LoopSignals& s, Record rec
   tr->theta_eI.push_back(s.theta[2]);
 }
 
-}  // namespace
+// One straight-line kernel per controller kind K and channel order O (O = 0: any order, read at
+// run time). With O fixed, the state has a compile-time size, every loop below is unrolled and
+// the offsets of the subsystems are constants.
+template <ControllerKind K, int O>
+SimulationResult Run(const ClosedLoop& loop, const std::vector<double>& r, const SimOptions& opt) {
+  constexpr int kCapacity = O > 0 ? MakeLayout(K, O).size : kMaxStates;
+  const int ns = O > 0 ? kCapacity : loop.num_states();
+  using Vec = std::array<double, kCapacity>;
 
-SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
-                          const SimOptions& opt) {
   SimulationResult res;
   res.dt = opt.dt;
   const int N = static_cast<int>(r.size()) - 1;
   const double h = opt.dt;
+  const double h2 = 0.5 * h;
+  const double h6 = h / 6.0;
   Reserve(&res.traj, N + 1, opt.record);
   DelayLine delay(loop.tau(), h, N + 1);
+  const bool delayed = delay.active();
 
-  State x = loop.InitialState();
-  State k1, k2, k3, k4, xs;
+  Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{};
+  const State x0 = loop.InitialState();
+  for (int i = 0; i < ns; ++i) x[i] = x0[i];
   LoopSignals s0, s;
   for (int n = 0;; ++n) {
     const double t = n * h;
     const double rn = r[n];
-    loop.Evaluate(x, rn, &s0);
-    // One vectorised sum tells whether any state is non-finite.
-    const bool finite = std::isfinite(x.sum()) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
+    loop.Evaluate<K, O>(x.data(), rn, &s0);
+    double sum = 0.0;  // one sum tells whether any state is non-finite
+    for (int i = 0; i < ns; ++i) sum += x[i];
+    const bool finite = std::isfinite(sum) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
     if (!finite || std::abs(s0.nz) > opt.divergence_nz) {
       res.status = SimStatus::kDiverged;
       std::ostringstream os;
@@ -82,33 +93,65 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
       res.message = os.str();
       break;
     }
-    if (delay.active()) delay.Push(s0.u_cmd);
+    if (delayed) delay.Push(s0.u_cmd);
     // Stage 1 at t_n; its eta_rate belongs to the sample.
-    loop.Derivatives(x, rn, delay.active() ? delay.At(n, 0.0) : s0.u_cmd, &s0, &k1);
+    loop.Derivatives<K, O>(x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0, k1.data());
     Append(&res.traj, t, rn, s0, opt.record);
     res.t_end = t;
     res.final_signals = s0;
     if (n == N) break;
 
-    // The stage combinations as plain loops over the active states (the State type has a
-    // fixed capacity; only the first n entries are used).
-    const int ns = loop.num_states();
-    xs.resize(ns);
-    for (int i = 0; i < ns; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
-    loop.Evaluate(xs, rn, &s);
-    loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 0.5) : s.u_cmd, &s, &k2);
-    for (int i = 0; i < ns; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
-    loop.Evaluate(xs, rn, &s);
-    loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 0.5) : s.u_cmd, &s, &k3);
+    for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
+    loop.Evaluate<K, O>(xs.data(), rn, &s);
+    loop.Derivatives<K, O>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k2.data());
+    for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
+    loop.Evaluate<K, O>(xs.data(), rn, &s);
+    loop.Derivatives<K, O>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k3.data());
     for (int i = 0; i < ns; ++i) xs[i] = x[i] + h * k3[i];
-    loop.Evaluate(xs, rn, &s);
-    loop.Derivatives(xs, rn, delay.active() ? delay.At(n, 1.0) : s.u_cmd, &s, &k4);
-    const double h6 = h / 6.0;
+    loop.Evaluate<K, O>(xs.data(), rn, &s);
+    loop.Derivatives<K, O>(xs.data(), rn, delayed ? delay.At(n, 1.0) : s.u_cmd, &s, k4.data());
     for (int i = 0; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    loop.Project(&x);
+    loop.Project<K, O>(x.data());
     res.steps = n + 1;
   }
   return res;
+}
+
+template <ControllerKind K>
+SimulationResult RunKind(const ClosedLoop& loop, const std::vector<double>& r,
+                         const SimOptions& opt) {
+  // The orders a short-period input channel has in practice (the paper's is 5); others run
+  // through the general kernel.
+  switch (loop.channel().order()) {
+    case 3:
+      return Run<K, 3>(loop, r, opt);
+    case 4:
+      return Run<K, 4>(loop, r, opt);
+    case 5:
+      return Run<K, 5>(loop, r, opt);
+    case 6:
+      return Run<K, 6>(loop, r, opt);
+    case 7:
+      return Run<K, 7>(loop, r, opt);
+    default:
+      return Run<K, 0>(loop, r, opt);
+  }
+}
+
+}  // namespace
+
+SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
+                          const SimOptions& opt) {
+  switch (loop.kind()) {
+    case ControllerKind::kDesired:  // the same kernel: only the plant's numbers differ
+    case ControllerKind::kBaseline:
+      return RunKind<ControllerKind::kBaseline>(loop, r, opt);
+    case ControllerKind::kMrac:
+      return RunKind<ControllerKind::kMrac>(loop, r, opt);
+    case ControllerKind::kL1:
+      return RunKind<ControllerKind::kL1>(loop, r, opt);
+  }
+  return {};
 }
 
 SimulationResult Simulate(const ClosedLoop& loop, const CaseConfig& cfg, const CommandSpec& command,
