@@ -1,7 +1,13 @@
 #include "evaluators/time_delay_margin.h"
 
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/partitioner.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <optional>
 
 #include "src/simulator.h"
 
@@ -57,19 +63,51 @@ double Bisect(const CaseConfig& cfg, ControllerKind kind, double lo, double hi,
   return lo;
 }
 
+// The scan of a margin search: the verdicts at taus[0], taus[1], ... up to and including the
+// first unstable one, exactly what a sequential loop with early exit returns. The runs are the
+// tasks of a parallel_for with simple_partitioner and grain 1: the calling thread executes them
+// in ascending order and skips every delay past an unstable one, so without an idle thread the
+// work is that of the sequential loop. An idle thread of the arena (at the end of a tuner
+// generation, say) steals the upper delays; a run it makes past the first unstable delay is
+// dropped, so the result never depends on the number of threads.
+std::vector<DelayVerdict> Scan(const CaseConfig& cfg, ControllerKind kind,
+                               const std::vector<double>& taus) {
+  const size_t n = taus.size();
+  std::vector<std::optional<DelayVerdict>> got(n);
+  std::atomic<size_t> first_unstable{n};
+  oneapi::tbb::parallel_for(
+      oneapi::tbb::blocked_range<size_t>(0, n, 1),
+      [&](const oneapi::tbb::blocked_range<size_t>& range) {
+        for (size_t i = range.begin(); i != range.end(); ++i) {
+          if (i > first_unstable.load(std::memory_order_relaxed)) return;
+          got[i] = CheckDelay(cfg, kind, taus[i]);
+          if (got[i]->stable) continue;
+          size_t seen = first_unstable.load(std::memory_order_relaxed);
+          while (i < seen && !first_unstable.compare_exchange_weak(seen, i)) {
+          }
+        }
+      },
+      oneapi::tbb::simple_partitioner());
+  const size_t end = std::min(first_unstable.load() + 1, n);
+  std::vector<DelayVerdict> out;
+  out.reserve(end);
+  for (size_t i = 0; i < end; ++i) out.push_back(*got[i]);
+  return out;
+}
+
 }  // namespace
 
 TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
   TdmResult res;
   const double step = cfg.tdm.scan_step;
   const int kmax = static_cast<int>(std::floor(cfg.tdm.max_delay / step + 1e-9));
-  for (int k = 0; k <= kmax; ++k) {
-    const double tau = k * step;
-    res.tried.push_back(CheckDelay(cfg, kind, tau));
-    if (!res.tried.back().stable) {
-      res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, tau, &res.tried);
-      return res;
-    }
+  std::vector<double> taus;
+  for (int k = 0; k <= kmax; ++k) taus.push_back(k * step);
+  res.tried = Scan(cfg, kind, taus);
+  const int k = static_cast<int>(res.tried.size()) - 1;
+  if (!res.tried.back().stable) {
+    res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, taus[k], &res.tried);
+    return res;
   }
   res.margin_s = kmax * step;
   res.at_least = true;
@@ -81,14 +119,14 @@ TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double req
   res.required = required;
   const double step = cfg.tdm.scan_step;
   const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
-  for (int k = 0; k <= kmax; ++k) {
-    const double tau = std::min(k * step, required);
-    res.tried.push_back(CheckDelay(cfg, kind, tau));
-    if (!res.tried.back().stable) {
-      res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, tau, &res.tried);
-      res.satisfied = false;
-      return res;
-    }
+  std::vector<double> taus;
+  for (int k = 0; k <= kmax; ++k) taus.push_back(std::min(k * step, required));
+  res.tried = Scan(cfg, kind, taus);
+  const int k = static_cast<int>(res.tried.size()) - 1;
+  if (!res.tried.back().stable) {
+    res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, taus[k], &res.tried);
+    res.satisfied = false;
+    return res;
   }
   res.satisfied = true;
   res.margin_s = required;

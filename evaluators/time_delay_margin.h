@@ -36,12 +36,13 @@ PlantParams MarginPlant(const CaseConfig& cfg);
 /// One delayed run of `kind` on MarginPlant.
 DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau);
 
-/// The full margin search.
+/// The full margin search. The scan's runs are oneTBB tasks that an idle thread of the current
+/// arena may take; the result is the sequential search's whatever the number of threads.
 TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind);
 
 /// The tuner's cheaper question: is the loop stable for every scanned delay up to `required`?
 /// Costs ceil(required/scan_step) + 1 runs when it is; when it is not, bisects the failing
-/// interval so that the violation `required - margin_s` can be graded.
+/// interval so that the violation `required - margin_s` can be graded. Runs as TimeDelayMargin.
 struct TdmCheck {
   bool satisfied = false;
   double required = 0.0;  // s

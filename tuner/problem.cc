@@ -50,12 +50,13 @@ FitnessValue SafeFitness(const Problem& p, const Genes& genes) {
 std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
                                                      const std::vector<Genes>& points) const {
   std::vector<FitnessValue> out(points.size());
-  if (threads_ == 1 || points.size() <= 1) {
-    for (size_t i = 0; i < points.size(); ++i) out[i] = SafeFitness(p, points[i]);
-    return out;
-  }
-  // Each task writes only its own slot; grain 1 because one point costs ~100 ms.
+  // Each task writes only its own slot; grain 1 because one point costs tens of ms. A Fitness
+  // may itself run tasks (the tuning problem does), which the arena's threads share.
   auto body = [&] {
+    if (threads_ == 1 || points.size() <= 1) {
+      for (size_t i = 0; i < points.size(); ++i) out[i] = SafeFitness(p, points[i]);
+      return;
+    }
     oneapi::tbb::parallel_for(oneapi::tbb::blocked_range<size_t>(0, points.size(), 1),
                               [&](const oneapi::tbb::blocked_range<size_t>& r) {
                                 for (size_t i = r.begin(); i != r.end(); ++i)
@@ -65,6 +66,7 @@ std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
   if (threads_ <= 0) {
     body();
   } else {
+    // Also for 1 thread: the arena keeps any task a Fitness starts on the caller's thread.
     oneapi::tbb::task_arena arena(threads_);
     arena.execute(body);
   }

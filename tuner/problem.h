@@ -49,9 +49,9 @@ class Problem {
 
 /// Evaluates a batch of points, as pagmo's thread_bfe: `threads` = 1 runs a plain loop in the
 /// caller's thread, otherwise oneTBB's parallel_for in an arena of that many threads (0 = oneTBB's
-/// default). Each point's result depends only on that point, so the output is the same
-/// whatever the thread count. An exception from Fitness is caught per point and recorded in
-/// FitnessValue::error.
+/// default). Tasks that a Fitness starts run in the same arena, so `threads` bounds them too. Each
+/// point's result depends only on that point, so the output is the same whatever the thread count.
+/// An exception from Fitness is caught per point and recorded in FitnessValue::error.
 class BatchEvaluator {
  public:
   explicit BatchEvaluator(int threads = 1) : threads_(threads) {}

@@ -1,5 +1,7 @@
 #include "tuner/tuning_problem.h"
 
+#include <oneapi/tbb/parallel_invoke.h>
+
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -173,9 +175,13 @@ Json TuningProblem::TunedConfig(const Json& resolved, const Genes& genes) const 
 
 FitnessValue TuningProblem::Fitness(const Genes& genes) const {
   const CaseConfig c = Apply(genes);
-  const CostTerms cost = TuningCost(c, kind_, desired_);
   const double required = c.tdm.required;
-  const TdmCheck margin = CheckDelayMargin(c, kind_, required);
+  // The cost run and the margin check are independent: two tasks, so that an idle thread at
+  // the end of a generation can take one (the check's own runs are tasks too).
+  CostTerms cost;
+  TdmCheck margin;
+  oneapi::tbb::parallel_invoke([&] { margin = CheckDelayMargin(c, kind_, required); },
+                               [&] { cost = TuningCost(c, kind_, desired_); });
   FitnessValue f;
   f.J = cost.J;
   f.violation = margin.satisfied ? 0.0 : std::max(0.0, required - margin.margin_s);

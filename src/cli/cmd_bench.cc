@@ -1,4 +1,6 @@
 // adaptune bench: wall time of the simulation kernels, one JSON line per call.
+#include <oneapi/tbb/task_arena.h>
+
 #include <chrono>
 #include <iostream>
 
@@ -15,12 +17,14 @@ struct BenchOptions {
   std::string controller = "mrac";
   std::string what = "sim";
   int runs = 20;
+  int threads = 1;
 };
 
 int Run(const BenchOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const ControllerKind kind = ParseController(o.controller);
   Require(o.runs >= 1, "--runs", o.runs, "--runs >= 1");
+  Require(o.threads >= 1, "--threads", o.threads, "--threads >= 1");
   RequireThat(o.what == "sim" || o.what == "cost" || o.what == "tdm_check" || o.what == "tdm",
               "--what", "must be one of sim, cost, tdm_check, tdm");
   const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
@@ -51,15 +55,21 @@ int Run(const BenchOptions& o) {
       sims += t.simulations();
     }
   };
-  once();  // warm-up
-  sims = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < o.runs; ++i) once();
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // The margin searches run their delays as tasks; the arena bounds them to --threads.
+  oneapi::tbb::task_arena arena(o.threads);
+  double s = 0.0;
+  arena.execute([&] {
+    once();  // warm-up
+    sims = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < o.runs; ++i) once();
+    s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  });
   Json line = {
       {"controller", Name(kind)},
       {"what", o.what},
       {"runs", o.runs},
+      {"threads", o.threads},
       {"seconds_per_run", s / o.runs},
       {"simulations_per_run", static_cast<double>(sims) / o.runs},
       {"steps_per_simulation",
@@ -80,6 +90,9 @@ void RegisterBench(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--what", o->what, "sim, cost, tdm_check or tdm")->capture_default_str();
   sub->add_option("--runs", o->runs, "timed repetitions")->capture_default_str();
+  sub->add_option("--threads", o->threads,
+                  "threads for the margin searches' delayed runs (sim and cost use one)")
+      ->capture_default_str();
   sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
 }
 

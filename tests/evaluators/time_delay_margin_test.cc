@@ -3,6 +3,7 @@
 #include "evaluators/time_delay_margin.h"
 
 #include <gtest/gtest.h>
+#include <oneapi/tbb/task_arena.h>
 
 #include <cmath>
 
@@ -141,6 +142,49 @@ TEST(TimeDelayMargin, BeyondTheScanIsReportedAsALowerBound) {
   EXPECT_EQ(r.simulations(), 11);  // 0, 0.05, ..., 0.5
   EXPECT_EQ(r.MarginJson(), Json(">= 0.5"));
   EXPECT_EQ(ToJson(r).at("time_delay_margin_s"), Json(">= 0.5"));
+}
+
+// The scan's delayed runs are tasks that a second thread may take ahead of order; what it runs
+// past the first unstable delay is dropped, so the search records exactly the sequential
+// search's verdicts. Checked where the scan stops early (MRAC at Gamma = 4e-6 fails at 0.3 s,
+// the full searches fail mid-scan) and where it does not (the baseline's check).
+TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
+  auto same = [](const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].tau, b[i].tau) << i;
+      EXPECT_EQ(a[i].stable, b[i].stable) << i;
+      EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
+      EXPECT_EQ(a[i].peak_previous, b[i].peak_previous) << i;
+      EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
+    }
+  };
+  oneapi::tbb::task_arena one(1), two(2);
+  const CaseConfig high = Paper({"mrac.gamma=[4e-6,4e-6,4e-6]"});
+  const CaseConfig paper = Paper();
+  for (const auto& [cfg, kind] :
+       {std::pair{high, ControllerKind::kMrac}, std::pair{paper, ControllerKind::kBaseline},
+        std::pair{paper, ControllerKind::kL1}}) {
+    SCOPED_TRACE(Name(kind));
+    TdmCheck c1, c2;
+    TdmResult r1, r2;
+    one.execute([&] {
+      c1 = CheckDelayMargin(cfg, kind, cfg.tdm.required);
+      r1 = TimeDelayMargin(cfg, kind);
+    });
+    two.execute([&] {
+      c2 = CheckDelayMargin(cfg, kind, cfg.tdm.required);
+      r2 = TimeDelayMargin(cfg, kind);
+    });
+    EXPECT_EQ(c1.satisfied, c2.satisfied);
+    EXPECT_EQ(c1.margin_s, c2.margin_s);
+    same(c1.tried, c2.tried);
+    EXPECT_EQ(r1.margin_s, r2.margin_s);
+    same(r1.tried, r2.tried);
+  }
+  // The first case stops its check's scan early; the others scan past the requirement.
+  const TdmCheck early = CheckDelayMargin(high, ControllerKind::kMrac, high.tdm.required);
+  EXPECT_FALSE(early.satisfied);
 }
 
 // One verdict by hand: the envelope test over the two last windows.
