@@ -222,5 +222,39 @@ TEST(Simulator, SamplesEveryStepInclusive) {
   EXPECT_EQ(run.traj.r[11000], 0.0);
 }
 
+// The simulator has one kernel per channel order 3..7 and a general one for the rest. A
+// structural filter whose poles cancel its zeros leaves the channel's transfer function as it
+// is but raises its order: orders 6 and 7 run their own kernels, order 8 the general one, and
+// all must reproduce the paper channel's order-5 run up to rounding.
+TEST(Simulator, EveryKernelOrderGivesTheSameLoop) {
+  const CaseConfig paper = PaperCase();
+  const std::vector<TransferFunction> cancelling = {
+      {{1.0, 4.0}, {1.0, 4.0}},                             // (s+4)/(s+4)
+      {{1.0, 9.0, 20.0}, {1.0, 9.0, 20.0}},                 // (s+4)(s+5) over the same
+      {{1.0, 15.0, 74.0, 120.0}, {1.0, 15.0, 74.0, 120.0}}  // (s+4)(s+5)(s+6) over the same
+  };
+  for (ControllerKind kind :
+       {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
+    const auto reference = RunLoop(paper, kind, paper.command, 25.0);
+    ASSERT_EQ(ClosedLoop(paper, kind).channel().order(), 5);
+    for (const TransferFunction& filter : cancelling) {
+      CaseConfig cfg = paper;
+      cfg.input.structural_filter = filter;
+      const ClosedLoop loop(cfg, kind);
+      SCOPED_TRACE(std::string(Name(kind)) + ", channel order " +
+                   std::to_string(loop.channel().order()));
+      ASSERT_EQ(loop.channel().order(), 5 + static_cast<int>(filter.den.size()) - 1);
+      const auto run = Simulate(loop, cfg, cfg.command, 25.0, Record::kAll);
+      ASSERT_TRUE(run.ok());
+      // Measured: nz within 4e-15 g, eta within 1e-17 rad.
+      EXPECT_LT(MaxAbsDiff(run.traj.nz, reference.traj.nz), 1e-12);
+      EXPECT_LT(MaxAbsDiff(run.traj.eta, reference.traj.eta), 1e-15);
+      EXPECT_LT(MaxAbsDiff(run.traj.u_cmd, reference.traj.u_cmd), 1e-14);
+      EXPECT_LT(MaxAbsDiff(run.traj.theta_nz, reference.traj.theta_nz), 1e-15);
+      EXPECT_LT(MaxAbsDiff(run.traj.lambda_hat, reference.traj.lambda_hat), 1e-12);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace adaptune
