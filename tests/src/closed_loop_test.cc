@@ -246,7 +246,7 @@ TEST(Simulator, EveryKernelOrderGivesTheSameLoop) {
       ASSERT_EQ(loop.channel().order(), 5 + static_cast<int>(filter.den.size()) - 1);
       const auto run = Simulate(loop, cfg, cfg.command, 25.0, Record::kAll);
       ASSERT_TRUE(run.ok());
-      // Measured: nz within 4e-15 g, eta within 1e-17 rad.
+      // Measured: nz within 4e-15 g (rounding).
       EXPECT_LT(MaxAbsDiff(run.traj.nz, reference.traj.nz), 1e-12);
       EXPECT_LT(MaxAbsDiff(run.traj.eta, reference.traj.eta), 1e-15);
       EXPECT_LT(MaxAbsDiff(run.traj.u_cmd, reference.traj.u_cmd), 1e-14);
