@@ -8,12 +8,29 @@
 # Every figure is one JSON line on stdout. Each kernel figure is also taken pinned to each CPU
 # (taskset), because the two vCPUs of a shared host need not run equally fast, and the tuning
 # speedup can only be read against that.
-#   bash scripts/bench.sh            # everything (about 8 minutes on 2 cores)
-#   bash scripts/bench.sh --quick    # tunings stopped after 12 generations (about 2 minutes)
+# The host's share of each vCPU drifts by 10-20 % over minutes here, so --reps N runs every
+# tuning N times (interleaved) and the speedup is taken from the fastest wall time of each.
+#   bash scripts/bench.sh                # everything (about 9 minutes on 2 cores)
+#   bash scripts/bench.sh --quick        # tunings stopped after 12 generations (about 2 minutes)
+#   bash scripts/bench.sh --reps 3       # each tuning three times
 set -euo pipefail
 cd "$(dirname "$0")/.."
 generations=60
-[[ "${1:-}" == "--quick" ]] && generations=12
+reps=1
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --quick) generations=12 ;;
+    --reps)
+      reps="$2"
+      shift
+      ;;
+    *)
+      echo "bench.sh: unknown option $1 (--quick, --reps N)" >&2
+      exit 2
+      ;;
+  esac
+  shift
+done
 bash scripts/build.sh >&2
 bin=build/bin/adaptune
 out=$(mktemp -d)
@@ -35,27 +52,33 @@ done
 field() { grep -m1 "\"$2\":" "$1" | sed -E 's/.*: *"?([^",]*)"?,?$/\1/'; }
 timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_s)"'
 declare -A wall
-for c in mrac l1; do
-  for th in 1 2; do
-    dir="$out/$c-$th"
-    "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
-      --quiet --out "$dir"
-    wall[$c-$th]=$(field "$dir/result.json" wall_s)
-    echo "{\"what\":\"tune\",\"controller\":\"$c\",\"threads\":$th,\"wall_s\":${wall[$c-$th]},\
+for rep in $(seq 1 "$reps"); do
+  for c in mrac l1; do
+    for th in 1 2; do
+      dir="$out/$c-$th-$rep"
+      "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
+        --quiet --out "$dir" >&2
+      w=$(field "$dir/result.json" wall_s)
+      if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
+        wall[$c-$th]=$w
+      fi
+      echo "{\"what\":\"tune\",\"controller\":\"$c\",\"threads\":$th,\"rep\":$rep,\"wall_s\":$w,\
 \"evaluations\":$(field "$dir/result.json" evaluations),\
 \"generations\":$(field "$dir/result.json" generations),\"J\":$(field "$dir/result.json" J),\
 \"time_delay_margin_s\":$(field "$dir/result.json" time_delay_margin_s),\
 \"feasible\":$(field "$dir/result.json" feasible)}"
+    done
+    # Same seed, 1 vs 2 threads: every number but the timings must agree bit for bit.
+    if ! diff <(grep -Ev "$timing" "$out/$c-1-$rep/result.json") \
+      <(grep -Ev "$timing" "$out/$c-2-$rep/result.json") >&2; then
+      echo "bench: $c: result.json differs between 1 and 2 threads" >&2
+      exit 1
+    fi
   done
-  # Same seed, 1 vs 2 threads: every number but the timings must agree bit for bit.
-  if ! diff <(grep -Ev "$timing" "$out/$c-1/result.json") \
-    <(grep -Ev "$timing" "$out/$c-2/result.json") >&2; then
-    echo "bench: $c: result.json differs between 1 and 2 threads" >&2
-    exit 1
-  fi
 done
 awk -v m1="${wall[mrac-1]}" -v l1="${wall[l1-1]}" -v m2="${wall[mrac-2]}" -v l2="${wall[l1-2]}" \
-  -v g="$generations" 'BEGIN {
-    printf "{\"what\":\"tune_speedup\",\"max_generations\":%d,\"wall_1_thread_s\":%.2f,", g, m1 + l1
-    printf "\"wall_2_threads_s\":%.2f,\"speedup_mrac\":%.3f,\"speedup_l1\":%.3f,", m2 + l2, m1 / m2, l1 / l2
+  -v g="$generations" -v n="$reps" 'BEGIN {
+    printf "{\"what\":\"tune_speedup\",\"max_generations\":%d,\"reps\":%d,", g, n
+    printf "\"wall_1_thread_s\":%.2f,\"wall_2_threads_s\":%.2f,", m1 + l1, m2 + l2
+    printf "\"speedup_mrac\":%.3f,\"speedup_l1\":%.3f,", m1 / m2, l1 / l2
     printf "\"speedup\":%.3f}\n", (m1 + l1) / (m2 + l2) }'

@@ -1,5 +1,7 @@
 #include "src/json_reader.h"
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 
@@ -18,17 +20,18 @@ std::string TypeName(const Json& j) {
 }  // namespace
 
 std::string FormatNumber(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  // Shorter form if it reads back the same.
-  for (int p = 1; p < 17; ++p) {
-    std::ostringstream s;
-    s.precision(p);
-    s << v;
-    if (std::stod(s.str()) == v) return s.str();
-  }
-  return os.str();
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  // As %g with the fewest significant digits that read back as v, but never fewer than the
+  // integer digits, so that 10 prints as "10" (not "1e+01") and 0.3 as "0.3".
+  char buf[64];
+  auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  int digits = 0;
+  for (const char* c = buf; c != res.ptr && *c != 'e'; ++c) digits += (*c >= '0' && *c <= '9');
+  const double a = std::abs(v);
+  const int int_digits = a >= 1.0 ? static_cast<int>(std::floor(std::log10(a))) + 1 : 0;
+  const int precision = std::clamp(std::max(digits, int_digits), 1, 17);
+  res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
+  return std::string(buf, res.ptr);
 }
 
 void Require(bool ok, const std::string& path, double value, const std::string& rule) {

@@ -151,6 +151,24 @@ TEST(Config, MalformedJsonFile) {
   }
 }
 
+// Numbers in messages and reports: the shortest text that reads back, written as people write
+// them (10, not 1e+01).
+TEST(FormatNumber, ShortestTextThatReadsBack) {
+  EXPECT_EQ(FormatNumber(10.0), "10");
+  EXPECT_EQ(FormatNumber(250.0), "250");
+  EXPECT_EQ(FormatNumber(100000.0), "100000");
+  EXPECT_EQ(FormatNumber(0.3), "0.3");
+  EXPECT_EQ(FormatNumber(0.0001), "0.0001");
+  EXPECT_EQ(FormatNumber(-0.001), "-0.001");
+  EXPECT_EQ(FormatNumber(1e-6), "1e-06");
+  EXPECT_EQ(FormatNumber(0.0), "0");
+  EXPECT_EQ(FormatNumber(6 * 0.05), "0.30000000000000004");
+  EXPECT_EQ(FormatNumber(1e21), "1e+21");
+  for (double v : {1.0 / 3.0, 77.38, -1.423, 19800.0, 5.21e-5, 123456.789, 2.0 / 7.0 * 1e-9,
+                   9007199254740993.0})
+    EXPECT_EQ(std::stod(FormatNumber(v)), v) << FormatNumber(v);
+}
+
 TEST(ReferenceModel, LyapunovSolutionAndEigenvalues) {
   const CaseConfig c = testing::PaperCase();
   const ReferenceModel m = ReferenceModel::Build(c.design, c.plant.V / c.plant.g, c.baseline, c.Q0);
