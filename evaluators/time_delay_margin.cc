@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <exception>
 #include <optional>
+#include <stdexcept>
 
 #include "src/simulator.h"
 
@@ -66,32 +68,46 @@ double Bisect(const CaseConfig& cfg, ControllerKind kind, double lo, double hi,
 // The scan of a margin search: the verdicts at taus[0], taus[1], ... up to and including the
 // first unstable one, exactly what a sequential loop with early exit returns. The runs are the
 // tasks of a parallel_for with simple_partitioner and grain 1: the calling thread executes them
-// in ascending order and skips every delay past an unstable one, so without an idle thread the
-// work is that of the sequential loop. An idle thread of the arena (at the end of a tuner
-// generation, say) steals the upper delays; a run it makes past the first unstable delay is
-// dropped, so the result never depends on the number of threads.
+// in ascending order and skips every delay past the first stop (an unstable verdict or an
+// exception), so without an idle thread the work is that of the sequential loop. An idle thread
+// of the arena (at the end of a tuner generation, say) steals the upper delays; what it runs
+// past the first stop is dropped, its exceptions too, so the result and what is thrown never
+// depend on the number of threads.
 std::vector<DelayVerdict> Scan(const CaseConfig& cfg, ControllerKind kind,
                                const std::vector<double>& taus) {
   const size_t n = taus.size();
   std::vector<std::optional<DelayVerdict>> got(n);
-  std::atomic<size_t> first_unstable{n};
+  std::vector<std::exception_ptr> failed(n);
+  std::atomic<size_t> first_stop{n};  // only ever lowered, to an index that was run
+  auto stop_at = [&](size_t i) {
+    size_t seen = first_stop.load(std::memory_order_relaxed);
+    while (i < seen && !first_stop.compare_exchange_weak(seen, i)) {
+    }
+  };
   oneapi::tbb::parallel_for(
       oneapi::tbb::blocked_range<size_t>(0, n, 1),
       [&](const oneapi::tbb::blocked_range<size_t>& range) {
         for (size_t i = range.begin(); i != range.end(); ++i) {
-          if (i > first_unstable.load(std::memory_order_relaxed)) return;
-          got[i] = CheckDelay(cfg, kind, taus[i]);
-          if (got[i]->stable) continue;
-          size_t seen = first_unstable.load(std::memory_order_relaxed);
-          while (i < seen && !first_unstable.compare_exchange_weak(seen, i)) {
+          if (i > first_stop.load(std::memory_order_relaxed)) return;
+          try {
+            got[i] = CheckDelay(cfg, kind, taus[i]);
+            if (!got[i]->stable) stop_at(i);
+          } catch (...) {
+            failed[i] = std::current_exception();
+            stop_at(i);
           }
         }
       },
       oneapi::tbb::simple_partitioner());
-  const size_t end = std::min(first_unstable.load() + 1, n);
+  const size_t end = std::min(first_stop.load() + 1, n);
   std::vector<DelayVerdict> out;
   out.reserve(end);
-  for (size_t i = 0; i < end; ++i) out.push_back(*got[i]);
+  for (size_t i = 0; i < end; ++i) {
+    if (failed[i]) std::rethrow_exception(failed[i]);
+    // Only a cancelled parallel_for (a sibling task of the caller threw) leaves a hole.
+    if (!got[i]) throw std::runtime_error("margin scan cancelled");
+    out.push_back(*got[i]);
+  }
   return out;
 }
 
@@ -118,6 +134,9 @@ TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double req
   TdmCheck res;
   res.required = required;
   const double step = cfg.tdm.scan_step;
+  if (!(required >= 0.0))
+    throw std::invalid_argument("CheckDelayMargin: required = " + FormatNumber(required) +
+                                " must be >= 0");
   const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
   std::vector<double> taus;
   for (int k = 0; k <= kmax; ++k) taus.push_back(std::min(k * step, required));

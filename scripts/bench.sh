@@ -21,7 +21,11 @@ while [[ $# -gt 0 ]]; do
   case "$1" in
     --quick) generations=12 ;;
     --reps)
-      reps="$2"
+      reps="${2:-}"
+      [[ "$reps" =~ ^[1-9][0-9]*$ ]] || {
+        echo "bench.sh: --reps needs a positive integer" >&2
+        exit 2
+      }
       shift
       ;;
     *)
@@ -38,8 +42,11 @@ trap 'rm -rf "$out"' EXIT
 
 for c in baseline mrac l1; do
   "$bin" bench --controller "$c" --runs 300
-  for cpu in $(seq 0 $(($(nproc) - 1))); do
-    echo "{\"cpu\":$cpu,$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 300 | cut -c2-)"
+  # The CPUs this process may run on, as taskset lists them ("0,1" or "0-3").
+  for cpu in $(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+    awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }'); do
+    line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 300)
+    echo "{\"cpu\":$cpu,${line#\{}"
   done
 done
 for th in 1 2; do
@@ -47,9 +54,17 @@ for th in 1 2; do
   "$bin" bench --controller l1 --what tdm --runs 10 --threads "$th"
 done
 
-# A value from result.json (nlohmann::json's dump, one key per line; the first match is the
-# best individual's, which comes first).
-field() { grep -m1 "\"$2\":" "$1" | sed -E 's/.*: *"?([^",]*)"?,?$/\1/'; }
+# The JSON value of a key of result.json (nlohmann::json's dump, one key per line, keys sorted:
+# the first match is the best individual's). Fails loudly if the key is missing.
+field() {
+  local v
+  v=$(grep -m1 "\"$2\":" "$1" | sed -E 's/^[^:]*: *//; s/,$//') || true
+  [[ -n "$v" ]] || {
+    echo "bench.sh: no \"$2\" in $1" >&2
+    exit 1
+  }
+  echo "$v"
+}
 timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_s)"'
 declare -A wall
 for rep in $(seq 1 "$reps"); do
@@ -62,11 +77,14 @@ for rep in $(seq 1 "$reps"); do
       if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
         wall[$c-$th]=$w
       fi
+      evaluations=$(field "$dir/result.json" evaluations)
+      gens=$(field "$dir/result.json" generations)
+      J=$(field "$dir/result.json" J)
+      margin=$(field "$dir/result.json" time_delay_margin_s)
+      feasible=$(field "$dir/result.json" feasible)
       echo "{\"what\":\"tune\",\"controller\":\"$c\",\"threads\":$th,\"rep\":$rep,\"wall_s\":$w,\
-\"evaluations\":$(field "$dir/result.json" evaluations),\
-\"generations\":$(field "$dir/result.json" generations),\"J\":$(field "$dir/result.json" J),\
-\"time_delay_margin_s\":$(field "$dir/result.json" time_delay_margin_s),\
-\"feasible\":$(field "$dir/result.json" feasible)}"
+\"evaluations\":$evaluations,\"generations\":$gens,\"J\":$J,\"time_delay_margin_s\":$margin,\
+\"feasible\":$feasible}"
     done
     # Same seed, 1 vs 2 threads: every number but the timings must agree bit for bit.
     if ! diff <(grep -Ev "$timing" "$out/$c-1-$rep/result.json") \

@@ -55,13 +55,17 @@ constexpr StateLayout MakeLayout(ControllerKind kind, int channel_order) {
   return l;
 }
 
+static_assert(MakeLayout(ControllerKind::kL1, kMaxChannelOrder).size <= kMaxStates,
+              "State must hold the largest loop");
+
 /// The closed loop of one controller with the plant and the input channel. Immutable and
 /// thread-safe: the state lives in the caller's vector.
 ///
 /// Evaluate, Derivatives and Project are templates on the controller kind K and the channel
 /// order O (O = 0: the order of this loop's channel, chosen at run time) so that the simulator
 /// can instantiate one straight-line kernel per (K, O), as Drake's systems are templated on their
-/// scalar type; calling them with a K other than kind() is a programming error.
+/// scalar type. K must be kind(), except that the desired loop runs as kBaseline (the same
+/// controller and layout; only the plant's numbers differ); O must be 0 or channel().order().
 class ClosedLoop {
  public:
   /// The loop of `kind` on the case's true plant with the case's pure delay.

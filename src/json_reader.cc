@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 namespace adaptune {
@@ -25,12 +26,20 @@ std::string FormatNumber(double v) {
   // integer digits, so that 10 prints as "10" (not "1e+01") and 0.3 as "0.3".
   char buf[64];
   auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  *res.ptr = '\0';
   int digits = 0;
-  for (const char* c = buf; c != res.ptr && *c != 'e'; ++c) digits += (*c >= '0' && *c <= '9');
-  const double a = std::abs(v);
-  const int int_digits = a >= 1.0 ? static_cast<int>(std::floor(std::log10(a))) + 1 : 0;
-  const int precision = std::clamp(std::max(digits, int_digits), 1, 17);
-  res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
+  const char* e = buf;
+  for (; e != res.ptr && *e != 'e'; ++e) digits += (*e >= '0' && *e <= '9');
+  const int exponent = std::atoi(e + 1);  // v = d.ddd x 10^exponent
+  int precision = std::clamp(std::max(digits, exponent + 1), 1, 17);
+  // The shortest digits can lie above v where %g's correctly rounded ones fall below it (next
+  // to a power of two, where the spacing of doubles halves): then one digit more.
+  for (;; ++precision) {
+    res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, precision);
+    *res.ptr = '\0';
+    // strtod, not from_chars: libstdc++'s from_chars reports subnormals as out of range.
+    if (std::strtod(buf, nullptr) == v || precision >= 17) break;
+  }
   return std::string(buf, res.ptr);
 }
 

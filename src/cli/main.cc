@@ -11,12 +11,13 @@
 int main(int argc, char** argv) {
   using namespace adaptune::cli;
 #ifdef __GLIBC__
-  // Every simulation allocates its trajectory (a few hundred kB) and frees it at the end. With
-  // glibc's adaptive thresholds those blocks go back to the kernel and come back as fresh page
-  // faults on every run (10-30 % of a 25 s run, and contention between tuner threads); keep
-  // them in the process instead.
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  // Every simulation allocates its trajectory (a few hundred kB) and frees it at the end. Above
+  // glibc's mmap threshold (128 kB at start) such blocks are mapped and unmapped per run, and
+  // trimming returns the heap's top to the kernel: fresh page faults on every run, which cost
+  // 10-30 % of a 25 s run on this VM. Keep them in the process: 32 MiB is the largest mmap
+  // threshold glibc accepts on 64-bit.
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 256 << 20) != 1)
+    std::cerr << "adaptune: warning: mallopt refused the allocation thresholds\n";
 #endif
   CLI::App app{
       "adaptune: tuning and robustness assessment of MRAC with hedging and L1 adaptive "

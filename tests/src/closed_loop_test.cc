@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "evaluators/step_metrics.h"
 #include "src/simulator.h"
@@ -224,36 +225,46 @@ TEST(Simulator, SamplesEveryStepInclusive) {
 
 // The simulator has one kernel per channel order 3..7 and a general one for the rest. A
 // structural filter whose poles cancel its zeros leaves the channel's transfer function as it
-// is but raises its order: orders 6 and 7 run their own kernels, order 8 the general one, and
-// all must reproduce the paper channel's order-5 run up to rounding.
+// is but raises its order. From the paper channel (order 5) and the same without the computer
+// delay's Pade (order 3), cancelling filters of order 1..3 reach orders 4..8 (8 runs the general
+// kernel), and each run must reproduce its base channel's run up to rounding.
 TEST(Simulator, EveryKernelOrderGivesTheSameLoop) {
   const CaseConfig paper = PaperCase();
+  CaseConfig no_pade = paper;
+  no_pade.input.computer_delay = TransferFunction{{1.0}, {1.0}};
   const std::vector<TransferFunction> cancelling = {
       {{1.0, 4.0}, {1.0, 4.0}},                             // (s+4)/(s+4)
       {{1.0, 9.0, 20.0}, {1.0, 9.0, 20.0}},                 // (s+4)(s+5) over the same
       {{1.0, 15.0, 74.0, 120.0}, {1.0, 15.0, 74.0, 120.0}}  // (s+4)(s+5)(s+6) over the same
   };
-  for (ControllerKind kind :
-       {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
-    const auto reference = RunLoop(paper, kind, paper.command, 25.0);
-    ASSERT_EQ(ClosedLoop(paper, kind).channel().order(), 5);
-    for (const TransferFunction& filter : cancelling) {
-      CaseConfig cfg = paper;
-      cfg.input.structural_filter = filter;
-      const ClosedLoop loop(cfg, kind);
-      SCOPED_TRACE(std::string(Name(kind)) + ", channel order " +
-                   std::to_string(loop.channel().order()));
-      ASSERT_EQ(loop.channel().order(), 5 + static_cast<int>(filter.den.size()) - 1);
-      const auto run = Simulate(loop, cfg, cfg.command, 25.0, Record::kAll);
-      ASSERT_TRUE(run.ok());
-      // Measured: nz within 4e-15 g (rounding).
-      EXPECT_LT(MaxAbsDiff(run.traj.nz, reference.traj.nz), 1e-12);
-      EXPECT_LT(MaxAbsDiff(run.traj.eta, reference.traj.eta), 1e-15);
-      EXPECT_LT(MaxAbsDiff(run.traj.u_cmd, reference.traj.u_cmd), 1e-14);
-      EXPECT_LT(MaxAbsDiff(run.traj.theta_nz, reference.traj.theta_nz), 1e-15);
-      EXPECT_LT(MaxAbsDiff(run.traj.lambda_hat, reference.traj.lambda_hat), 1e-12);
+  std::set<int> orders;
+  for (const CaseConfig* base : std::vector<const CaseConfig*>{&paper, &no_pade}) {
+    for (ControllerKind kind :
+         {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
+      const ClosedLoop base_loop(*base, kind);
+      orders.insert(base_loop.channel().order());
+      const auto reference = Simulate(base_loop, *base, base->command, 25.0, Record::kAll);
+      ASSERT_TRUE(reference.ok());
+      for (const TransferFunction& filter : cancelling) {
+        CaseConfig cfg = *base;
+        cfg.input.structural_filter = filter;
+        const ClosedLoop loop(cfg, kind);
+        SCOPED_TRACE(std::string(Name(kind)) + ", channel order " +
+                     std::to_string(loop.channel().order()));
+        ASSERT_EQ(loop.channel().order(), base_loop.channel().order() + filter.order());
+        orders.insert(loop.channel().order());
+        const auto run = Simulate(loop, cfg, cfg.command, 25.0, Record::kAll);
+        ASSERT_TRUE(run.ok());
+        // Measured: nz within 4e-15 g (rounding).
+        EXPECT_LT(MaxAbsDiff(run.traj.nz, reference.traj.nz), 1e-12);
+        EXPECT_LT(MaxAbsDiff(run.traj.eta, reference.traj.eta), 1e-15);
+        EXPECT_LT(MaxAbsDiff(run.traj.u_cmd, reference.traj.u_cmd), 1e-14);
+        EXPECT_LT(MaxAbsDiff(run.traj.theta_nz, reference.traj.theta_nz), 1e-15);
+        EXPECT_LT(MaxAbsDiff(run.traj.lambda_hat, reference.traj.lambda_hat), 1e-12);
+      }
     }
   }
+  EXPECT_EQ(orders, (std::set<int>{3, 4, 5, 6, 7, 8}));
 }
 
 }  // namespace

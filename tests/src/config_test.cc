@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 
 #include "src/reference_model.h"
@@ -164,9 +166,19 @@ TEST(FormatNumber, ShortestTextThatReadsBack) {
   EXPECT_EQ(FormatNumber(0.0), "0");
   EXPECT_EQ(FormatNumber(6 * 0.05), "0.30000000000000004");
   EXPECT_EQ(FormatNumber(1e21), "1e+21");
+  EXPECT_EQ(FormatNumber(999.9999999999999), "999.9999999999999");
+  EXPECT_EQ(FormatNumber(1e16), "10000000000000000");
+  EXPECT_EQ(FormatNumber(1e17), "1e+17");
+  EXPECT_EQ(FormatNumber(5e-324), "5e-324");
   for (double v : {1.0 / 3.0, 77.38, -1.423, 19800.0, 5.21e-5, 123456.789, 2.0 / 7.0 * 1e-9,
-                   9007199254740993.0})
-    EXPECT_EQ(std::stod(FormatNumber(v)), v) << FormatNumber(v);
+                   9007199254740993.0, std::ldexp(1.0, -44), 2.2250738585072014e-308})
+    EXPECT_EQ(std::strtod(FormatNumber(v).c_str(), nullptr), v) << FormatNumber(v);
+  // Every power of two, where the spacing of doubles changes, and their neighbours.
+  for (int k = -1074; k <= 1023; ++k) {
+    const double p = std::ldexp(1.0, k);
+    for (double v : {p, std::nextafter(p, 0.0), std::nextafter(p, INFINITY)})
+      ASSERT_EQ(std::strtod(FormatNumber(v).c_str(), nullptr), v) << k << ": " << FormatNumber(v);
+  }
 }
 
 TEST(ReferenceModel, LyapunovSolutionAndEigenvalues) {
