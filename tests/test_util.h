@@ -7,13 +7,18 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "src/config.h"
+#include "src/transfer_function.h"
 
 namespace adaptune::testing {
 
 inline std::string PaperConfigPath() { return std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json"; }
-inline CaseConfig PaperCase() { return LoadConfig(PaperConfigPath()); }
+/// The paper case, with `--set`-style overrides.
+inline CaseConfig PaperCase(const std::vector<std::string>& sets = {}) {
+  return LoadConfig(PaperConfigPath(), sets);
+}
 inline Json PaperJson() { return ReadJsonFile(PaperConfigPath()); }
 
 /// True when the reduced CI profile is selected (ADAPTUNE_PROFILE=ci).
@@ -63,6 +68,17 @@ inline CliResult RunCli(const std::string& args) {
   const int status = pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// Runs `adaptune <args>` through the shell (args may carry redirections); the exit code.
+inline int RunShell(const std::string& args) {
+  const int status = std::system((std::string(ADAPTUNE_BINARY) + " " + args).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// A transfer function's state-space model.
+inline StateSpace Tf(std::vector<double> num, std::vector<double> den) {
+  return ToStateSpace(TransferFunction{std::move(num), std::move(den)});
 }
 
 /// Writes `j` to a file in `dir` and returns its path.

@@ -4,21 +4,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "src/config.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using testing::PaperCase;
+using testing::Tf;
 
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json", sets);
-}
-
-StateSpace Tf(std::vector<double> num, std::vector<double> den) {
-  return ToStateSpace(TransferFunction{std::move(num), std::move(den)});
-}
+constexpr double kPi = std::numbers::pi;
 
 // L = k/s: one crossover at k, PM 90 deg, delay margin pi/(2k), no phase crossover.
 TEST(ComputeMargins, IntegratorKnownAnswer) {
@@ -116,7 +113,7 @@ TEST(ComputeMargins, WarnsWhenTheGridEndsAboveUnitGain) {
 // The paper's baseline loop (MODEL.md section 3; Octave's control package and scipy): one gain
 // crossover at 0.786 rad/s, PM 53.35 deg, time-delay margin 1.185 s, GM 21.1 dB at 3.18 rad/s.
 TEST(AnalyticMargins, BaselineLoopKnownAnswers) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const LoopMargins m = AnalyticMargins(cfg, ControllerKind::kDesired);
   EXPECT_TRUE(m.closed_loop_stable);
   ASSERT_EQ(m.gain_crossovers.size(), 1u);
@@ -145,10 +142,10 @@ TEST(AnalyticMargins, BaselineLoopKnownAnswers) {
 // paper case they coincide; with lambda = 2 the loop gain doubles, so the gain margin drops by
 // exactly 20 log10 2 at the same phase crossover.
 TEST(AnalyticMargins, BaselineFollowsTheTruePlant) {
-  const LoopMargins des = AnalyticMargins(Paper(), ControllerKind::kDesired);
-  const LoopMargins same = AnalyticMargins(Paper(), ControllerKind::kBaseline);
+  const LoopMargins des = AnalyticMargins(PaperCase(), ControllerKind::kDesired);
+  const LoopMargins same = AnalyticMargins(PaperCase(), ControllerKind::kBaseline);
   EXPECT_DOUBLE_EQ(same.time_delay_margin_s, des.time_delay_margin_s);
-  const CaseConfig cfg = Paper({"plant.lambda=2"});
+  const CaseConfig cfg = PaperCase({"plant.lambda=2"});
   const LoopMargins two = AnalyticMargins(cfg, ControllerKind::kBaseline);
   EXPECT_NEAR(two.phase_crossover_rad_s, des.phase_crossover_rad_s, 1e-9);
   EXPECT_NEAR(two.gain_margin_db, des.gain_margin_db - 20.0 * std::log10(2.0), 1e-9);
@@ -159,7 +156,7 @@ TEST(AnalyticMargins, BaselineFollowsTheTruePlant) {
 }
 
 TEST(AnalyticMargins, AdaptiveLoopsAreRejectedNamingTheField) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   try {
     BrokenLoop(cfg, ControllerKind::kMrac, "--controller");
     FAIL() << "no throw";
@@ -172,7 +169,7 @@ TEST(AnalyticMargins, AdaptiveLoopsAreRejectedNamingTheField) {
 // The loop's frequency response agrees with the plant, channel and controller evaluated as
 // transfer functions at one frequency (an independent route to L(j omega)).
 TEST(AnalyticMargins, BrokenLoopMatchesTheBlockDiagram) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const StateSpace L = BrokenLoop(cfg, ControllerKind::kDesired);
   const auto& c = cfg.design;
   const double vg = cfg.plant.V / cfg.plant.g;

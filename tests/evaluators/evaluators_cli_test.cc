@@ -10,7 +10,12 @@
 #include <sstream>
 #include <string>
 
+#include "tests/test_util.h"
+
 namespace {
+
+using adaptune::testing::ReadText;
+using adaptune::testing::RunShell;
 
 namespace fs = std::filesystem;
 
@@ -31,24 +36,15 @@ fs::path Scratch() {
   return dir;
 }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 RunResult RunAdaptune(const std::string& args) {
   static int counter = 0;
   const fs::path so = Scratch() / ("stdout" + std::to_string(counter) + ".txt");
   const fs::path se = Scratch() / ("stderr" + std::to_string(counter++) + ".txt");
-  const std::string cmd = std::string(ADAPTUNE_BINARY) + " " + args + " --config " +
-                          ADAPTUNE_CONFIG_DIR + "/paper.json >" + so.string() + " 2>" + se.string();
-  const int status = std::system(cmd.c_str());
   RunResult r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = Slurp(so);
-  r.err = Slurp(se);
+  r.exit_code = RunShell(args + " --config " + ADAPTUNE_CONFIG_DIR + "/paper.json >" + so.string() +
+                         " 2>" + se.string());
+  r.out = ReadText(so);
+  r.err = ReadText(se);
   return r;
 }
 
@@ -98,7 +94,7 @@ TEST(EvaluatorsCli, MissingOutIsABadInput) {
   EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
 }
 
-nlohmann::json ReadJson(const fs::path& p) { return nlohmann::json::parse(Slurp(p)); }
+nlohmann::json ReadJson(const fs::path& p) { return nlohmann::json::parse(ReadText(p)); }
 
 TEST(EvaluatorsCli, TdmCheckWritesTheMarginAndEveryVerdict) {
   const fs::path out = Scratch() / "tdm_check";

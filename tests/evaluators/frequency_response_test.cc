@@ -14,19 +14,18 @@
 
 #include "src/config.h"
 #include "src/simulator.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
 
-constexpr double kDeg = 180.0 / M_PI;
+using testing::PaperCase;
 
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json", sets);
-}
+constexpr double kDeg = 180.0 / M_PI;
 
 std::string ErrorOf(const std::vector<std::string>& sets) {
   try {
-    ReadFrf(Paper(sets));
+    ReadFrf(PaperCase(sets));
   } catch (const ConfigError& e) {
     return e.path() + " | " + e.what();
   }
@@ -81,7 +80,7 @@ Agreement Compare(const SpectralEstimate& e, const std::vector<std::complex<doub
 }
 
 TEST(FrequencyResponse, ChirpIsTheExponentialSweepOfModelSection15) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const ChirpParams& c = cfg.chirp;
   EXPECT_DOUBLE_EQ(c.omega_min, 0.1);
   EXPECT_DOUBLE_EQ(c.omega_max, 10.0);
@@ -158,7 +157,7 @@ TEST(FrequencyResponse, PureGainAndDelayOnNoise) {
 }
 
 TEST(FrequencyResponse, SecondOrderSystemMatchesExactResponse) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const FrfParams p = ReadFrf(cfg);
   // omega_n = 3 rad/s, zeta = 0.3: a resonance well inside the chirp's band.
   const TransferFunction g{{9.0}, {1.0, 1.8, 9.0}};
@@ -182,7 +181,7 @@ TEST(FrequencyResponse, SecondOrderSystemMatchesExactResponse) {
 }
 
 TEST(FrequencyResponse, DesiredLoopModelMatchesTheSimulatedLoop) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const StateSpace m = DesiredLoopModel(cfg);
   EXPECT_EQ(m.states(), 3 + 5 + 0);  // alpha, q, eI; Pade (2) and actuator (3); unit filter
   // Integral action: unit gain at DC.
@@ -203,7 +202,7 @@ TEST(FrequencyResponse, DesiredLoopModelMatchesTheSimulatedLoop) {
 }
 
 TEST(FrequencyResponse, DesiredLoopEstimateMatchesItsExactResponse) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const FrfParams p = ReadFrf(cfg);
   const std::vector<double> w = LogGrid(p.omega_min, p.omega_max, p.points);
   const auto exact = ExactResponse(DesiredLoopModel(cfg), w);
@@ -226,7 +225,7 @@ TEST(FrequencyResponse, DesiredLoopEstimateMatchesItsExactResponse) {
 }
 
 TEST(FrequencyResponse, DeviationOfTheDesiredLoopFromItselfIsZero) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const std::vector<double> w = LogGrid(0.1, 10.0, 50);
   const auto exact = ExactResponse(DesiredLoopModel(cfg), w);
   const Deviation d = DeviationFrom(exact, exact);
@@ -246,7 +245,7 @@ TEST(FrequencyResponse, DeviationOfTheDesiredLoopFromItselfIsZero) {
 }
 
 TEST(FrequencyResponse, CoherenceDropsWhenTheOutputIsNoisy) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const FrfParams p = ReadFrf(cfg);
   const TransferFunction g{{9.0}, {1.0, 1.8, 9.0}};
   const std::vector<double> r = ChirpSamples(cfg, p);
@@ -301,7 +300,7 @@ TEST(FrequencyResponse, BadSettingsNameTheField) {
 TEST(FrequencyResponse, AnEmptySectionMeansThePaperDefaults) {
   // A config from before this section existed (e.g. a tuner's output with "frf": {}) runs the
   // same study as configs/paper.json, whose frf section spells the defaults out.
-  Json j = Paper().resolved;
+  Json j = PaperCase().resolved;
   const Json full = ToJson(ReadFrf(ParseConfig(j)));
   j["frf"] = Json::object();
   EXPECT_EQ(ToJson(ReadFrf(ParseConfig(j))), full);
@@ -325,7 +324,7 @@ TEST(FrequencyResponse, AnEmptySectionMeansThePaperDefaults) {
 }
 
 TEST(FrequencyResponse, MaxPeriodsLimitsTheWindowsUsed) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   FrfParams p = ReadFrf(cfg);
   p.spectral.max_periods = 8.0;
   const std::vector<double> r = ChirpSamples(cfg, p);
@@ -351,7 +350,7 @@ TEST(FrequencyResponse, MaxPeriodsLimitsTheWindowsUsed) {
 // short-period frequency the adaptive loops stay close to the desired one, the baseline with
 // the pitch break does not.
 TEST(FrequencyResponse, AdaptiveLoopsTrackTheDesiredResponseBelowOneRadPerSecond) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const FrfParams p = ReadFrf(cfg);
   const FrfResult res = FrequencyResponseStudy(
       cfg, p, {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1});
@@ -380,7 +379,7 @@ TEST(FrequencyResponse, AdaptiveLoopsTrackTheDesiredResponseBelowOneRadPerSecond
 }
 
 TEST(FrequencyResponse, SameNumbersWhateverTheThreadCount) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const FrfParams p = ReadFrf(cfg);
   const std::vector<ControllerKind> kinds = {ControllerKind::kBaseline, ControllerKind::kMrac};
   FrfResult serial, parallel;
@@ -411,10 +410,8 @@ TEST(FrequencyResponse, SameNumbersWhateverTheThreadCount) {
 
 // The command-line interface other tools rely on.
 int RunCli(const std::string& args) {
-  const std::string cmd = std::string(ADAPTUNE_BINARY) + " frf --config " + ADAPTUNE_CONFIG_DIR +
-                          "/paper.json " + args + " > /dev/null 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return testing::RunShell("frf --config " + testing::PaperConfigPath() + " " + args +
+                           " > /dev/null 2>&1");
 }
 
 TEST(FrfCli, WritesCsvJsonAndFigures) {

@@ -5,22 +5,19 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "src/config.h"
 #include "src/input_channel.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using testing::PaperCase;
+using testing::Tf;
 
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json", sets);
-}
-
-StateSpace Tf(std::vector<double> num, std::vector<double> den) {
-  return ToStateSpace(TransferFunction{std::move(num), std::move(den)});
-}
+constexpr double kPi = std::numbers::pi;
 
 // An independent reference: the impulse response x' = A x, x(0) = B by classical RK4 on a
 // fine grid, |C x| integrated by the trapezoid rule. Slow and only second-order accurate in
@@ -130,7 +127,7 @@ TEST(L1Norm, UnstableSystemThrows) {
 // The paper case's H(s) = (sI - A_M)^-1 b and G(s) = H(s)(C(s) - 1) against the modal
 // trapezoid reference, row by row.
 TEST(L1Norm, PaperCaseAgainstAnRk4Reference) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const StateSpace H = ReferenceInputResponse(cfg);
   const L1NormResult h = L1Norm(H);
   const std::vector<double> h_ref = Rk4TrapezoidL1(H, 2e-4, 80.0);
@@ -154,7 +151,7 @@ TEST(L1Norm, PaperCaseAgainstAnRk4Reference) {
 // inequalities any L1 norm must (||H (C-1)|| <= ||H|| ||C-1||, row L1 norm >= its peak gain),
 // and, as the paper's projection bounds imply, the condition is far from satisfied.
 TEST(L1Condition, PaperCaseIsFarFromSatisfied) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const L1ConditionReport rep = L1Condition(cfg);
   EXPECT_DOUBLE_EQ(rep.alpha, 6.5 + 3.0 + 9.0);
   EXPECT_NEAR(rep.lambda_ratio, 5.0 / 0.3, 1e-12);
@@ -193,7 +190,7 @@ TEST(L1Condition, PaperCaseIsFarFromSatisfied) {
 // impulse b delta(t) counts |b_i| in each row). On the paper case the relative gap is
 // 2.2e-3 at a = 20 and 2.1e-5 at a = 200: second order in 1/a, which is what is asserted.
 TEST(L1Condition, FastChannelLimit) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const StateSpace H = ReferenceInputResponse(cfg);
   StateSpace sH = H;
   sH.C = H.A;

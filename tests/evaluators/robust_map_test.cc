@@ -12,9 +12,13 @@
 
 #include "src/command.h"
 #include "src/input_channel.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
+
+using testing::PaperCase;
+using testing::ReadText;
 
 namespace fs = std::filesystem;
 
@@ -26,8 +30,6 @@ bool FullProfile() {
 }
 
 const std::string kPaper = std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json";
-
-CaseConfig Paper(const std::vector<std::string>& sets = {}) { return LoadConfig(kPaper, sets); }
 
 // The message of the ConfigError `f` throws ("" if it does not throw).
 template <class F>
@@ -151,7 +153,7 @@ TEST(MapAxis, BadSpecificationsNameTheField) {
 }
 
 TEST(MapAxis, ValuesMustBeAdmissibleForTheCase) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const MapParams p = ReadMapParams(cfg);
   auto check = [&](const std::vector<std::string>& specs) {
     return ErrorOf([&] {
@@ -173,14 +175,14 @@ TEST(MapAxis, ValuesMustBeAdmissibleForTheCase) {
             "false/true)");
   EXPECT_EQ(check({"plant.Ma=-1:0:3", "plant.Ma=0,1"}), "--axis: plant.Ma given twice");
   EXPECT_EQ(check({"plant.Ma=-1:0:3", "plant.Mq=-1:0:3"}), "");
-  const CaseConfig small = Paper({"map.max_cells=500"});
+  const CaseConfig small = PaperCase({"map.max_cells=500"});
   EXPECT_EQ(ErrorOf([&] {
               ValidateAxes(small, ReadMapParams(small),
                            {ParseAxisSpec("plant.Ma=-1:0:30"), ParseAxisSpec("plant.Mq=-1:0:30")},
                            "--axis");
             }),
             "--axis: 900 cells violates cells <= map.max_cells = 500");
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.max_cells=100"})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.max_cells=100"})); }),
             "map.grids.malpha_mq: 441 cells violates cells <= map.max_cells = 100");
 }
 
@@ -199,7 +201,7 @@ TEST(MapAxis, ControllerLists) {
 // The map section of the config
 
 TEST(MapConfig, PaperDefaultsAreModelSection14) {
-  const MapParams p = ReadMapParams(Paper());
+  const MapParams p = ReadMapParams(PaperCase());
   EXPECT_EQ(p.step_time, 1.0);
   EXPECT_EQ(p.step_amplitude, 1.0);
   EXPECT_EQ(p.horizon(), 31.0);
@@ -229,19 +231,19 @@ TEST(MapConfig, PaperDefaultsAreModelSection14) {
 }
 
 TEST(MapConfig, BadSectionNamesTheField) {
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.grids.lambda[0].points=1"})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.grids.lambda[0].points=1"})); }),
             "map.grids.lambda[0]: points = 1 violates points >= 2");
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.grids.malpha_mq[1].max=-2"})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.grids.malpha_mq[1].max=-2"})); }),
             "map.grids.malpha_mq[1]: min = -1.5 violates min < max = -2");
   EXPECT_NE(ErrorOf([] {
-              ReadMapParams(Paper({"map.grids.lambda[0].path=\"plant.V\""}));
+              ReadMapParams(PaperCase({"map.grids.lambda[0].path=\"plant.V\""}));
             }).find("map.grids.lambda[0]: unknown parameter \"plant.V\""),
             std::string::npos);
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.default_grid=\"mq\""})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.default_grid=\"mq\""})); }),
             "map.default_grid: \"mq\" is not a key of map.grids");
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.after_step=-1"})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.after_step=-1"})); }),
             "map.after_step = -1 violates map.after_step > 0");
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(Paper({"map.controllers=[\"mrac\",\"x\"]"})); }),
+  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.controllers=[\"mrac\",\"x\"]"})); }),
             "map.controllers = \"x\" violates map.controllers in {desired, baseline, mrac, l1}");
   Json j = ReadJsonFile(kPaper);
   j["map"]["bogus"] = 1;
@@ -284,7 +286,7 @@ HandMetrics ByHand(const Trajectory& tr, double t0, double a, const CaseConfig& 
 }
 
 TEST(RobustMap, HandCheckedBaselineCells) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const MapParams p = ReadMapParams(cfg);
   const std::vector<MapAxis> axes = {ParseAxisSpec("plant.pitch_break=0,1")};
   const MapCell off = MakeCell(cfg, p, axes, {0.0});
@@ -326,7 +328,7 @@ TEST(RobustMap, HandCheckedBaselineCells) {
 }
 
 TEST(RobustMap, NominalCellEqualsTheSimulateRun) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const MapParams p = ReadMapParams(cfg);
   const std::vector<ControllerKind> all = {ControllerKind::kBaseline, ControllerKind::kMrac,
                                            ControllerKind::kL1};
@@ -358,7 +360,7 @@ TEST(RobustMap, NominalCellEqualsTheSimulateRun) {
 }
 
 TEST(RobustMap, CellsWithAmplitudeAndPitchBreakReRunAlone) {
-  const CaseConfig cfg = Paper({"mrac.gamma=[2e-6,1e-6,1e-6]"});
+  const CaseConfig cfg = PaperCase({"mrac.gamma=[2e-6,1e-6,1e-6]"});
   const MapParams p = ReadMapParams(cfg);
   const std::vector<ControllerKind> ks = {ControllerKind::kBaseline, ControllerKind::kMrac};
   const MapResult m = EvaluateMap(
@@ -453,7 +455,7 @@ void ExpectCountsSumToGrid(const MapResult& m) {
 }
 
 TEST(RobustMap, OneDimensionalLambdaMap) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const MapParams p = ReadMapParams(cfg);
   const int points = FullProfile() ? 29 : 8;
   const MapAxis axis = RangeAxis("plant.lambda", 0.2, 3.0, points, "test");
@@ -473,7 +475,7 @@ TEST(RobustMap, OneDimensionalLambdaMap) {
 }
 
 TEST(RobustMap, TwoDimensionalMapIsIndependentOfThreads) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const MapParams p = ReadMapParams(cfg);
   const int n = FullProfile() ? 21 : 5;
   const std::vector<MapAxis> axes = {RangeAxis("plant.Ma", -1.0, 0.5, n, "test"),
@@ -509,7 +511,7 @@ TEST(RobustMap, TwoDimensionalMapIsIndependentOfThreads) {
 TEST(RobustMap, MracWithoutAdaptationMapsExactlyAsTheBaseline) {
   // Gamma = 0 and gamma_lambda = 0 keep theta = 0 and lambda_hat = 1, so u_cmd = u_BL: on
   // every truth plant the MRAC loop must reproduce the baseline's run, diverged cells included.
-  const CaseConfig cfg = Paper({"mrac.gamma=[0,0,0]", "mrac.gamma_lambda=0"});
+  const CaseConfig cfg = PaperCase({"mrac.gamma=[0,0,0]", "mrac.gamma_lambda=0"});
   const MapParams p = ReadMapParams(cfg);
   const MapResult m =
       EvaluateMap(cfg, p, {ParseAxisSpec("plant.Ma=-1:0.5:4"), ParseAxisSpec("plant.Mq=-1.5:0:3")},
@@ -524,16 +526,7 @@ TEST(RobustMap, MracWithoutAdaptationMapsExactlyAsTheBaseline) {
 // The subcommand
 
 int RunAdaptune(const std::string& args, const std::string& log) {
-  const std::string cmd = std::string(ADAPTUNE_BINARY) + " " + args + " >" + log + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return testing::RunShell(args + " >" + log + " 2>&1");
 }
 
 std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
@@ -571,8 +564,8 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
                     " --controllers baseline,l1 --axis plant.lambda=0.5,1 --threads 2 --out " + out,
                 P("map.log")),
             0)
-      << Slurp(P("map.log"));
-  const std::string log = Slurp(P("map.log"));
+      << ReadText(P("map.log"));
+  const std::string log = ReadText(P("map.log"));
   EXPECT_NE(log.find("map: 7/7 runs (100.0 %)"), std::string::npos) << log;  // progress
   EXPECT_NE(log.find("fraction of cells at level"), std::string::npos) << log;
   EXPECT_NE(log.find("adaptive worse than baseline:"), std::string::npos) << log;
@@ -589,7 +582,7 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
   EXPECT_EQ(rows[1][1], "0.5");
   EXPECT_EQ(rows[3][0], "l1");
 
-  const Json j = Json::parse(Slurp(out + "/map.json"));
+  const Json j = Json::parse(ReadText(out + "/map.json"));
   EXPECT_EQ(j["shape"], Json({2}));
   EXPECT_EQ(j["provenance"]["config"], ReadJsonFile(out + "/config.json"));
   EXPECT_TRUE(j["provenance"].contains("git_commit"));
@@ -605,7 +598,7 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
                      cell["command"].get<std::string>() + " --horizon " +
                      FormatNumber(j["scenario"]["horizon_s"].get<double>());
   for (const auto& s : cell["set"]) args += " --set " + s.get<std::string>();
-  ASSERT_EQ(RunAdaptune(args + " --out " + P("sim"), P("sim.log")), 0) << Slurp(P("sim.log"));
+  ASSERT_EQ(RunAdaptune(args + " --out " + P("sim"), P("sim.log")), 0) << ReadText(P("sim.log"));
   const auto ts = ReadCsv(P("sim") + "/timeseries.csv");
   ASSERT_EQ(ts.size(), 31002u);
   std::vector<double> t, nz;
@@ -619,7 +612,7 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
   EXPECT_NEAR(sm.rise80_s, std::stod(rows[3][3]), 1e-9);
   EXPECT_NEAR(sm.settle5_s, std::stod(rows[3][4]), 1e-9);
   EXPECT_NEAR(sm.settle1_s, std::stod(rows[3][5]), 1e-9);
-  EXPECT_EQ(HandlingQualityLevel(sm, Paper().levels), std::stoi(rows[3][6]));
+  EXPECT_EQ(HandlingQualityLevel(sm, PaperCase().levels), std::stoi(rows[3][6]));
 }
 
 TEST_F(MapCli, HeatMapsForATwoDimensionalGrid) {
@@ -629,11 +622,11 @@ TEST_F(MapCli, HeatMapsForATwoDimensionalGrid) {
                       " --axis plant.Ma=-1:0.5:3 --axis plant.Mq=-1.5:0:3 --quiet --out " + out,
                   P("log")),
       0)
-      << Slurp(P("log"));
+      << ReadText(P("log"));
   for (const char* f : {"levels_baseline.png", "levels_mrac.svg", "levels_l1.png", "map.csv"})
     EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
   EXPECT_EQ(ReadCsv(out + "/map.csv").size(), 1u + 3 * 9);
-  EXPECT_EQ(Slurp(P("log")).find("runs ("), std::string::npos);  // --quiet
+  EXPECT_EQ(ReadText(P("log")).find("runs ("), std::string::npos);  // --quiet
   for (const auto& e : fs::directory_iterator(out))
     EXPECT_NE(e.path().extension(), ".tmp") << "temporary file left: " << e.path();
 }
@@ -657,7 +650,7 @@ TEST_F(MapCli, BadAxesExitTwoAndWriteNothing) {
     const std::string out = P("never");
     EXPECT_EQ(RunAdaptune("map --config " + kPaper + " " + c.args + " --out " + out, P("log")), 2)
         << c.args;
-    const std::string log = Slurp(P("log"));
+    const std::string log = ReadText(P("log"));
     EXPECT_NE(log.find(c.message), std::string::npos) << c.args << "\n" << log;
     EXPECT_FALSE(fs::exists(out)) << c.args;
   }

@@ -9,13 +9,12 @@
 
 #include "evaluators/analytic_margins.h"
 #include "src/config.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
 
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json", sets);
-}
+using testing::PaperCase;
 
 // The verdicts a search records must tell one consistent story: every delay at or below the
 // reported margin was stable, a delay within one resolution above it was tried and failed (and
@@ -56,7 +55,7 @@ void ExpectConsistentVerdicts(const CaseConfig& cfg, ControllerKind kind, const 
 // MODEL.md section 12: for an LTI loop the simulated margin agrees with the analytic one
 // (minimum over gain crossovers of PM / omega_c) within 10 ms.
 TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnTheDesiredLoop) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const TdmResult sim = TimeDelayMargin(cfg, ControllerKind::kDesired);
   const LoopMargins an = AnalyticMargins(cfg, ControllerKind::kDesired);
   EXPECT_NEAR(sim.margin_s, an.time_delay_margin_s, 0.010);
@@ -70,7 +69,7 @@ TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnTheDesiredLoop) {
 // The same agreement on a baseline loop whose true plant is off-nominal (and so differs from
 // the desired loop): the analytic and simulated margins both follow the truth.
 TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnAnOffNominalBaseline) {
-  const CaseConfig cfg = Paper({"plant.Ma=-0.2", "plant.Mq=-1.0"});
+  const CaseConfig cfg = PaperCase({"plant.Ma=-0.2", "plant.Mq=-1.0"});
   const TdmResult sim = TimeDelayMargin(cfg, ControllerKind::kBaseline);
   const LoopMargins an = AnalyticMargins(cfg, ControllerKind::kBaseline);
   const LoopMargins des = AnalyticMargins(cfg, ControllerKind::kDesired);
@@ -81,7 +80,7 @@ TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnAnOffNominalBaseline) {
 // MODEL.md sections 12-13: the adaptive loops at the default gains have a finite margin, below
 // the baseline's, and their search records a consistent verdict sequence.
 TEST(TimeDelayMargin, AdaptiveLoopsAtDefaultGains) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const TdmResult base = TimeDelayMargin(cfg, ControllerKind::kBaseline);
   ASSERT_FALSE(base.at_least);
   for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1}) {
@@ -97,7 +96,7 @@ TEST(TimeDelayMargin, AdaptiveLoopsAtDefaultGains) {
 
 // The tuner's question costs at most 8 simulations for a loop whose margin exceeds 0.3 s.
 TEST(CheckDelayMargin, CostsAtMostEightSimulationsWhenSatisfied) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   for (ControllerKind kind :
        {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
     SCOPED_TRACE(Name(kind));
@@ -114,7 +113,7 @@ TEST(CheckDelayMargin, CostsAtMostEightSimulationsWhenSatisfied) {
 // When the requirement is not met the check answers with the margin itself (so the violation
 // can be graded), identical to the full search's.
 TEST(CheckDelayMargin, ViolationIsGradedByTheMarginItself) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const TdmResult full = TimeDelayMargin(cfg, ControllerKind::kMrac);
   const TdmCheck c = CheckDelayMargin(cfg, ControllerKind::kMrac, 1.0);
   EXPECT_FALSE(c.satisfied);
@@ -125,7 +124,7 @@ TEST(CheckDelayMargin, ViolationIsGradedByTheMarginItself) {
 
 // MODEL.md section 13: MRAC at Gamma = 4e-6 is not stable with a 0.3 s delay.
 TEST(CheckDelayMargin, HighGainMracViolatesTheConstraint) {
-  const CaseConfig cfg = Paper({"mrac.gamma=[4e-6,4e-6,4e-6]"});
+  const CaseConfig cfg = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]"});
   const TdmCheck c = CheckDelayMargin(cfg, ControllerKind::kMrac, cfg.tdm.required);
   EXPECT_FALSE(c.satisfied);
   EXPECT_LT(c.margin_s, cfg.tdm.required);
@@ -135,7 +134,7 @@ TEST(CheckDelayMargin, HighGainMracViolatesTheConstraint) {
 
 // A margin beyond the scan is reported as ">= max_delay", never as a number.
 TEST(TimeDelayMargin, BeyondTheScanIsReportedAsALowerBound) {
-  const CaseConfig cfg = Paper({"tdm.max_delay=0.5"});
+  const CaseConfig cfg = PaperCase({"tdm.max_delay=0.5"});
   const TdmResult r = TimeDelayMargin(cfg, ControllerKind::kBaseline);
   EXPECT_TRUE(r.at_least);
   EXPECT_DOUBLE_EQ(r.margin_s, 0.5);
@@ -160,8 +159,8 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
     }
   };
   oneapi::tbb::task_arena one(1), two(2);
-  const CaseConfig high = Paper({"mrac.gamma=[4e-6,4e-6,4e-6]"});
-  const CaseConfig paper = Paper();
+  const CaseConfig high = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]"});
+  const CaseConfig paper = PaperCase();
   for (const auto& [cfg, kind] :
        {std::pair{high, ControllerKind::kMrac}, std::pair{paper, ControllerKind::kBaseline},
         std::pair{paper, ControllerKind::kL1}}) {
@@ -189,7 +188,7 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
 
 // One verdict by hand: the envelope test over the two last windows.
 TEST(CheckDelay, VerdictReadsTheTwoLastWindows) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const DelayVerdict v0 = CheckDelay(cfg, ControllerKind::kBaseline, 0.0);
   EXPECT_TRUE(v0.stable);
   EXPECT_FALSE(v0.diverged);

@@ -7,18 +7,17 @@
 
 #include "src/config.h"
 #include "src/simulator.h"
+#include "tests/test_util.h"
 
 namespace adaptune {
 namespace {
 
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json", sets);
-}
+using testing::PaperCase;
 
 // Without the pitch break the ideal control is the desired control itself, so the desired loop
 // scored against itself costs exactly 0 (same arithmetic, bit for bit).
 TEST(TrackingCost, DesiredAgainstItselfIsZero) {
-  const CaseConfig cfg = Paper({"plant.pitch_break=false"});
+  const CaseConfig cfg = PaperCase({"plant.pitch_break=false"});
   const CostTerms c = TuningCost(cfg, ControllerKind::kDesired);
   EXPECT_FALSE(c.diverged);
   EXPECT_EQ(c.linf, 0.0);
@@ -30,7 +29,7 @@ TEST(TrackingCost, DesiredAgainstItselfIsZero) {
 // With the pitch break on (the tuning case) the desired loop still tracks itself exactly; only
 // the control term remains: the desired control is not the ideal one, by f(alpha_des)/Me.
 TEST(TrackingCost, DesiredWithPitchBreakLeavesOnlyTheIdealControlGap) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const std::vector<double> r =
       cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
   const DesiredResponse des = ComputeDesired(cfg, r);
@@ -127,7 +126,7 @@ TEST(TrackingCost, MismatchedSamplesThrow) {
 // MODEL.md section 11: on the reference the baseline with the pitch break scores about
 // 0.45 + 0.18 + 0.19; section 13: MRAC at Gamma = 1e-6 tracks far better than the baseline.
 TEST(TrackingCost, BaselineAndMracOnThePaperCase) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const std::vector<double> r =
       cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
   const DesiredResponse des = ComputeDesired(cfg, r);

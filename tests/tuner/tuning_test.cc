@@ -10,23 +10,22 @@
 #include <sstream>
 
 #include "evaluators/tracking_cost.h"
+#include "tests/test_util.h"
 #include "tuner/checkpoint.h"
 #include "tuner/tune.h"
 
 namespace adaptune::tuner {
 namespace {
 
+using testing::PaperCase;
+using testing::PaperConfigPath;
+using testing::ReadText;
+
 namespace fs = std::filesystem;
 
 bool FullProfile() {
   const char* p = std::getenv("ADAPTUNE_PROFILE");
   return p && std::string(p) == "full";
-}
-
-std::string PaperPath() { return std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json"; }
-
-CaseConfig Paper(const std::vector<std::string>& sets = {}) {
-  return LoadConfig(PaperPath(), sets);
 }
 
 std::string ErrorOf(const std::function<void()>& f) {
@@ -39,7 +38,7 @@ std::string ErrorOf(const std::function<void()>& f) {
 }
 
 TEST(TunerOptions, PaperDefaults) {
-  const TunerOptions o = ReadTunerOptions(Paper().tuner);
+  const TunerOptions o = ReadTunerOptions(PaperCase().tuner);
   EXPECT_EQ(o.algorithm, Algorithm::kGa);
   EXPECT_EQ(o.ga.population, 50);
   EXPECT_EQ(o.ga.max_generations, 60);
@@ -55,7 +54,7 @@ TEST(TunerOptions, PaperDefaults) {
 
 TEST(TunerOptions, BadValuesNameTheField) {
   auto err = [](const std::string& set) {
-    return ErrorOf([&] { ReadTunerOptions(Paper({set}).tuner); });
+    return ErrorOf([&] { ReadTunerOptions(PaperCase({set}).tuner); });
   };
   EXPECT_EQ(err("tuner.population=3"), "tuner.population = 3 violates tuner.population >= 4");
   EXPECT_EQ(err("tuner.algorithm=pso"),
@@ -80,26 +79,27 @@ TEST(TunerOptions, BadValuesNameTheField) {
       err("tuner.genes.l1[3].scale=cubic"),
       "tuner.genes.l1[3].scale = \"cubic\" violates tuner.genes.l1[3].scale in {log, linear}");
   {
-    Json j = Paper().resolved;
+    Json j = PaperCase().resolved;
     j["tuner"]["max_evaluations"] = 100;
     j["tuner"]["algorithm"] = "ga+cobyla";
     EXPECT_EQ(ErrorOf([&] { ReadTunerOptions(j["tuner"]); }),
               "tuner.polish_evaluations = 200 violates tuner.polish_evaluations + "
               "tuner.population <= tuner.max_evaluations (= 100)");
-    j = Paper().resolved;
+    j = PaperCase().resolved;
     j["tuner"]["populaton"] = 20;
     EXPECT_EQ(ErrorOf([&] { ReadTunerOptions(j["tuner"]); }), "tuner.populaton: unknown key");
   }
   // The config's own gains must lie in the bounds when they seed the population.
-  EXPECT_EQ(ErrorOf([] { Tuning(Paper({"mrac.gamma=[1e-6,1e-6,1e-12]"}), ControllerKind::kMrac); }),
-            "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.1]; widen "
-            "the bounds or set tuner.initial_from_config = false");
-  EXPECT_EQ(ErrorOf([] { Tuning(Paper(), ControllerKind::kBaseline); }),
+  EXPECT_EQ(
+      ErrorOf([] { Tuning(PaperCase({"mrac.gamma=[1e-6,1e-6,1e-12]"}), ControllerKind::kMrac); }),
+      "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.1]; widen "
+      "the bounds or set tuner.initial_from_config = false");
+  EXPECT_EQ(ErrorOf([] { Tuning(PaperCase(), ControllerKind::kBaseline); }),
             "--controller: only mrac and l1 can be tuned");
 }
 
 TEST(TuningProblem, GenesMapToTheConfigFields) {
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   const TuningProblem p(cfg, ControllerKind::kL1, o.genes_l1);
   const Bounds b = p.Bounds();
@@ -132,7 +132,7 @@ TEST(TuningProblem, GenesMapToTheConfigFields) {
 
 TEST(TuningProblem, DefaultGainsAreFeasibleAndTermsAddUp) {
   // MODEL.md section 13: MRAC at Gamma = 1e-6 is stable with a 0.3 s delay (margin 0.448 s).
-  const CaseConfig cfg = Paper();
+  const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
   const FitnessValue f = p.Fitness(p.ConfigGenes());
@@ -152,7 +152,7 @@ TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
   // paper's 50 g divergence limit); with the limit at 20 g the same run ends as diverged.
   // Fitness returns a finite penalty graded by survival and a violation, so the GA ranks it
   // below the default gains, and nothing throws.
-  const CaseConfig cfg = Paper({"sim.divergence_nz=20"});
+  const CaseConfig cfg = PaperCase({"sim.divergence_nz=20"});
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
   const FitnessValue f = SafeFitness(p, {-3.0, -3.0, -3.0, -2.0});
@@ -170,9 +170,9 @@ TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
 
 // A short tuning on the paper case: small population and few generations in the CI profile.
 CaseConfig ShortRun(int population, int generations, int seed) {
-  return Paper({"tuner.population=" + std::to_string(population),
-                "tuner.max_generations=" + std::to_string(generations),
-                "tuner.seed=" + std::to_string(seed)});
+  return PaperCase({"tuner.population=" + std::to_string(population),
+                    "tuner.max_generations=" + std::to_string(generations),
+                    "tuner.seed=" + std::to_string(seed)});
 }
 
 TEST(ShortTuning, L1EndsFeasibleBelowTheDefaultGains) {
@@ -257,24 +257,12 @@ struct Cli {
 
 Cli RunCli(const std::string& args, const fs::path& dir) {
   const fs::path err = dir / "stderr.txt";
-  const std::string cmd =
-      std::string(ADAPTUNE_BINARY) + " tune " + args + " > /dev/null 2> " + err.string();
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(err);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const int rc = testing::RunShell("tune " + args + " > /dev/null 2> " + err.string());
+  return {rc, ReadText(err)};
 }
 
 Json WithoutTiming(const fs::path& p) {
-  Json j = Json::parse(Slurp(p));
+  Json j = Json::parse(ReadText(p));
   j.erase("timing");
   return j;
 }
@@ -292,7 +280,7 @@ class TuneCli : public ::testing::Test {
     if (!HasFailure()) fs::remove_all(dir_);
   }
   std::string Common() const {
-    return "--config " + PaperPath() + " --controller l1 --population 6 --seed 9 --quiet";
+    return "--config " + PaperConfigPath() + " --controller l1 --population 6 --seed 9 --quiet";
   }
   fs::path dir_;
 };
@@ -305,12 +293,12 @@ TEST_F(TuneCli, OneAndTwoThreadsGiveIdenticalFiles) {
             0);
   const Json ra = WithoutTiming(a / "result.json"), rb = WithoutTiming(b / "result.json");
   EXPECT_EQ(ra.dump(), rb.dump());
-  EXPECT_EQ(Slurp(a / "history.csv"), Slurp(b / "history.csv"));
-  EXPECT_EQ(Slurp(a / "tuned.json"), Slurp(b / "tuned.json"));
+  EXPECT_EQ(ReadText(a / "history.csv"), ReadText(b / "history.csv"));
+  EXPECT_EQ(ReadText(a / "tuned.json"), ReadText(b / "tuned.json"));
   EXPECT_EQ(WithoutTiming(a / "checkpoint.json").dump(),
             WithoutTiming(b / "checkpoint.json").dump());
-  EXPECT_EQ(Json::parse(Slurp(a / "result.json"))["timing"]["threads"], 1);
-  EXPECT_EQ(Json::parse(Slurp(b / "result.json"))["timing"]["threads"], 2);
+  EXPECT_EQ(Json::parse(ReadText(a / "result.json"))["timing"]["threads"], 1);
+  EXPECT_EQ(Json::parse(ReadText(b / "result.json"))["timing"]["threads"], 2);
   // The keys other tools rely on.
   for (const char* k : {"evaluations", "stop_reason", "seed", "provenance"})
     EXPECT_TRUE(ra.contains(k)) << k;
@@ -320,7 +308,7 @@ TEST_F(TuneCli, OneAndTwoThreadsGiveIdenticalFiles) {
   EXPECT_EQ(ra["stop_reason"], "max_generations");
   EXPECT_EQ(ra["seed"], 9);
   // history.csv: a header and one row per generation 0..2.
-  const std::string h = Slurp(a / "history.csv");
+  const std::string h = ReadText(a / "history.csv");
   EXPECT_EQ(std::count(h.begin(), h.end(), '\n'), 4);
   // tuned.json is a config every subcommand accepts, with the best gains in it.
   const CaseConfig tuned = LoadConfig((a / "tuned.json").string());
@@ -335,13 +323,13 @@ TEST_F(TuneCli, ResumeAfterGenerationKEqualsUninterrupted) {
   // "Killed" after generation 1: the run stops there and leaves its checkpoint.
   ASSERT_EQ(RunCli(Common() + " --max-generations 1 --threads 1 --out " + part.string(), dir_).code,
             0);
-  const Json cp = Json::parse(Slurp(part / "checkpoint.json"));
+  const Json cp = Json::parse(ReadText(part / "checkpoint.json"));
   EXPECT_EQ(cp["state"]["generation"], 1);
   const Cli r = RunCli("--resume " + part.string() + " --max-generations 3 --threads 2", dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(WithoutTiming(part / "result.json").dump(), WithoutTiming(full / "result.json").dump());
-  EXPECT_EQ(Slurp(part / "history.csv"), Slurp(full / "history.csv"));
-  EXPECT_EQ(Slurp(part / "tuned.json"), Slurp(full / "tuned.json"));
+  EXPECT_EQ(ReadText(part / "history.csv"), ReadText(full / "history.csv"));
+  EXPECT_EQ(ReadText(part / "tuned.json"), ReadText(full / "tuned.json"));
   EXPECT_EQ(WithoutTiming(part / "checkpoint.json").dump(),
             WithoutTiming(full / "checkpoint.json").dump());
   // The checkpoint fixes the problem: other options are refused.
@@ -360,11 +348,12 @@ TEST_F(TuneCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(out));
-  r = RunCli("--config " + PaperPath() + " --population many --out " + out.string(), dir_);
+  r = RunCli("--config " + PaperConfigPath() + " --population many --out " + out.string(), dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("tuner.population: expected a number, got a string"), std::string::npos)
       << r.err;
-  r = RunCli("--config " + PaperPath() + " --controller baseline --out " + out.string(), dir_);
+  r = RunCli("--config " + PaperConfigPath() + " --controller baseline --out " + out.string(),
+             dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--controller"), std::string::npos) << r.err;
   r = RunCli(Common() + " --threads -1 --out " + out.string(), dir_);
