@@ -19,28 +19,19 @@ int GaOptions::crossover_count() const {
   return static_cast<int>(std::lround(crossover_fraction * children_per_generation()));
 }
 
-namespace {
-
-// Require for integer fields: FormatNumber would print 10 as "1e+01".
-void RequireInt(bool ok, const std::string& path, long value, const std::string& rule) {
-  if (!ok) throw ConfigError(path, path + " = " + std::to_string(value) + " violates " + rule);
-}
-
-}  // namespace
-
 void GaOptions::Validate(const std::string& prefix) const {
   auto f = [&](const char* key) { return prefix + "." + key; };
-  RequireInt(population >= 4, f("population"), population, f("population") + " >= 4");
-  RequireInt(max_generations >= 0, f("max_generations"), max_generations,
-             f("max_generations") + " >= 0");
-  RequireInt(max_stall_generations >= 0, f("max_stall_generations"), max_stall_generations,
-             f("max_stall_generations") + " >= 0");
+  Require(population >= 4, f("population"), population, f("population") + " >= 4");
+  Require(max_generations >= 0, f("max_generations"), max_generations,
+          f("max_generations") + " >= 0");
+  Require(max_stall_generations >= 0, f("max_stall_generations"), max_stall_generations,
+          f("max_stall_generations") + " >= 0");
   Require(function_tolerance >= 0, f("function_tolerance"), function_tolerance,
           f("function_tolerance") + " >= 0");
-  RequireInt(max_evaluations == 0 || max_evaluations >= population, f("max_evaluations"),
-             max_evaluations,
-             f("max_evaluations") + " = 0 (no budget) or >= " + f("population") + " (" +
-                 std::to_string(population) + ")");
+  Require(max_evaluations == 0 || max_evaluations >= population, f("max_evaluations"),
+          max_evaluations,
+          f("max_evaluations") + " = 0 (no budget) or >= " + f("population") + " (" +
+              std::to_string(population) + ")");
   Require(max_time_s >= 0, f("max_time_s"), max_time_s, f("max_time_s") + " >= 0");
   Require(elite_fraction >= 0 && elite_fraction < 1, f("elite_fraction"), elite_fraction,
           "0 <= " + f("elite_fraction") + " < 1");
@@ -48,8 +39,8 @@ void GaOptions::Validate(const std::string& prefix) const {
           "ceil(" + f("elite_fraction") + " * " + f("population") + ") < " + f("population"));
   Require(crossover_fraction >= 0 && crossover_fraction <= 1, f("crossover_fraction"),
           crossover_fraction, "0 <= " + f("crossover_fraction") + " <= 1");
-  RequireInt(tournament_size >= 1 && tournament_size <= population, f("tournament_size"),
-             tournament_size, "1 <= " + f("tournament_size") + " <= " + f("population"));
+  Require(tournament_size >= 1 && tournament_size <= population, f("tournament_size"),
+          tournament_size, "1 <= " + f("tournament_size") + " <= " + f("population"));
   Require(sbx_eta >= 0, f("sbx_eta"), sbx_eta, f("sbx_eta") + " >= 0");
   Require(heuristic_ratio > 0, f("heuristic_ratio"), heuristic_ratio,
           f("heuristic_ratio") + " > 0");
@@ -63,8 +54,8 @@ namespace {
 int ReadInt(JsonReader& r, const std::string& key, double lo, double hi) {
   const double v = r.Number(key);
   RequireThat(std::floor(v) == v, r.PathOf(key), "expected an integer, got " + FormatNumber(v));
-  RequireInt(v >= lo && v <= hi, r.PathOf(key), static_cast<long>(v),
-             FormatNumber(lo) + " <= " + r.PathOf(key) + " <= " + FormatNumber(hi));
+  Require(v >= lo && v <= hi, r.PathOf(key), static_cast<long>(v),
+          FormatNumber(lo) + " <= " + r.PathOf(key) + " <= " + FormatNumber(hi));
   return static_cast<int>(v);
 }
 

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "evaluators/robust_map.h"
 #include "src/cli/common.h"
 #include "src/cli/report_page.h"
 #include "src/json_reader.h"
@@ -89,12 +90,6 @@ std::string JoinCommand(const std::vector<std::string>& args) {
   std::string s;
   for (const auto& a : args) s += (s.empty() ? "" : " ") + Quote(a);
   return s;
-}
-
-std::string Number(double v) {
-  std::ostringstream s;
-  s << std::setprecision(12) << v;
-  return s.str();
 }
 
 struct Stage {
@@ -187,26 +182,31 @@ class Pipeline {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
-std::vector<std::string> GridAxes(const Json& grid, const std::vector<int>& points,
-                                  const std::string& field) {
-  RequireThat(grid.is_array() && grid.size() == points.size(), field,
+// The --axis arguments of a map stage: the config's grid (read as `map` reads it) at the
+// profile's point counts.
+std::vector<std::string> GridAxes(const MapParams& map, const std::string& name,
+                                  const std::vector<int>& points) {
+  const std::string field = "map.grids." + name;
+  const auto it = map.grids.find(name);
+  RequireThat(it != map.grids.end(), field, "missing: the profile maps this grid");
+  const std::vector<MapAxis>& grid = it->second;
+  RequireThat(grid.size() == points.size(), field,
               "must be an array of " + std::to_string(points.size()) +
                   " axes (one per point count of the profile)");
   std::vector<std::string> args;
   for (size_t i = 0; i < points.size(); ++i) {
-    const Json& a = grid[i];
-    RequireThat(a.contains("path") && a.contains("min") && a.contains("max"),
-                field + "[" + std::to_string(i) + "]", "must be an axis with path, min and max");
+    const std::string label = field + "[" + std::to_string(i) + "]";
+    RequireThat(grid[i].range, label,
+                "must be a range {path, min, max, points}: the profile sets its point count");
     args.push_back("--axis");
-    args.push_back(a["path"].get<std::string>() + "=" + Number(a["min"].get<double>()) + ":" +
-                   Number(a["max"].get<double>()) + ":" + std::to_string(points[i]));
+    args.push_back(RangeAxis(grid[i].path, grid[i].min, grid[i].max, points[i], label).Spec());
   }
   return args;
 }
 
 std::string ArrayArg(const std::vector<double>& v) {
   std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + Number(v[i]);
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + FormatNumber(v[i]);
   return s + "]";
 }
 
@@ -223,12 +223,9 @@ int RunReproduce(const ReproduceOptions& o) {
   }
   RequireThat(seed.find_first_not_of("0123456789") == std::string::npos && !seed.empty(), "--seed",
               "must be a non-negative whole number, not '" + seed + "'");
-  const Json& grids = cfg.map.contains("grids") ? cfg.map["grids"] : Json::object();
-  RequireThat(grids.contains("malpha_mq"), "map.grids.malpha_mq", "missing: the Ma x Mq grid");
-  RequireThat(grids.contains("lambda"), "map.grids.lambda", "missing: the lambda grid");
-  const auto malpha_axes =
-      GridAxes(grids["malpha_mq"], prof.malpha_mq_points, "map.grids.malpha_mq");
-  const auto lambda_axes = GridAxes(grids["lambda"], {prof.lambda_points}, "map.grids.lambda");
+  const MapParams map = ReadMapParams(cfg);
+  const auto malpha_axes = GridAxes(map, "malpha_mq", prof.malpha_mq_points);
+  const auto lambda_axes = GridAxes(map, "lambda", {prof.lambda_points});
   OutputDir out(o.out);
 
   out.Create();
