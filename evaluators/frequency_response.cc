@@ -408,12 +408,8 @@ FrfRun RunFrequencyResponse(const CaseConfig& cfg, const FrfParams& p, Controlle
   FrfRun run;
   run.kind = kind;
   const std::vector<double> r = FrfCommand(cfg, p).Sample(cfg.sim.dt, FrfSteps(cfg, p));
-  const ClosedLoop loop =
-      kind == ControllerKind::kDesired ? DesiredLoop(cfg) : ClosedLoop(cfg, kind);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = Record::kNz;
+  const ClosedLoop loop(cfg, kind);  // kDesired: the desired loop
+  const SimOptions opt = OptionsFor(cfg, Record::kNz);
   const SimulationResult sim = Simulate(loop, r, opt);
   run.status = sim.status;
   run.message = sim.message;

@@ -20,22 +20,6 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-// Solves A' P + P A = -Q (dense Kronecker form; fine for the dozen states used here).
-MatrixXd SolveLyapunovDense(const MatrixXd& A, const MatrixXd& Q) {
-  const int n = static_cast<int>(A.rows());
-  MatrixXd K = MatrixXd::Zero(n * n, n * n);
-  const MatrixXd At = A.transpose();
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      if (i == j) K.block(n * i, n * j, n, n) += At;
-      K.block(n * i, n * j, n, n).diagonal().array() += At(i, j);
-    }
-  VectorXd q = -Eigen::Map<const VectorXd>(Q.data(), n * n);
-  VectorXd p = K.fullPivLu().solve(q);
-  MatrixXd P = Eigen::Map<MatrixXd>(p.data(), n, n);
-  return 0.5 * (P + P.transpose());
-}
-
 // Exact propagation from a grid point: e^{As} x0 and int_0^s e^{A sigma} x0 d sigma, from the
 // exponential of the augmented matrix [[A, x0], [0, 0]] s.
 class Segment {
@@ -145,7 +129,7 @@ L1NormResult L1Norm(const StateSpace& sys, const L1NormOptions& opt) {
   // and |c x| <= sqrt(c P^-1 c') sqrt(V). Check the residual so that the bound is not built on
   // an inaccurate P: with residual norm e < 1, V' <= -(1 - e)|x|^2 - 2 mu V <= -2 mu V.
   const MatrixXd As = A + mu * MatrixXd::Identity(n, n);
-  const MatrixXd P = SolveLyapunovDense(As, MatrixXd::Identity(n, n));
+  const MatrixXd P = SolveLyapunov<MatrixXd>(As, MatrixXd::Identity(n, n));
   const MatrixXd resid = As.transpose() * P + P * As + MatrixXd::Identity(n, n);
   const Eigen::LLT<MatrixXd> llt(P);
   if (llt.info() != Eigen::Success || resid.operatorNorm() > 0.5)

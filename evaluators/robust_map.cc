@@ -112,10 +112,6 @@ void SetField(const std::string& path, double v, MapCell* cell) {
   }
 }
 
-std::string StepArgument(double t0, double amplitude) {
-  return "steps:" + FormatNumber(t0) + "=" + FormatNumber(amplitude);
-}
-
 }  // namespace
 
 const std::vector<std::string>& MapAxisPaths() {
@@ -404,7 +400,7 @@ MapCell MakeCell(const CaseConfig& cfg, const MapParams& p, const std::vector<Ma
       cell.overrides.push_back(axes[i].path + "=" + FormatNumber(coords[i]));
     }
   }
-  cell.command = StepArgument(p.step_time, cell.amplitude);
+  cell.command = StepCommand(p.step_time, cell.amplitude).Describe();
   return cell;
 }
 
@@ -459,10 +455,7 @@ CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind
   const ClosedLoop loop = kind == ControllerKind::kDesired
                               ? DesiredLoop(cfg)
                               : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = Record::kNz;
+  const SimOptions opt = OptionsFor(cfg, Record::kNz);
   const SimulationResult run = Simulate(loop, r, opt);
   const std::vector<double>& nz = run.traj.nz;
   CellOutcome out;

@@ -111,6 +111,18 @@ std::vector<DelayVerdict> Scan(const CaseConfig& cfg, ControllerKind kind,
   return out;
 }
 
+// The scan over taus[k] = k step (the last one possibly cut short), then, if a delay failed, the
+// bisection of the interval below it. Every verdict goes to `tried` in run order; returns the
+// margin, or nullopt if every scanned delay was stable.
+std::optional<double> ScanThenBisect(const CaseConfig& cfg, ControllerKind kind,
+                                     const std::vector<double>& taus, double step,
+                                     std::vector<DelayVerdict>* tried) {
+  *tried = Scan(cfg, kind, taus);
+  if (tried->back().stable) return std::nullopt;
+  const int k = static_cast<int>(tried->size()) - 1;
+  return k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, taus[k], tried);
+}
+
 }  // namespace
 
 TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
@@ -119,10 +131,8 @@ TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
   const int kmax = static_cast<int>(std::floor(cfg.tdm.max_delay / step + 1e-9));
   std::vector<double> taus;
   for (int k = 0; k <= kmax; ++k) taus.push_back(k * step);
-  res.tried = Scan(cfg, kind, taus);
-  const int k = static_cast<int>(res.tried.size()) - 1;
-  if (!res.tried.back().stable) {
-    res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, taus[k], &res.tried);
+  if (const auto margin = ScanThenBisect(cfg, kind, taus, step, &res.tried)) {
+    res.margin_s = *margin;
     return res;
   }
   res.margin_s = kmax * step;
@@ -140,10 +150,8 @@ TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double req
   const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
   std::vector<double> taus;
   for (int k = 0; k <= kmax; ++k) taus.push_back(std::min(k * step, required));
-  res.tried = Scan(cfg, kind, taus);
-  const int k = static_cast<int>(res.tried.size()) - 1;
-  if (!res.tried.back().stable) {
-    res.margin_s = k == 0 ? 0.0 : Bisect(cfg, kind, (k - 1) * step, taus[k], &res.tried);
+  if (const auto margin = ScanThenBisect(cfg, kind, taus, step, &res.tried)) {
+    res.margin_s = *margin;
     res.satisfied = false;
     return res;
   }

@@ -8,10 +8,7 @@ namespace adaptune {
 
 DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>& r) {
   const ClosedLoop loop = DesiredLoop(cfg);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = Record::kAll;
+  const SimOptions opt = OptionsFor(cfg, Record::kAll);
   const SimulationResult run = Simulate(loop, r, opt);
   if (!run.ok()) throw std::runtime_error("the desired loop diverged: " + run.Brief());
   DesiredResponse d;
@@ -59,10 +56,7 @@ CostTerms TrackingCost(const SimulationResult& run, const DesiredResponse& des,
 
 CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind, const DesiredResponse& des) {
   const ClosedLoop loop(cfg, kind);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = Record::kCost;
+  const SimOptions opt = OptionsFor(cfg, Record::kCost);
   return TrackingCost(Simulate(loop, des.r, opt), des, cfg.cost);
 }
 

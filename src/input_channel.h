@@ -39,55 +39,23 @@ class InputChannel {
   static InputChannel FromParams(const InputChannelParams& p);
 
   int order() const { return order_; }
-  /// eta from the states alone (valid because the chain is strictly proper).
-  [[gnu::always_inline]] double Output(const double* x) const {
-    switch (order_) {
-      case 3:
-        return Output<3>(x);
-      case 4:
-        return Output<4>(x);
-      case 5:
-        return Output<5>(x);
-      case 6:
-        return Output<6>(x);
-      case 7:
-        return Output<7>(x);
-      default:
-        return OutputDynamic(x);
-    }
-  }
-  /// State derivatives for input u; returns d(eta)/dt.
-  [[gnu::always_inline]] double Derivatives(const double* x, double u, double* dx) const {
-    switch (order_) {
-      case 3:
-        return Derivatives<3>(x, u, dx);
-      case 4:
-        return Derivatives<4>(x, u, dx);
-      case 5:
-        return Derivatives<5>(x, u, dx);
-      case 6:
-        return Derivatives<6>(x, u, dx);
-      case 7:
-        return Derivatives<7>(x, u, dx);
-      default:
-        return DerivativesDynamic(x, u, dx);
-    }
-  }
-  /// The same for a channel known to have order N (N = 0: the order of this channel, chosen at
-  /// run time). The simulator instantiates its kernel for N = 3..7, so that every loop here is
-  /// unrolled; the sums are pairwise, so that their latency grows with log2(N), not N.
+  /// eta from the states alone (valid because the chain is strictly proper), for a channel known
+  /// to have order N (N = 0: the order of this channel, read at run time). The simulator
+  /// instantiates its kernel for N = 3..7, so that every loop here is unrolled; the sums are
+  /// pairwise, so that their latency grows with log2(N), not N.
   template <int N>
   [[gnu::always_inline]] double Output(const double* x) const {
     if constexpr (N == 0) {
-      return Output(x);
+      return OutputDynamic(x);
     } else {
       return PairwiseDot<N>(c_.data(), x);
     }
   }
+  /// State derivatives for input u; returns d(eta)/dt. N as for Output.
   template <int N>
   [[gnu::always_inline]] double Derivatives(const double* x, double u, double* dx) const {
     if constexpr (N == 0) {
-      return Derivatives(x, u, dx);
+      return DerivativesDynamic(x, u, dx);
     } else {
       // u enters last: it is the end of the closed loop's critical path.
       const double last = u - PairwiseDot<N>(a_.data(), x);

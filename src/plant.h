@@ -48,9 +48,6 @@ class ShortPeriodPlant {
   double PitchBreakShape(double alpha) const {
     return alpha >= alpha_b_ ? -2.0 * Ma0_ * (alpha - alpha_b_) : 0.0;
   }
-  Eigen::Vector2d Derivatives(const Eigen::Vector2d& x, double eta) const {
-    return {AlphaRate(x[0], x[1], eta), PitchRate(x[0], x[1], eta)};
-  }
   double AlphaRate(double alpha, double q, double eta) const {
     return (c_.Za * alpha + (1.0 + c_.Zq) * q) + ze_lambda_ * eta;
   }
@@ -58,7 +55,6 @@ class ShortPeriodPlant {
     return (c_.Ma * alpha + c_.Mq * q + PitchBreak(alpha)) + me_lambda_ * eta;
   }
   /// Load factor in g. The eta term comes last: it is the end of the simulator's critical path.
-  double LoadFactor(const Eigen::Vector2d& x, double eta) const { return LoadFactor(x[0], eta); }
   double LoadFactor(double alpha, double eta) const { return nz_alpha_ * alpha + nz_eta_ * eta; }
   const ShortPeriodCoefficients& coefficients() const { return c_; }
   double v_over_g() const { return v_over_g_; }

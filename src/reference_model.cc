@@ -6,22 +6,6 @@
 
 namespace adaptune {
 
-Eigen::Matrix3d SolveLyapunov(const Eigen::Matrix3d& A, const Eigen::Matrix3d& Q) {
-  // vec(A'P + PA) = (I (x) A' + A' (x) I) vec(P), column-major vec.
-  Eigen::Matrix<double, 9, 9> K = Eigen::Matrix<double, 9, 9>::Zero();
-  const Eigen::Matrix3d At = A.transpose();
-  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      K.block<3, 3>(3 * i, 3 * j) += I(i, j) * At;
-      K.block<3, 3>(3 * i, 3 * j) += At(i, j) * I;
-    }
-  Eigen::Matrix<double, 9, 1> q = -Eigen::Map<const Eigen::Matrix<double, 9, 1>>(Q.data());
-  Eigen::Matrix<double, 9, 1> p = K.fullPivLu().solve(q);
-  Eigen::Matrix3d P = Eigen::Map<Eigen::Matrix3d>(p.data());
-  return 0.5 * (P + P.transpose());
-}
-
 ReferenceModel ReferenceModel::Build(const ShortPeriodCoefficients& d, double v_over_g,
                                      const BaselineParams& bl, const Eigen::Matrix3d& Q0) {
   RequireThat((Q0 - Q0.transpose()).cwiseAbs().maxCoeff() <= 1e-12 * (1.0 + Q0.norm()),

@@ -1,5 +1,6 @@
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "src/baseline.h"
 #include "src/plant.h"
@@ -23,7 +24,29 @@ struct ReferenceModel {
                               const BaselineParams& baseline, const Eigen::Matrix3d& Q0);
 };
 
-/// Solves A' P + P A = -Q for P (dense Kronecker form; n = 3).
-Eigen::Matrix3d SolveLyapunov(const Eigen::Matrix3d& A, const Eigen::Matrix3d& Q);
+/// Solves A' P + P A = -Q for P in the dense Kronecker form
+///   vec(A'P + PA) = (I (x) A' + A' (x) I) vec(P)  (column-major vec),
+/// symmetrised; for the few states used here (3 for the reference model, a dozen for the L1
+/// condition's closed loop). Fixed-size or dynamic Eigen matrices.
+template <class Matrix>
+Matrix SolveLyapunov(const Matrix& A, const Matrix& Q) {
+  constexpr int N = Matrix::RowsAtCompileTime;
+  constexpr int NN = N == Eigen::Dynamic ? Eigen::Dynamic : N * N;
+  using Square = Eigen::Matrix<double, NN, NN>;
+  using Vector = Eigen::Matrix<double, NN, 1>;
+  const int n = static_cast<int>(A.rows());
+  Square K = Square::Zero(n * n, n * n);
+  const Matrix At = A.transpose();
+  const Matrix I = Matrix::Identity(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      K.block(n * i, n * j, n, n) += I(i, j) * At;
+      K.block(n * i, n * j, n, n) += At(i, j) * I;
+    }
+  Vector q = -Eigen::Map<const Vector>(Q.data(), n * n);
+  Vector p = K.fullPivLu().solve(q);
+  Matrix P = Eigen::Map<Matrix>(p.data(), n, n);
+  return 0.5 * (P + P.transpose());
+}
 
 }  // namespace adaptune

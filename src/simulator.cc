@@ -157,10 +157,7 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
 SimulationResult Simulate(const ClosedLoop& loop, const CaseConfig& cfg, const CommandSpec& command,
                           double horizon, Record record) {
   const int steps = StepsFor(horizon, cfg.sim.dt);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = record;
+  const SimOptions opt = OptionsFor(cfg, record);
   return Simulate(loop, command.Sample(cfg.sim.dt, steps), opt);
 }
 

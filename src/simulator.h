@@ -40,6 +40,15 @@ struct SimOptions {
   Record record = Record::kAll;
 };
 
+/// The case's integration options (sim.dt, sim.divergence_nz), keeping `record`.
+inline SimOptions OptionsFor(const CaseConfig& cfg, Record record) {
+  SimOptions o;
+  o.dt = cfg.sim.dt;
+  o.divergence_nz = cfg.sim.divergence_nz;
+  o.record = record;
+  return o;
+}
+
 /// Fixed-step classical RK4 over the command samples `r` (r[n] held through step n, so the run
 /// lasts (r.size() - 1) dt). u_cmd is evaluated from each stage's state; the pure delay reads
 /// the record of u_cmd at step boundaries. After each step the adaptive parameters are

@@ -31,10 +31,7 @@ int Run(const BenchOptions& o) {
   const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
   const DesiredResponse des = ComputeDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
-  opt.record = Record::kCost;
+  const SimOptions opt = OptionsFor(cfg, Record::kCost);
 
   double checksum = 0.0;
   int sims = 0;

@@ -58,9 +58,7 @@ int Run(const SimulateOptions& o) {
   const std::vector<double> r = command.Sample(cfg.sim.dt, StepsFor(horizon, cfg.sim.dt));
   const DesiredResponse des = ComputeDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
-  SimOptions opt;
-  opt.dt = cfg.sim.dt;
-  opt.divergence_nz = cfg.sim.divergence_nz;
+  const SimOptions opt = OptionsFor(cfg, Record::kAll);
   const SimulationResult run = Simulate(loop, r, opt);
   const CostTerms cost = TrackingCost(run, des, cfg.cost);
 

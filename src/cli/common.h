@@ -53,7 +53,7 @@ std::string Csv(double v);
 
 /// Runs gnuplot on `script` (written next to the outputs as a temporary file); figures the
 /// script names with `set output` must be written to temporary names by the caller and renamed
-/// with FinishFigure. @throws std::runtime_error if gnuplot is missing or fails.
+/// once gnuplot has succeeded. @throws std::runtime_error if gnuplot is missing or fails.
 void RunGnuplot(const std::string& script, const std::string& work_dir);
 
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file.
