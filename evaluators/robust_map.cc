@@ -247,16 +247,9 @@ Json ToJson(const MapAxis& a) {
 }
 
 std::vector<ControllerKind> ParseControllerList(const std::string& list, const std::string& field) {
-  std::vector<ControllerKind> out;
-  for (const auto& name : Split(list, ',')) {
-    const ControllerKind k = ParseController(name, field);
-    Check(k != ControllerKind::kDesired, field,
-          field + ": \"desired\" ignores the plant; map baseline, mrac or l1");
-    Check(std::find(out.begin(), out.end(), k) == out.end(), field,
-          field + ": \"" + name + "\" given twice");
-    out.push_back(k);
-  }
-  Check(!out.empty(), field, field + ": no controller given");
+  std::vector<ControllerKind> out = ParseControllers(list, field);
+  Check(std::find(out.begin(), out.end(), ControllerKind::kDesired) == out.end(), field,
+        field + ": \"desired\" ignores the plant; map baseline, mrac or l1");
   return out;
 }
 

@@ -1,5 +1,8 @@
 #include "src/closed_loop.h"
 
+#include <algorithm>
+#include <sstream>
+
 namespace adaptune {
 
 ControllerKind ParseController(const std::string& name, const std::string& field) {
@@ -9,6 +12,22 @@ ControllerKind ParseController(const std::string& name, const std::string& field
   if (name == "l1") return ControllerKind::kL1;
   throw ConfigError(
       field, field + " = \"" + name + "\" violates " + field + " in {desired, baseline, mrac, l1}");
+}
+
+std::vector<ControllerKind> ParseControllers(const std::string& list, const std::string& field) {
+  std::vector<ControllerKind> out;
+  std::stringstream ss(list);
+  std::string name;
+  while (std::getline(ss, name, ',')) {
+    const ControllerKind k = ParseController(name, field);
+    if (std::find(out.begin(), out.end(), k) != out.end())
+      throw ConfigError(field, field + ": \"" + name + "\" given twice");
+    out.push_back(k);
+  }
+  // A trailing comma names an empty controller, as in the middle of the list.
+  if (!list.empty() && list.back() == ',') ParseController("", field);
+  if (out.empty()) throw ConfigError(field, field + ": no controller given");
+  return out;
 }
 
 const char* Name(ControllerKind kind) {

@@ -1,6 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "src/baseline.h"
 #include "src/config.h"
@@ -17,6 +18,9 @@ enum class ControllerKind { kDesired, kBaseline, kMrac, kL1 };
 /// @throws ConfigError naming `field` unless `name` is desired, baseline, mrac or l1.
 ControllerKind ParseController(const std::string& name, const std::string& field = "--controller");
 const char* Name(ControllerKind kind);
+/// Parses a comma-separated list of controller names (`desired,baseline`), each at most once.
+/// @throws ConfigError naming `field` for an unknown, repeated or missing name.
+std::vector<ControllerKind> ParseControllers(const std::string& list, const std::string& field);
 constexpr bool IsAdaptive(ControllerKind k) {
   return k == ControllerKind::kMrac || k == ControllerKind::kL1;
 }

@@ -18,20 +18,6 @@ struct EquivalenceOptions {
   double horizon = -1.0;
 };
 
-double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
-  double m = 0.0;
-  const size_t n = std::min(a.size(), b.size());
-  for (size_t i = 0; i < n; ++i) m = std::max(m, std::abs(a[i] - b[i]));
-  if (a.size() != b.size()) m = INFINITY;
-  return m;
-}
-
-double MaxAbs(const std::vector<double>& a) {
-  double m = 0.0;
-  for (double v : a) m = std::max(m, std::abs(v));
-  return m;
-}
-
 SimulationResult Run(const CaseConfig& cfg, ControllerKind kind, double horizon) {
   return Simulate(ClosedLoop(cfg, kind), cfg, cfg.command, horizon, Record::kAll);
 }

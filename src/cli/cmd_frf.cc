@@ -21,20 +21,6 @@ struct FrfOptions {
   std::string out;
 };
 
-std::vector<ControllerKind> ParseControllers(const std::string& list) {
-  std::vector<ControllerKind> kinds;
-  std::set<ControllerKind> seen;
-  std::stringstream ss(list);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    const ControllerKind k = ParseController(item, "--controllers");
-    RequireThat(seen.insert(k).second, "--controllers", "\"" + item + "\" is listed twice");
-    kinds.push_back(k);
-  }
-  RequireThat(!kinds.empty(), "--controllers", "no controller given (e.g. desired,baseline)");
-  return kinds;
-}
-
 const char* Colour(ControllerKind k) {
   switch (k) {
     case ControllerKind::kDesired:
@@ -197,7 +183,7 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
 int Run(const FrfOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const FrfParams p = ReadFrf(cfg);
-  const std::vector<ControllerKind> kinds = ParseControllers(o.controllers);
+  const std::vector<ControllerKind> kinds = ParseControllers(o.controllers, "--controllers");
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 

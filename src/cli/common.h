@@ -48,6 +48,11 @@ class OutputDir {
 /// Writes `content` to `path` via `path.tmp` + rename. @throws std::runtime_error.
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
+/// max |v_i| (0 for an empty vector).
+double MaxAbs(const std::vector<double>& v);
+/// max |a_i - b_i|; infinity when the lengths differ.
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b);
+
 /// Formats v for CSV: %.10g, "inf"/"nan" spelled out.
 std::string Csv(double v);
 

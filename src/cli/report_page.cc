@@ -277,17 +277,6 @@ std::map<std::string, std::vector<double>> ReadCsv(const std::string& path) {
   return cols;
 }
 
-double MaxAbs(const std::vector<double>& v) {
-  double m = 0;
-  for (double x : v) m = std::max(m, std::abs(x));
-  return m;
-}
-double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
-  double m = 0;
-  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) m = std::max(m, std::abs(a[i] - b[i]));
-  return m;
-}
-
 std::string TfString(const Json& tf) {
   const auto poly = [](const Json& c) {
     std::string s;
