@@ -13,8 +13,7 @@ struct ReportOptions {
 };
 
 int RunReport(const ReportOptions& o) {
-  CheckReportInputs(o.in);  // ConfigError naming --in before anything is written
-  WriteReport(o.in);
+  WriteReport(o.in);  // checks its inputs (ConfigError naming --in) before writing anything
   std::cout << "wrote " << o.in << "/report.html and " << o.in << "/report.md\n";
   return 0;
 }

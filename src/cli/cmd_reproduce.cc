@@ -307,8 +307,8 @@ int RunReproduce(const ReproduceOptions& o) {
                 [&] { WriteReport(out.dir()); });
   write_pipeline();
   // The report's wall-time table reads pipeline.json: rebuild it once the report stage's own
-  // time is recorded, so that `report --in` gives the same page.
-  WriteReport(out.dir());
+  // time is recorded, so that `report --in` gives the same page; the figures stay as drawn.
+  WriteReport(out.dir(), /*draw_figures=*/false);
   std::cout << "reproduce: profile " << profile_name << " done in "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
             << " s; wrote " << out.Path("report.html") << " and " << out.Path("report.md") << "\n";

@@ -445,7 +445,7 @@ void CheckReportInputs(const std::string& dir) {
                                     " (not a complete adaptune reproduce directory)");
 }
 
-void WriteReport(const std::string& dir) {
+void WriteReport(const std::string& dir, bool draw_figures) {
   CheckReportInputs(dir);
   const auto J = [&](const std::string& rel) {
     return ReadJsonFile((fs::path(dir) / rel).string());
@@ -468,7 +468,7 @@ void WriteReport(const std::string& dir) {
   const auto ts_m = ReadCsv((fs::path(dir) / "sim_mrac/timeseries.csv").string());
   const auto ts_l = ReadCsv((fs::path(dir) / "sim_l1/timeseries.csv").string());
 
-  DrawTimeHistories(dir);
+  if (draw_figures) DrawTimeHistories(dir);
 
   Doc d(dir);
   const std::string title =

@@ -14,7 +14,8 @@ void CheckReportInputs(const std::string& dir);
 /// Figures the report makes itself (gnuplot, from the sim_* time series), relative paths.
 std::vector<std::string> ReportFigures();
 
-/// Writes DIR/figures/*.svg, DIR/report.html and DIR/report.md. @throws std::runtime_error.
-void WriteReport(const std::string& dir);
+/// Writes DIR/figures/*.svg (unless `draw_figures` is false: they are there already, drawn
+/// from the same time series), DIR/report.html and DIR/report.md. @throws std::runtime_error.
+void WriteReport(const std::string& dir, bool draw_figures = true);
 
 }  // namespace adaptune::cli
