@@ -76,7 +76,9 @@ class LoopEvaluator {
   Eigen::VectorXd qb_, cq_;
 };
 
-std::vector<double> LogGrid(double omega_min, double omega_max, int per_decade) {
+// A log-spaced grid with `per_decade` points per decade (exp/log form: its points are the
+// margin search's brackets, so they stay as they are).
+std::vector<double> LogGridPerDecade(double omega_min, double omega_max, int per_decade) {
   const double decades = std::log10(omega_max / omega_min);
   const int n = std::max(2, static_cast<int>(std::ceil(decades * per_decade)) + 1);
   std::vector<double> w(n);
@@ -142,7 +144,8 @@ LoopMargins ComputeMargins(const StateSpace& loop, const MarginOptions& opt) {
   }
 
   const LoopEvaluator L(loop);
-  const std::vector<double> w = LogGrid(opt.omega_min, opt.omega_max, opt.points_per_decade);
+  const std::vector<double> w =
+      LogGridPerDecade(opt.omega_min, opt.omega_max, opt.points_per_decade);
   m.grid_points = static_cast<int>(w.size());
   std::vector<std::complex<double>> h(w.size());
   std::vector<double> logmag(w.size()), phase(w.size());  // phase unwrapped along the grid
@@ -260,7 +263,7 @@ FrequencyResponse LoopFrequencyResponse(const StateSpace& loop, double omega_min
   o.Validate();
   const LoopEvaluator L(loop);
   FrequencyResponse fr;
-  fr.omega = LogGrid(omega_min, omega_max, points_per_decade);
+  fr.omega = LogGridPerDecade(omega_min, omega_max, points_per_decade);
   std::complex<double> prev = 1.0;
   double phase = 0.0;
   for (size_t i = 0; i < fr.omega.size(); ++i) {

@@ -10,11 +10,6 @@ namespace {
 
 constexpr double kDeg = 180.0 / M_PI;
 
-std::vector<double> Trimmed(std::vector<double> p) {
-  while (p.size() > 1 && p.front() == 0.0) p.erase(p.begin());
-  return p;
-}
-
 // Phase of the factor (j omega - root) in radians on a branch that is continuous for
 // omega > 0: a left-half-plane root gives a point in the right half plane, atan2 in
 // (-pi/2, pi/2); a right-half-plane root gives a point in the left half plane, taken in
@@ -35,8 +30,8 @@ double PolynomialPhase(const std::vector<std::complex<double>>& roots, double om
 
 MuadEnvelope ReadEnvelope(JsonReader r) {
   MuadEnvelope e;
-  e.tf.num = Trimmed(r.Numbers("num"));
-  e.tf.den = Trimmed(r.Numbers("den"));
+  e.tf.num = TrimLeadingZeros(r.Numbers("num"));
+  e.tf.den = TrimLeadingZeros(r.Numbers("den"));
   e.delay_exponent_s = r.Number("delay_exponent_s");
   r.Finish();
   RequireThat(e.tf.den.front() != 0.0, r.PathOf("den"), "must not be all zeros");
@@ -85,7 +80,7 @@ double GainDb(const MuadEnvelope& e, double omega) {
 }
 
 double PhaseDeg(const MuadEnvelope& e, double omega) {
-  const std::vector<double> num = Trimmed(e.tf.num), den = Trimmed(e.tf.den);
+  const std::vector<double> num = TrimLeadingZeros(e.tf.num), den = TrimLeadingZeros(e.tf.den);
   const auto zeros = PolynomialRoots(num), poles = PolynomialRoots(den);
   const double lead = num.front() / den.front() < 0.0 ? M_PI : 0.0;
   // The branch: continuous for omega > 0, with the omega -> 0+ limit in (-180, 180] deg (a

@@ -5,12 +5,12 @@
 #include <stdexcept>
 
 namespace adaptune {
-namespace {
-
 std::vector<double> TrimLeadingZeros(std::vector<double> p) {
   while (p.size() > 1 && p.front() == 0.0) p.erase(p.begin());
   return p;
 }
+
+namespace {
 
 std::complex<double> Polyval(const std::vector<double>& p, std::complex<double> s) {
   std::complex<double> v = 0.0;

@@ -27,6 +27,8 @@ struct TransferFunction {
 TransferFunction ReadTransferFunction(JsonReader reader);
 Json ToJson(const TransferFunction& tf);
 
+/// The polynomial without its leading zero coefficients (at least one coefficient kept).
+std::vector<double> TrimLeadingZeros(std::vector<double> coeffs);
 /// Roots of a polynomial in descending powers (companion-matrix eigenvalues).
 std::vector<std::complex<double>> PolynomialRoots(const std::vector<double>& coeffs);
 
