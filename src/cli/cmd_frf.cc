@@ -164,7 +164,7 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
       {"fig10_chirp_response", Fig10Body(res, p, frf_csv, chirp_csv)},
       {"fig11_muad_deviation", Fig11Body(res, p, frf_csv)}};
   std::ostringstream g;
-  std::vector<std::string> names;
+  std::vector<std::string> names, paths;
   for (const auto& [name, body] : figs) {
     g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\nset output '"
       << out.Path(name + ".png.tmp") << "'\n"
@@ -172,11 +172,12 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
     g << "set terminal svg size 1400,1000 dynamic font 'Sans,10'\nset output '"
       << out.Path(name + ".svg.tmp") << "'\n"
       << body << "set output\n";
-    names.push_back(name + ".png");
-    names.push_back(name + ".svg");
+    for (const char* ext : {".png", ".svg"}) {
+      names.push_back(name + ext);
+      paths.push_back(out.Path(names.back()));
+    }
   }
-  RunGnuplot(g.str(), out.dir());
-  for (const auto& n : names) std::filesystem::rename(out.Path(n + ".tmp"), out.Path(n));
+  RunGnuplot(g.str(), out.dir(), paths);
   return names;
 }
 

@@ -422,13 +422,14 @@ int Run(const MapCliOptions& o) {
       tmp.push_back({out.Path("metrics.png.tmp"), out.Path("metrics.svg.tmp")});
       script = MetricsScript(m, p, cfg.levels, tmp[0].first, tmp[0].second);
     }
-    RunGnuplot(script, out.dir());
-    for (size_t i = 0; i < tmp.size(); ++i) {
-      std::filesystem::rename(tmp[i].first, out.Path(final_names[i].first));
-      std::filesystem::rename(tmp[i].second, out.Path(final_names[i].second));
-      figures.push_back(final_names[i].first);
-      figures.push_back(final_names[i].second);
+    std::vector<std::string> paths;
+    for (const auto& [png, svg] : final_names) {
+      figures.push_back(png);
+      figures.push_back(svg);
+      paths.push_back(out.Path(png));
+      paths.push_back(out.Path(svg));
     }
+    RunGnuplot(script, out.dir(), paths);
   }
 
   Json jaxes = Json::array();

@@ -108,14 +108,14 @@ int Run(const MarginsOptions& o) {
       csv << Csv(fr.omega[i]) << ',' << Csv(fr.magnitude_db[i]) << ',' << Csv(fr.phase_deg[i])
           << '\n';
     out.WriteText("loop_frequency_response.csv", csv.str());
-    const std::string tmp = out.Path("bode.png.tmp");
+    const std::string png = out.Path("bode.png");
     std::ostringstream title;
     title.precision(4);
     title << Name(kind) << " loop broken at u_{cmd}: TDM " << m.time_delay_margin_s << " s, PM "
           << m.phase_margin_deg << " deg at " << m.crossover_rad_s << " rad/s, GM "
           << m.gain_margin_db << " dB at " << m.phase_crossover_rad_s << " rad/s";
-    RunGnuplot(BodeScript(out.Path("loop_frequency_response.csv"), tmp, title.str(), m), out.dir());
-    std::filesystem::rename(tmp, out.Path("bode.png"));
+    RunGnuplot(BodeScript(out.Path("loop_frequency_response.csv"), png + ".tmp", title.str(), m),
+               out.dir(), {png});
     wrote += ", " + out.Path("loop_frequency_response.csv") + ", " + out.Path("bode.png");
   }
   std::cout << Name(kind) << ": " << m.Brief() << sim_summary << "\nwrote " << wrote << "\n";

@@ -99,11 +99,10 @@ int Run(const SimulateOptions& o) {
                   {"provenance", Provenance(cfg)}};
   out.WriteJson("summary.json", summary);
   if (o.plot) {
-    const std::string tmp = out.Path("timeseries.png.tmp");
-    RunGnuplot(PlotScript(out.Path("timeseries.csv"), tmp,
+    const std::string png = out.Path("timeseries.png");
+    RunGnuplot(PlotScript(out.Path("timeseries.csv"), png + ".tmp",
                           std::string(Name(kind)) + ": " + command.Describe()),
-               out.dir());
-    std::filesystem::rename(tmp, out.Path("timeseries.png"));
+               out.dir(), {png});
   }
   std::cout << Name(kind) << ": " << run.Brief() << "; J = " << cost.J << " (linf " << cost.linf
             << ", rms " << cost.rms << ", control " << cost.control << ")\n"

@@ -223,12 +223,11 @@ int Run(const TuneOptions& o) {
   out.WriteJson("tuned.json", tuned);
   out.WriteJson("result.json", res);
   if (o.plot) {
-    const std::string tmp = out.Path("convergence.png.tmp");
-    RunGnuplot(PlotScript(out.Path("history.csv"), tmp,
+    const std::string png = out.Path("convergence.png");
+    RunGnuplot(PlotScript(out.Path("history.csv"), png + ".tmp",
                           std::string(Name(kind)) + " " + tuner::Name(tuning.options().algorithm) +
                               ": convergence"),
-               out.dir());
-    fs::rename(tmp, out.Path("convergence.png"));
+               out.dir(), {png});
   }
 
   const Json& b = res["best"];

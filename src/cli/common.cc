@@ -108,7 +108,8 @@ std::string Csv(double v) {
   return buf;
 }
 
-void RunGnuplot(const std::string& script, const std::string& work_dir) {
+void RunGnuplot(const std::string& script, const std::string& work_dir,
+                const std::vector<std::string>& figures) {
   const std::string path = (fs::path(work_dir) / ".plot.gp.tmp").string();
   {
     std::ofstream out(path);
@@ -126,6 +127,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir) {
   if (rc != 0)
     throw std::runtime_error("gnuplot failed (is gnuplot installed? scripts/install-deps.sh): " +
                              output);
+  for (const auto& f : figures) fs::rename(f + ".tmp", f);
 }
 
 }  // namespace adaptune::cli

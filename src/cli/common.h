@@ -56,10 +56,12 @@ double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b);
 /// Formats v for CSV: %.10g, "inf"/"nan" spelled out.
 std::string Csv(double v);
 
-/// Runs gnuplot on `script` (written next to the outputs as a temporary file); figures the
-/// script names with `set output` must be written to temporary names by the caller and renamed
-/// once gnuplot has succeeded. @throws std::runtime_error if gnuplot is missing or fails.
-void RunGnuplot(const std::string& script, const std::string& work_dir);
+/// Runs gnuplot on `script` (written next to the outputs as a temporary file). The script writes
+/// each of `figures` (final paths) as PATH.tmp with `set output`; once gnuplot has succeeded
+/// they are renamed to PATH, so that a failed plot leaves no half-written figure.
+/// @throws std::runtime_error if gnuplot is missing or fails.
+void RunGnuplot(const std::string& script, const std::string& work_dir,
+                const std::vector<std::string>& figures);
 
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file.
 void RegisterSimulate(CLI::App& app);

@@ -311,7 +311,8 @@ void DrawFigure(const std::string& dir, const std::string& name, const std::stri
                 const std::vector<Panel>& rows) {
   const std::string figs = (fs::path(dir) / "figures").string();
   fs::create_directories(figs);
-  const std::string tmp = (fs::path(figs) / (name + ".svg.tmp")).string();
+  const std::string svg = (fs::path(figs) / (name + ".svg")).string();
+  const std::string tmp = svg + ".tmp";
   const std::string base = (fs::path(dir) / "sim_baseline" / "timeseries.csv").string();
   std::ostringstream g;
   g << "set terminal svg size 1200," << 330 * rows.size() + 60
@@ -331,8 +332,7 @@ void DrawFigure(const std::string& dir, const std::string& name, const std::stri
     }
   }
   g << "unset multiplot\n";
-  RunGnuplot(g.str(), figs);
-  fs::rename(tmp, fs::path(figs) / (name + ".svg"));
+  RunGnuplot(g.str(), figs, {svg});
 }
 
 void DrawTimeHistories(const std::string& dir) {
