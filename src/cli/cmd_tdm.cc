@@ -27,13 +27,6 @@ Json SearchSettings(const TdmParams& t) {
 }
 
 // Six significant digits for the console (the JSON keeps every digit).
-std::string Short(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-
 int Run(const TdmOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const ControllerKind kind = ParseController(o.controller);
@@ -52,14 +45,14 @@ int Run(const TdmOptions& o) {
   if (o.check) {
     const TdmCheck c = CheckDelayMargin(cfg, kind, required);
     result = ToJson(c);
-    summary = c.satisfied ? "stable for every scanned delay up to " + Short(required) + " s"
-                          : "NOT stable up to " + Short(required) + " s: margin " +
-                                Short(c.margin_s) + " s";
+    summary = c.satisfied ? "stable for every scanned delay up to " + Sig(required, 6) + " s"
+                          : "NOT stable up to " + Sig(required, 6) + " s: margin " +
+                                Sig(c.margin_s, 6) + " s";
     summary += " (" + std::to_string(c.simulations()) + " simulations)";
   } else {
     const TdmResult r = TimeDelayMargin(cfg, kind);
     result = ToJson(r);
-    summary = "time-delay margin " + (r.at_least ? ">= " : std::string()) + Short(r.margin_s) +
+    summary = "time-delay margin " + (r.at_least ? ">= " : std::string()) + Sig(r.margin_s, 6) +
               " s (" + std::to_string(r.simulations()) + " simulations)";
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -75,7 +68,7 @@ int Run(const TdmOptions& o) {
   result["provenance"] = Provenance(cfg);
   out.Create();
   out.WriteJson("tdm.json", result);
-  std::cout << Name(kind) << ": " << summary << " in " << Short(wall) << " s\nwrote "
+  std::cout << Name(kind) << ": " << summary << " in " << Sig(wall, 6) << " s\nwrote "
             << out.Path("tdm.json") << "\n";
   return 0;
 }

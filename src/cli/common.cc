@@ -100,11 +100,11 @@ double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
   return m;
 }
 
-std::string Csv(double v) {
+std::string Sig(double v, int digits) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
 }
 

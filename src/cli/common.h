@@ -53,8 +53,10 @@ double MaxAbs(const std::vector<double>& v);
 /// max |a_i - b_i|; infinity when the lengths differ.
 double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b);
 
-/// Formats v for CSV: %.10g, "inf"/"nan" spelled out.
-std::string Csv(double v);
+/// v as %.{digits}g, "inf"/"nan" spelled out.
+std::string Sig(double v, int digits);
+/// Formats v for CSV: Sig(v, 10).
+inline std::string Csv(double v) { return Sig(v, 10); }
 
 /// Runs gnuplot on `script` (written next to the outputs as a temporary file). The script writes
 /// each of `figures` (final paths) as PATH.tmp with `set output`; once gnuplot has succeeded

@@ -54,13 +54,7 @@ std::string ReadFile(const std::string& path) {
   return ss.str();
 }
 
-std::string Fmt(double v, int digits = 4) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
+std::string Fmt(double v, int digits = 4) { return Sig(v, digits); }
 
 std::string Num(const Json& j, int digits = 4) {
   if (j.is_null()) return "n/a";
