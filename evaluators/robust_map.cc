@@ -440,14 +440,11 @@ std::vector<double> SampleTimes(double dt, int steps) {
   return t;
 }
 
-// EvaluateCell with the command samples `r` and the times `t` of a full run precomputed, so
-// that a map shares them between runs instead of allocating them per run.
-CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
-                       const MapCell& cell, const std::vector<double>& r,
-                       const std::vector<double>& t) {
-  const ClosedLoop loop = kind == ControllerKind::kDesired
-                              ? DesiredLoop(cfg)
-                              : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
+// A run of `loop` on the step samples `r` at times `t` (precomputed, so that a map shares them
+// between runs instead of allocating them per run).
+CellOutcome EvaluateLoopOn(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
+                           double amplitude, const std::vector<double>& r,
+                           const std::vector<double>& t) {
   const SimOptions opt = OptionsFor(cfg, Record::kNz);
   const SimulationResult run = Simulate(loop, r, opt);
   const std::vector<double>& nz = run.traj.nz;
@@ -455,11 +452,20 @@ CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind
   out.status = run.status;
   out.t_end = run.t_end;
   out.metrics = nz.size() == t.size()
-                    ? ComputeStepMetrics(t, nz, p.step_time, cell.amplitude, !run.ok())
+                    ? ComputeStepMetrics(t, nz, p.step_time, amplitude, !run.ok())
                     : ComputeStepMetrics(std::vector<double>(t.begin(), t.begin() + nz.size()), nz,
-                                         p.step_time, cell.amplitude, !run.ok());
+                                         p.step_time, amplitude, !run.ok());
   out.level = HandlingQualityLevel(out.metrics, cfg.levels);
   return out;
+}
+
+CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
+                       const MapCell& cell, const std::vector<double>& r,
+                       const std::vector<double>& t) {
+  const ClosedLoop loop = kind == ControllerKind::kDesired
+                              ? DesiredLoop(cfg)
+                              : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
+  return EvaluateLoopOn(cfg, p, loop, cell.amplitude, r, t);
 }
 
 }  // namespace
@@ -470,6 +476,14 @@ CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKi
   return EvaluateOn(cfg, p, kind, cell,
                     StepCommand(p.step_time, cell.amplitude).Sample(cfg.sim.dt, steps),
                     SampleTimes(cfg.sim.dt, steps));
+}
+
+CellOutcome EvaluateStep(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
+                         double amplitude) {
+  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
+  return EvaluateLoopOn(cfg, p, loop, amplitude,
+                        StepCommand(p.step_time, amplitude).Sample(cfg.sim.dt, steps),
+                        SampleTimes(cfg.sim.dt, steps));
 }
 
 size_t MapResult::num_cells() const {

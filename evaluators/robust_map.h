@@ -123,6 +123,12 @@ struct CellOutcome {
 CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
                          const MapCell& cell);
 
+/// Runs `loop` (any truth plant and pure delay) on the map's step of `amplitude` at
+/// p.step_time over p.horizon(): metrics from t = step_time, level by cfg.levels. What
+/// EvaluateCell does once it has built its loop; the HQ delay margin uses it with a delay.
+CellOutcome EvaluateStep(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
+                         double amplitude);
+
 /// A cell where an adaptive controller's level is worse (larger) than the baseline's.
 struct Regression {
   ControllerKind controller;

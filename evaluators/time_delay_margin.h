@@ -1,4 +1,6 @@
 #pragma once
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -7,15 +9,16 @@
 
 namespace adaptune {
 
-/// The verdict of one delayed run (MODEL.md section 12): the tuning command over the margin
-/// horizon; stable if the run did not diverge and the peak |nz| of the last window is below
-/// quiet_g or no larger than the peak of the window before.
+/// The verdict of one delayed run (MODEL.md section 12, version 2): the tuning command over
+/// tdm.horizon on MarginPlant; stable iff the run did not diverge and the peak |nz| over
+/// tdm.last_window is below tdm.quiet_g or no larger than the peak over tdm.first_window, i.e.
+/// the response has not grown between the two windows.
 struct DelayVerdict {
   double tau = 0.0;
   bool stable = false;
   bool diverged = false;
-  double peak_previous = 0.0;  // g, peak |nz| over [T - 2W, T - W)
-  double peak_last = 0.0;      // g, peak |nz| over [T - W, T]
+  double peak_first = 0.0;  // g, peak |nz| over tdm.first_window
+  double peak_last = 0.0;   // g, peak |nz| over tdm.last_window
 };
 
 /// The full search: tau = 0, then upward in scan_step, then bisection of the first failing
@@ -30,8 +33,13 @@ struct TdmResult {
   Json MarginJson() const;
 };
 
-/// The plant the margin is measured on: the case's plant with pitch break per tdm.pitch_break.
-PlantParams MarginPlant(const CaseConfig& cfg);
+/// The plant the margin is measured on: the case's plant with pitch break per tdm.pitch_break
+/// (the desired loop: DesiredPlant).
+PlantParams MarginPlant(const CaseConfig& cfg, ControllerKind kind = ControllerKind::kBaseline);
+
+/// The delays k * step for k = 0..n-1, each rounded to 1e-12 s so that 0.3 is 0.3 and not
+/// 0.30000000000000004 (what k * step gives in binary).
+std::vector<double> DelayGrid(double step, int n);
 
 /// One delayed run of `kind` on MarginPlant.
 DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau);
@@ -54,8 +62,52 @@ struct TdmCheck {
 };
 TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required);
 
+/// At most this many delays in a strip (each a full margin-horizon run).
+inline constexpr long kMaxStripPoints = 100000;
+/// Parses a strip `MIN:MAX:N`: N delays from MIN to MAX (both included, 0 <= MIN < MAX <=
+/// max_delay, 2 <= N <= kMaxStripPoints), each rounded to 1e-12 s.
+/// @throws ConfigError naming `field`.
+std::vector<double> ParseDelayStrip(const std::string& spec, double max_delay,
+                                    const std::string& field);
+
+/// Every delay of `taus` (no early stop), in order: the stability strip, which shows pockets of
+/// instability that a scan steps over. Runs are oneTBB tasks of the current arena.
+std::vector<DelayVerdict> StabilityStrip(const CaseConfig& cfg, ControllerKind kind,
+                                         const std::vector<double>& taus);
+
+/// The grid check of the tuner's verification: every delay k * grid, k = 0..ceil(required /
+/// grid) (the last one cut to `required`), stops at the first unstable one.
+struct GridCheck {
+  double grid_s = 0.0;
+  double required_s = 0.0;
+  bool passed = false;
+  std::optional<double> first_unstable_s;
+  int runs = 0;
+};
+GridCheck CheckDelayGrid(const CaseConfig& cfg, ControllerKind kind, double required, double grid);
+
+/// The handling-qualities delay margin (MODEL.md section 12, version 2): for each level L of
+/// Table 5, the largest tau of the grid k * tdm.hq_grid such that the map's step (map section:
+/// step time and amplitude, 30 s after it, map.pitch_break) on the nominal plant keeps level L
+/// or better for every grid delay in [0, tau]. `margin_s[L-1]` is empty when the level is not
+/// reached even without delay; `at_least[L-1]` when every grid delay up to tdm.max_delay
+/// keeps it. The scan stops at the first delay worse than level 3.
+struct HqDelayMargin {
+  double grid_s = 0.0;
+  std::array<std::optional<double>, 3> margin_s;
+  std::array<bool, 3> at_least{false, false, false};
+  std::vector<double> taus;  // the delays run, ascending
+  std::vector<int> levels;   // the level at each (4: worse than level 3)
+  int simulations() const { return static_cast<int>(taus.size()); }
+  /// {"level_1": s | ">= 2" | null, "level_2": ..., "level_3": ...}
+  Json MarginJson() const;
+};
+HqDelayMargin HqDelayMargins(const CaseConfig& cfg, ControllerKind kind);
+
 Json ToJson(const DelayVerdict& v);
 Json ToJson(const TdmResult& r);
 Json ToJson(const TdmCheck& c);
+Json ToJson(const GridCheck& g);
+Json ToJson(const HqDelayMargin& h);
 
 }  // namespace adaptune

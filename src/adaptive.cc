@@ -12,7 +12,13 @@ AdaptiveParams ReadAdaptive(JsonReader& r) {
     Require(p.gamma[i] >= 0.0, path, p.gamma[i], path + " >= 0");
   }
   p.gamma_lambda = r.NonNegative("gamma_lambda");
-  p.sigma = r.NonNegative("sigma");
+  // Version 1 of the case had one `sigma` for both laws; it cannot keep the paper's leakage
+  // rate for both at this project's scaling, so it is refused with the names that replace it.
+  RequireThat(!r.Has("sigma"), r.PathOf("sigma"),
+              "replaced by " + r.PathOf("sigma_theta") + " and " + r.PathOf("sigma_lambda") +
+                  " (case version 2; both = 0.01 gives the version-1 behaviour)");
+  p.sigma_theta = r.NonNegative("sigma_theta");
+  p.sigma_lambda = r.NonNegative("sigma_lambda");
   return p;
 }
 
@@ -47,7 +53,8 @@ ProjectionParams ReadProjection(JsonReader r) {
 Json ToJson(const AdaptiveParams& p) {
   return Json{{"gamma", {p.gamma[0], p.gamma[1], p.gamma[2]}},
               {"gamma_lambda", p.gamma_lambda},
-              {"sigma", p.sigma}};
+              {"sigma_theta", p.sigma_theta},
+              {"sigma_lambda", p.sigma_lambda}};
 }
 
 Json ToJson(const L1Params& p) {

@@ -7,13 +7,17 @@
 
 namespace adaptune {
 
-/// Update-law gains shared by MRAC with hedging and L1 (Section 4):
-///   theta'      = -Gamma (y* e'Pb + sigma (theta - theta0)),  theta0 = 0
-///   lambda_hat' =  gamma_lambda (eta_hat e'Pb - sigma (lambda_hat - 1))
+/// Update-law gains shared by MRAC with hedging and L1 (Section 4, with one sigma per law):
+///   theta'      = -Gamma (y* e'Pb + sigma_theta (theta - theta0)),  theta0 = 0
+///   lambda_hat' =  gamma_lambda (eta_hat e'Pb - sigma_lambda (lambda_hat - 1))
+/// The leakage rates are Gamma_i sigma_theta and gamma_lambda sigma_lambda (1/s). The paper's
+/// single sigma = 0.01 with its Gamma of about 250 leaks theta at 2.5 1/s; in this project's
+/// units Gamma is about 1e8 times smaller, so sigma_theta = 1e6 keeps that rate (docs/model.md).
 struct AdaptiveParams {
   Eigen::Vector3d gamma{1e-6, 1e-6, 1e-6};  // diag(Gamma) for [nz, q, eI]
   double gamma_lambda = 0.01;               // control-effectiveness adaptation gain
-  double sigma = 0.01;                      // sigma-modification
+  double sigma_theta = 1e6;                 // sigma-modification of theta
+  double sigma_lambda = 0.01;               // sigma-modification of lambda_hat
 };
 
 /// Which of the two algebraically equal L1 predictor implementations to integrate.

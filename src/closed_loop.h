@@ -186,10 +186,10 @@ template <ControllerKind K, int O>
     for (int i = 0; i < 3; ++i) dx[L.ref + i] = dy_m[i];
     const double ePb = (y_star - y_m).dot(ref_.Pb);
     for (int i = 0; i < 3; ++i) {
-      const double d = -adapt_.gamma[i] * (y_star[i] * ePb + adapt_.sigma * s->theta[i]);
+      const double d = -adapt_.gamma[i] * (y_star[i] * ePb + adapt_.sigma_theta * s->theta[i]);
       dx[L.theta + i] = projection_.ThetaDerivative(i, s->theta[i], d);
     }
-    const double dl = adapt_.gamma_lambda * (s->eta_hat * ePb - adapt_.sigma * (lh - 1.0));
+    const double dl = adapt_.gamma_lambda * (s->eta_hat * ePb - adapt_.sigma_lambda * (lh - 1.0));
     dx[L.lambda] = projection_.LambdaDerivative(lh, dl);
     if constexpr (K == ControllerKind::kL1) {
       dx[L.ul1] = -k_ * (lh * x[L.ul1] - (s->u_bl + s->theta.dot(y_star)));

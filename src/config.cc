@@ -1,5 +1,6 @@
 #include "src/config.h"
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -28,20 +29,44 @@ std::array<LevelBound, 3> ReadLevels(JsonReader r) {
   return out;
 }
 
+TimeWindow ReadWindow(JsonReader& r, const std::string& key, double horizon) {
+  const std::string path = r.PathOf(key);
+  const std::vector<double> v = r.Numbers(key, 2);
+  TimeWindow w{v[0], v[1]};
+  Require(std::isfinite(w.begin) && w.begin >= 0.0, path + "[0]", w.begin, path + "[0] >= 0");
+  Require(std::isfinite(w.end) && w.end > w.begin, path + "[1]", w.end,
+          path + "[1] > " + path + "[0] (= " + FormatNumber(w.begin) + ")");
+  Require(w.end <= horizon, path + "[1]", w.end,
+          path + "[1] <= " + r.PathOf("horizon") + " (= " + FormatNumber(horizon) + ")");
+  return w;
+}
+
 TdmParams ReadTdm(JsonReader r) {
   TdmParams t;
+  RequireThat(!r.Has("window"), r.PathOf("window"),
+              "replaced by " + r.PathOf("first_window") + " and " + r.PathOf("last_window") +
+                  " (case version 2: [20, 30] and [50, 60] over a 60 s horizon; version 1 was "
+                  "[16, 26] and [26, 36] over 36 s)");
   t.horizon = r.Positive("horizon");
-  t.window = r.Positive("window");
-  Require(2.0 * t.window < t.horizon, r.PathOf("window"), t.window,
-          "2 * " + r.PathOf("window") + " < " + r.PathOf("horizon"));
+  t.first_window = ReadWindow(r, "first_window", t.horizon);
+  t.last_window = ReadWindow(r, "last_window", t.horizon);
+  Require(t.first_window.end <= t.last_window.begin, r.PathOf("first_window") + "[1]",
+          t.first_window.end,
+          r.PathOf("first_window") + "[1] <= " + r.PathOf("last_window") +
+              "[0] (= " + FormatNumber(t.last_window.begin) + ")");
   t.quiet_g = r.Positive("quiet_g");
   t.scan_step = r.Positive("scan_step");
   t.resolution = r.Positive("resolution");
   Require(t.resolution <= t.scan_step, r.PathOf("resolution"), t.resolution,
           r.PathOf("resolution") + " <= " + r.PathOf("scan_step"));
   t.max_delay = r.Positive("max_delay");
+  Require(t.scan_step <= t.max_delay, r.PathOf("scan_step"), t.scan_step,
+          r.PathOf("scan_step") + " <= " + r.PathOf("max_delay"));
   t.required = r.NonNegative("required");
   t.pitch_break = r.Bool("pitch_break");
+  t.hq_grid = r.Positive("hq_grid");
+  Require(t.hq_grid <= t.max_delay, r.PathOf("hq_grid"), t.hq_grid,
+          r.PathOf("hq_grid") + " <= " + r.PathOf("max_delay"));
   r.Finish();
   return t;
 }

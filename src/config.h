@@ -35,16 +35,28 @@ struct LevelBound {
   double settle1_s;
 };
 
-/// Time-delay margin search (MODEL.md section 12).
+/// A time window [begin, end) of a run, in s. The last sample of a run (t = horizon) belongs
+/// to a window that ends at the horizon, so that adjacent windows share no sample.
+struct TimeWindow {
+  double begin = 0.0;  // s
+  double end = 0.0;    // s
+};
+
+/// Time-delay margin search (MODEL.md section 12, version 2). A delayed run of the tuning
+/// command is stable iff it did not diverge and the peak |nz| over last_window is below
+/// quiet_g or no larger than the peak over first_window. Version 1 is horizon 36,
+/// first_window [16, 26], last_window [26, 36], scan_step 0.05.
 struct TdmParams {
-  double horizon = 36.0;      // s
-  double window = 10.0;       // s, the two envelope windows end at the horizon
-  double quiet_g = 1e-3;      // g, a last window below this is stable
-  double scan_step = 0.05;    // s
-  double resolution = 0.002;  // s, bisection stops at this width
-  double max_delay = 2.0;     // s, margins beyond are reported as ">= max_delay"
-  double required = 0.3;      // s, the tuning constraint
-  bool pitch_break = false;   // plant for the margin: nominal, no pitch break by default
+  double horizon = 60.0;                // s
+  TimeWindow first_window{20.0, 30.0};  // s, after the command's transient
+  TimeWindow last_window{50.0, 60.0};   // s, 30 s later
+  double quiet_g = 1e-3;                // g, a last window below this is stable
+  double scan_step = 0.01;              // s
+  double resolution = 0.002;            // s, bisection stops at this width
+  double max_delay = 2.0;               // s, margins beyond are reported as ">= max_delay"
+  double required = 0.3;                // s, the tuning constraint
+  bool pitch_break = false;             // plant for the margin: nominal, no pitch break
+  double hq_grid = 0.01;                // s, delay grid of the handling-qualities margin
 };
 
 /// The whole resolved case. Every number of the paper case lives in configs/paper.json; this

@@ -45,6 +45,8 @@ TunerOptions ReadTunerOptions(const Json& tuner) {
   Require(o.cobyla_initial_step > 0 && o.cobyla_initial_step <= 1, r.PathOf("cobyla_initial_step"),
           o.cobyla_initial_step, "0 < " + r.PathOf("cobyla_initial_step") + " <= 1");
   o.cobyla_xtol = r.Positive("cobyla_xtol");
+  o.screen_scan_step = r.Positive("screen_scan_step");
+  o.verification_grid = r.Positive("verification_grid");
   {
     JsonReader g = r.Object("genes");
     o.genes_mrac = ReadGenes(g.Raw("mrac"), ControllerKind::kMrac, g.PathOf("mrac"));
@@ -86,9 +88,22 @@ Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads)
     : cfg_(cfg),
       kind_(kind),
       options_(ReadTunerOptions(cfg.tuner)),
-      problem_(cfg, kind, options_.genes(kind)),
+      problem_(cfg, kind, options_.genes(kind), options_.screen_scan_step),
       ga_(GaShare(options_)),
       eval_(threads) {
+  Require(options_.screen_scan_step >= cfg.tdm.resolution &&
+              options_.screen_scan_step <= cfg.tdm.max_delay,
+          "tuner.screen_scan_step", options_.screen_scan_step,
+          "tdm.resolution (= " + FormatNumber(cfg.tdm.resolution) +
+              ") <= tuner.screen_scan_step <= tdm.max_delay (= " + FormatNumber(cfg.tdm.max_delay) +
+              ")");
+  Require(options_.verification_grid <= options_.screen_scan_step, "tuner.verification_grid",
+          options_.verification_grid,
+          "tuner.verification_grid <= tuner.screen_scan_step (= " +
+              FormatNumber(options_.screen_scan_step) + ")");
+  Require(cfg.tdm.required / options_.verification_grid <= 1e6, "tuner.verification_grid",
+          options_.verification_grid,
+          "tdm.required / tuner.verification_grid <= 1e6 (delayed runs of the verification)");
   if (options_.initial_from_config) {
     const Bounds b = problem_.Bounds();
     const Genes g = problem_.ConfigGenes();
@@ -192,7 +207,37 @@ TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress)
 
 TuneSummary Tuning::Summarise(const TuneOutcome& out) const {
   TuneSummary s;
-  s.margin = TimeDelayMargin(problem_.Apply(out.best.x), kind_);
+  // Candidates in rank order: the search's best first, then (GA) the rest of the final
+  // population; only those the screen found feasible can be reported as feasible.
+  std::vector<Individual> candidates{out.best};
+  if (out.ga)
+    for (int i : RankOrder(out.ga->population))
+      if (!(out.ga->population[i] == out.best)) candidates.push_back(out.ga->population[i]);
+  Verification& v = s.verification;
+  v.grid_s = options_.verification_grid;
+  const double required = cfg_.tdm.required;
+  s.best = out.best;
+  for (size_t rank = 0; rank < candidates.size(); ++rank) {
+    const Individual& c = candidates[rank];
+    if (!c.f.feasible()) break;  // ranked: the rest are infeasible too
+    const GridCheck g = CheckDelayGrid(problem_.Apply(c.x), kind_, required, v.grid_s);
+    ++v.candidates_tried;
+    v.runs += g.runs;
+    if (g.passed) {
+      v.passed = true;
+      s.best = c;
+      break;
+    }
+    ++v.screening_failures;
+    v.failed.push_back(Json{{"rank", rank},
+                            {"J", ExactNumber(c.f.J)},
+                            {"first_unstable_s", *g.first_unstable_s},
+                            {"runs", g.runs}});
+  }
+  const CaseConfig best = problem_.Apply(s.best.x);
+  s.margin = TimeDelayMargin(best, kind_);
+  s.hq = HqDelayMargins(best, kind_);
+  s.at_bound = problem_.AtBound(s.best.x);
   s.config_gains.x = problem_.ConfigGenes();
   s.config_gains.f = SafeFitness(problem_, s.config_gains.x);
   return s;
@@ -230,15 +275,30 @@ Json Scored(const Tuning& t, const Individual& ind) {
 }  // namespace
 
 Json Tuning::Result(const TuneOutcome& out, const TuneSummary& summary) const {
-  Json best = Scored(*this, out.best);
+  Json best = Scored(*this, summary.best);
   best["time_delay_margin_s"] = summary.margin.MarginJson();
   best["margin_search"] = {{"simulations", summary.margin.simulations()},
                            {"at_least", summary.margin.at_least}};
+  best["hq_delay_margin_s"] = summary.hq.MarginJson();
+  best["hq_delay_margin_search"] = {{"simulations", summary.hq.simulations()},
+                                    {"grid_s", summary.hq.grid_s}};
+  best["at_bound"] = summary.at_bound;
+  const Verification& v = summary.verification;
+  const Json verification{{"grid_s", v.grid_s},
+                          {"required_s", cfg_.tdm.required},
+                          {"runs", v.runs},
+                          {"passed", v.passed},
+                          {"candidates_tried", v.candidates_tried},
+                          {"screening_failures", v.screening_failures},
+                          {"failed_candidates", v.failed},
+                          {"screen_scan_step_s", problem_.screen_scan_step()}};
   Json genes = Json::array();
   for (const auto& g : problem_.tuned()) genes.push_back(ToJson(g));
   Json options = ToJson(ga_.options());
   options["algorithm"] = Name(options_.algorithm);
   options["initial_from_config"] = options_.initial_from_config;
+  options["screen_scan_step"] = options_.screen_scan_step;
+  options["verification_grid"] = options_.verification_grid;
   if (options_.algorithm == Algorithm::kGaCobyla) {
     options["polish_evaluations"] = options_.polish_evaluations;
     options["cobyla_initial_step"] = options_.cobyla_initial_step;
@@ -251,6 +311,8 @@ Json Tuning::Result(const TuneOutcome& out, const TuneSummary& summary) const {
               {"problem", problem_.Name()},
               {"seed", options_.ga.seed},
               {"best", best},
+              {"search_best", Scored(*this, out.best)},
+              {"verification", verification},
               {"config_gains", Scored(*this, summary.config_gains)},
               {"evaluations", out.evaluations},
               {"generations", out.generations},

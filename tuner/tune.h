@@ -24,6 +24,8 @@ struct TunerOptions {
   long polish_evaluations = 200;      // ga+cobyla: COBYLA's share of max_evaluations
   double cobyla_initial_step = 0.05;  // fraction of each gene's range
   double cobyla_xtol = 1e-3;          // gene units (decades for log genes)
+  double screen_scan_step = 0.05;     // s, the margin check's scan step during the search
+  double verification_grid = 0.002;   // s, the grid the reported best must be stable on
   std::vector<GeneSpec> genes_mrac, genes_l1;
   const std::vector<GeneSpec>& genes(ControllerKind k) const {
     return k == ControllerKind::kL1 ? genes_l1 : genes_mrac;
@@ -45,11 +47,28 @@ struct TuneOutcome {
   std::optional<GaState> ga;
 };
 
-/// Measurements of the best individual made once after the search (not counted in
-/// `evaluations`): the full time-delay margin search, and the config's own gains scored for
-/// comparison.
+/// The reported best's check on a fine delay grid (MODEL.md section 12, version 2): the
+/// search screens individuals on a coarse scan; afterwards the candidates of the final
+/// population that the screen found feasible are verified in rank order, stable at every
+/// delay k * grid over [0, required], and the first that passes is reported.
+struct Verification {
+  double grid_s = 0.0;
+  int runs = 0;                // simulations over all candidates tried
+  bool passed = false;         // the reported best passed
+  int candidates_tried = 0;    // 1 when the screen's best passed
+  int screening_failures = 0;  // candidates the screen passed and the grid did not
+  std::vector<Json> failed;    // per failed candidate: rank, J, first unstable delay
+};
+
+/// Measurements made once after the search (not counted in `evaluations`): the verification
+/// that picks the reported best, its full time-delay margin search and HQ delay margins, and
+/// the config's own gains scored for comparison.
 struct TuneSummary {
+  Individual best;  // the reported best: the first candidate that passed verification
+  Verification verification;
   TdmResult margin;
+  HqDelayMargin hq;
+  std::vector<std::string> at_bound;  // "G_eI lower", ...
   Individual config_gains;
 };
 
@@ -77,7 +96,7 @@ class Tuning {
   /// Runs the algorithm; `resume` continues a GA state (from a checkpoint).
   TuneOutcome Run(std::optional<GaState> resume = std::nullopt,
                   const Progress& progress = {}) const;
-  /// The full margin of the best and the config's gains' score.
+  /// Verification, the full margins of the reported best and the config's gains' score.
   TuneSummary Summarise(const TuneOutcome& out) const;
 
   /// result.json without provenance (the CLI adds it) and without timing.

@@ -92,8 +92,10 @@ Json ToJson(const GeneSpec& g) {
 }
 
 TuningProblem::TuningProblem(const CaseConfig& cfg, ControllerKind kind,
-                             std::vector<GeneSpec> genes)
-    : base_(cfg), kind_(kind) {
+                             std::vector<GeneSpec> genes, double screen_scan_step)
+    : base_(cfg),
+      kind_(kind),
+      screen_scan_step_(screen_scan_step > 0.0 ? screen_scan_step : cfg.tdm.scan_step) {
   RequireThat(IsAdaptive(kind), "--controller", "only mrac and l1 can be tuned");
   for (auto& g : genes)
     if (g.tune) tuned_.push_back(g);
@@ -124,7 +126,8 @@ tuner::Bounds TuningProblem::Bounds() const {
 
 std::string TuningProblem::Name() const {
   return std::string("tuning of ") + adaptune::Name(kind_) +
-         " under tdm >= " + FormatNumber(base_.tdm.required) + " s";
+         " under tdm >= " + FormatNumber(base_.tdm.required) + " s (screened on a " +
+         FormatNumber(screen_scan_step_) + " s scan)";
 }
 
 std::vector<std::string> TuningProblem::GeneNames() const {
@@ -173,8 +176,20 @@ Json TuningProblem::TunedConfig(const Json& resolved, const Genes& genes) const 
   return j;
 }
 
+std::vector<std::string> TuningProblem::AtBound(const Genes& genes) const {
+  const tuner::Bounds b = Bounds();
+  std::vector<std::string> out;
+  for (size_t i = 0; i < genes.size() && i < tuned_.size(); ++i) {
+    const double tol = 0.005 * (b.upper[i] - b.lower[i]);
+    if (genes[i] <= b.lower[i] + tol) out.push_back(tuned_[i].name + " lower");
+    if (genes[i] >= b.upper[i] - tol) out.push_back(tuned_[i].name + " upper");
+  }
+  return out;
+}
+
 FitnessValue TuningProblem::Fitness(const Genes& genes) const {
-  const CaseConfig c = Apply(genes);
+  CaseConfig c = Apply(genes);
+  c.tdm.scan_step = screen_scan_step_;
   const double required = c.tdm.required;
   // The cost run and the margin check are independent: two tasks, so that an idle thread at
   // the end of a generation can take one (the check's own runs are tasks too).

@@ -45,8 +45,11 @@ void SetGain(CaseConfig* cfg, const std::string& path, double value);
 /// to tdm.required when satisfied), diverged (0/1, the tuning run), margin_runs.
 class TuningProblem final : public Problem {
  public:
+  /// @param screen_scan_step the scan step (s) of the margin check during the search; 0: the
+  /// case's tdm.scan_step. The reported best is verified on a finer grid afterwards (Tuning).
   /// @throws ConfigError if no gene is tuned or kind is not adaptive.
-  TuningProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes);
+  TuningProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes,
+                double screen_scan_step = 0.0);
 
   FitnessValue Fitness(const Genes& genes) const override;
   tuner::Bounds Bounds() const override;
@@ -68,6 +71,10 @@ class TuningProblem final : public Problem {
   const std::vector<GeneSpec>& tuned() const { return tuned_; }
   const DesiredResponse& desired() const { return desired_; }
   const CaseConfig& base() const { return base_; }
+  double screen_scan_step() const { return screen_scan_step_; }
+  /// "NAME lower" / "NAME upper" for every gene of `genes` within 0.5 % of its gene-space
+  /// range of a bound (on a log gene: 0.03 decades of a 6-decade range).
+  std::vector<std::string> AtBound(const Genes& genes) const;
 
   enum Extra { kLinf, kRms, kControl, kMargin, kDiverged, kMarginRuns, kNumExtras };
 
@@ -76,6 +83,7 @@ class TuningProblem final : public Problem {
   ControllerKind kind_;
   std::vector<GeneSpec> tuned_;
   DesiredResponse desired_;
+  double screen_scan_step_;            // s, the margin check's scan step in Fitness
   std::vector<double> config_values_;  // the case's values of the tuned gains
   Genes config_genes_;                 // and their gene-space image
 };

@@ -10,9 +10,12 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <sstream>
 
+#include "evaluators/rank_test.h"
 #include "evaluators/robust_map.h"
+#include "evaluators/time_delay_margin.h"
 #include "src/cli/common.h"
 #include "src/cli/report_page.h"
 #include "src/json_reader.h"
@@ -37,6 +40,8 @@ struct ReproduceProfile {
   std::vector<int> malpha_mq_points;  // points of each axis of map.grids.malpha_mq
   int lambda_points = 0;              // points of map.grids.lambda's axis
   std::vector<double> frf_windows_s;  // empty: the config's frf.windows_s
+  int seeds = 5;                      // GA seeds per controller (seed, seed + 1, ...)
+  std::string strip = "0:0.6:301";    // the tuned controllers' stability strip (tdm --strip)
 };
 
 ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
@@ -69,6 +74,18 @@ ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
   Require(out.lambda_points >= 2, p.PathOf("lambda_points"), out.lambda_points,
           "lambda_points >= 2");
   if (p.Has("frf_windows_s")) out.frf_windows_s = p.Numbers("frf_windows_s");
+  // Seeds: the profile's, else report.seeds, else 5.
+  const auto read_seeds = [](JsonReader& rd, const std::string& key) {
+    const double v = rd.Number(key);
+    Require(v >= 1 && v <= 1000 && v == std::floor(v), rd.PathOf(key), v,
+            "a whole number in [1, 1000]");
+    return static_cast<int>(v);
+  };
+  if (p.Has("seeds"))
+    out.seeds = read_seeds(p, "seeds");
+  else if (r.Has("seeds"))
+    out.seeds = read_seeds(r, "seeds");
+  if (p.Has("strip")) out.strip = p.String("strip");
   p.Finish();
   return out;
 }
@@ -210,6 +227,90 @@ std::string ArrayArg(const std::vector<double>& v) {
   return s + "]";
 }
 
+std::string TuneDir(const std::string& controller, const std::string& seed) {
+  return "tune_" + controller + "_seed" + seed;
+}
+
+// A margin of result.json as a number for statistics: a number as it is, ">= x" as x (a lower
+// bound), null (the level is not held even without delay) as 0.
+double MarginValue(const Json& m) {
+  if (m.is_number()) return m.get<double>();
+  if (m.is_string()) {
+    const std::string s = m.get<std::string>();
+    return std::strtod(s.c_str() + (s.rfind(">= ", 0) == 0 ? 3 : 0), nullptr);
+  }
+  return 0.0;
+}
+
+// seeds.json: per controller, every seed's tuned J, margins, verification and bound flags, the
+// median / min / max of each, and the seed whose gains the rest of the pipeline uses (lowest
+// J among the verified, else lowest J); then the Mann-Whitney U test of J(MRAC) vs J(L1).
+Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds) {
+  Json controllers = Json::object();
+  std::map<std::string, std::vector<double>> J;
+  for (const char* k : {"mrac", "l1"}) {
+    Json runs = Json::array();
+    std::map<std::string, std::vector<double>> values;
+    std::string chosen;
+    double chosen_J = 0;
+    bool chosen_verified = false;
+    int verified = 0;
+    for (const auto& s : seeds) {
+      const std::string rel = TuneDir(k, s) + "/result.json";
+      const Json r = ReadJsonFile((fs::path(dir) / rel).string());
+      const Json& b = r.at("best");
+      const double j = b.at("J").get<double>();
+      const bool passed = r.at("verification").at("passed").get<bool>();
+      verified += passed;
+      values["J"].push_back(j);
+      values["time_delay_margin_s"].push_back(MarginValue(b.at("time_delay_margin_s")));
+      for (const char* L : {"level_1", "level_2", "level_3"})
+        values[std::string("hq_") + L].push_back(MarginValue(b.at("hq_delay_margin_s").at(L)));
+      runs.push_back(Json{{"seed", std::stoull(s)},
+                          {"file", rel},
+                          {"J", b.at("J")},
+                          {"feasible", b.at("feasible")},
+                          {"verified", passed},
+                          {"time_delay_margin_s", b.at("time_delay_margin_s")},
+                          {"hq_delay_margin_s", b.at("hq_delay_margin_s")},
+                          {"at_bound", b.at("at_bound")},
+                          {"parameters", b.at("parameters")},
+                          {"evaluations", r.at("evaluations")},
+                          {"generations", r.at("generations")}});
+      // Verified beats unverified; then lower J; ties keep the first seed.
+      if (chosen.empty() || (passed && !chosen_verified) ||
+          (passed == chosen_verified && j < chosen_J)) {
+        chosen = s;
+        chosen_J = j;
+        chosen_verified = passed;
+      }
+    }
+    Json stats = Json::object();
+    for (const auto& [name, v] : values) stats[name] = ToJson(Summarise(v));
+    J[k] = values["J"];
+    controllers[k] = Json{{"runs", runs},
+                          {"statistics", stats},
+                          {"verified_seeds", verified},
+                          {"chosen_seed", chosen},
+                          {"chosen_verified", chosen_verified}};
+  }
+  const MannWhitneyResult mw = MannWhitneyU(J["mrac"], J["l1"]);
+  std::string verdict = "no significant difference at the 5 % level";
+  if (mw.p_value < 0.05 && mw.direction != 0)
+    verdict = mw.direction < 0 ? "MRAC better" : "L1 better";  // a = MRAC: lower J is better
+  Json test = ToJson(mw);
+  test["samples"] = "a = J(MRAC) over the seeds, b = J(L1) over the seeds";
+  test["alpha"] = 0.05;
+  test["verdict"] = verdict;
+  return Json{{"format", "adaptune-seeds-1"},
+              {"seeds", seeds},
+              {"controllers", controllers},
+              {"notes",
+               "margins as numbers for the statistics: '>= x' counts as x, null (level not held "
+               "without delay) as 0"},
+              {"rank_test", test}};
+}
+
 int RunReproduce(const ReproduceOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const std::string profile_name = o.profile.empty() ? DefaultProfile(cfg.report) : o.profile;
@@ -223,6 +324,8 @@ int RunReproduce(const ReproduceOptions& o) {
   }
   RequireThat(seed.find_first_not_of("0123456789") == std::string::npos && !seed.empty(), "--seed",
               "must be a non-negative whole number, not '" + seed + "'");
+  RequireThat(seed.size() <= 15, "--seed", "must be below 1e15, not '" + seed + "'");
+  ParseDelayStrip(prof.strip, cfg.tdm.max_delay, "report.profiles." + profile_name + ".strip");
   const MapParams map = ReadMapParams(cfg);
   const auto malpha_axes = GridAxes(map, "malpha_mq", prof.malpha_mq_points);
   const auto lambda_axes = GridAxes(map, "lambda", {prof.lambda_points});
@@ -233,16 +336,19 @@ int RunReproduce(const ReproduceOptions& o) {
   out.WriteJson("config.json", cfg.resolved);
   const std::string threads = std::to_string(o.threads);
   const std::string tuned = "tuned_config.json";
-  const auto tune = [&](const std::string& k) {
+  const auto tune = [&](const std::string& k, const std::string& s) {
+    const std::string dir = TuneDir(k, s);
     return Stage{
-        "tune_" + k,
-        {"tune", "--config", "config.json", "--controller", k, "--seed", seed, "--population",
+        dir,
+        {"tune", "--config", "config.json", "--controller", k, "--seed", s, "--population",
          std::to_string(prof.population), "--max-generations", std::to_string(prof.max_generations),
          "--max-stall-generations", std::to_string(prof.max_stall_generations), "--threads",
-         threads, "--plot", "--out", "tune_" + k}};
+         threads, "--quiet", "--plot", "--out", dir}};
   };
-  const auto tdm = [&](const std::string& k) {
-    return Stage{"tdm_" + k, {"tdm", "--config", tuned, "--controller", k, "--out", "tdm_" + k}};
+  const auto tdm = [&](const std::string& k, bool strip) {
+    std::vector<std::string> a{"tdm", "--config", tuned, "--controller", k, "--out", "tdm_" + k};
+    if (strip) a.insert(a.end() - 2, {"--strip", prof.strip});
+    return Stage{"tdm_" + k, a};
   };
   const auto sim = [&](const std::string& k) {
     return Stage{"sim_" + k,
@@ -258,10 +364,15 @@ int RunReproduce(const ReproduceOptions& o) {
   if (!prof.frf_windows_s.empty())
     frf.insert(frf.begin() + 3, {"--set", "frf.windows_s=" + ArrayArg(prof.frf_windows_s)});
 
+  // The filter's share of L1's difference: MRAC run with L1's tuned adaptation gains.
+  Stage mrac_at_l1{"cost_mrac_at_l1_gains",
+                   {"cost", "--config", "mrac_at_l1_gains.json", "--controller", "mrac", "--out",
+                    "cost_mrac_at_l1_gains"}};
   const std::vector<Stage> after_merge{
-      tdm("baseline"),
-      tdm("mrac"),
-      tdm("l1"),
+      tdm("baseline", false),
+      tdm("mrac", true),
+      tdm("l1", true),
+      mrac_at_l1,
       {"margins",
        {"margins", "--config", tuned, "--controller", "baseline", "--plot", "--out", "margins"}},
       sim("baseline"),
@@ -275,28 +386,43 @@ int RunReproduce(const ReproduceOptions& o) {
       // the core tests do: with a tuned k at its upper bound, k dt = 0.3 and the sampled
       // bandwidth check is no longer accurate to 0.2 %.
       {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}};
+  std::vector<std::string> seeds;
+  for (int i = 0; i < prof.seeds; ++i) seeds.push_back(std::to_string(std::stoull(seed) + i));
   const auto t0 = std::chrono::steady_clock::now();
-  Pipeline p(out.dir(), 2 + 1 + after_merge.size() + 1);
-  std::cerr << "adaptune reproduce: profile " << profile_name << ", seed " << seed
-            << ", population " << prof.population << " x " << prof.max_generations
-            << " generations, into " << out.dir() << "\n";
-  p.Run(tune("mrac"));
-  p.Run(tune("l1"));
+  Pipeline p(out.dir(), 2 * seeds.size() + 1 + after_merge.size() + 1);
+  std::cerr << "adaptune reproduce: profile " << profile_name << ", seeds " << seeds.front() << ".."
+            << seeds.back() << " (" << seeds.size() << " per controller), population "
+            << prof.population << " x " << prof.max_generations << " generations, into "
+            << out.dir() << "\n";
+  for (const char* k : {"mrac", "l1"})
+    for (const auto& s : seeds) p.Run(tune(k, s));
   p.RunInternal("merge",
-                "tuned_config.json = config.json with mrac.* from tune_mrac/tuned.json "
-                "and l1.* from tune_l1/tuned.json",
+                "seeds.json: every seed's tuned result, their statistics and the rank test; "
+                "tuned_config.json = config.json with mrac.* and l1.* from each controller's "
+                "best verified seed; mrac_at_l1_gains.json = tuned_config.json with MRAC's "
+                "adaptation gains set to L1's",
                 [&] {
+                  const Json summary = SeedStudy(out.dir(), seeds);
+                  out.WriteJson("seeds.json", summary);
                   Json merged = cfg.resolved;
-                  merged["mrac"] = ReadJsonFile(out.Path("tune_mrac/tuned.json")).at("mrac");
-                  merged["l1"] = ReadJsonFile(out.Path("tune_l1/tuned.json")).at("l1");
+                  for (const char* k : {"mrac", "l1"}) {
+                    const std::string dir = TuneDir(k, summary["controllers"][k]["chosen_seed"]);
+                    merged[k] = ReadJsonFile(out.Path(dir + "/tuned.json")).at(k);
+                  }
                   ParseConfig(merged);  // the merged case must be a valid one
                   out.WriteJson(tuned, merged);
+                  Json at_l1 = merged;
+                  for (const char* key : {"gamma", "gamma_lambda"})
+                    at_l1["mrac"][key] = merged["l1"][key];
+                  ParseConfig(at_l1);
+                  out.WriteJson("mrac_at_l1_gains.json", at_l1);
                 });
   for (const auto& s : after_merge) p.Run(s);
   const auto write_pipeline = [&] {
     Json j = p.ToJson(profile_name,
                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     j["seed"] = seed;
+    j["seeds"] = seeds;
     j["threads"] = o.threads;
     j["profile_settings"] = cfg.report["profiles"][profile_name];
     j["provenance"] = Provenance(cfg);
@@ -327,7 +453,9 @@ void RegisterReproduce(CLI::App& app) {
   sub->add_option("--out", o->out, "output directory (one subdirectory per stage)")->required();
   sub->add_option("--profile", o->profile,
                   "a profile of report.profiles: quick or full (default report.default_profile)");
-  sub->add_option("--seed", o->seed, "seed of both tunings (default tuner.seed)");
+  sub->add_option("--seed", o->seed,
+                  "first GA seed of every controller's tunings (default tuner.seed); the profile's "
+                  "seeds are this, this + 1, ...");
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
       ->capture_default_str();
   sub->callback([o] { ExitCode() = Guarded([o] { return RunReproduce(*o); }); });

@@ -54,6 +54,10 @@ constexpr TunerFlag kTunerFlags[] = {
     {"--polish-evaluations", "polish_evaluations", "ga+cobyla: COBYLA's evaluations", false},
     {"--cobyla-initial-step", "cobyla_initial_step", "COBYLA's first step / gene range", false},
     {"--cobyla-xtol", "cobyla_xtol", "COBYLA's x tolerance (gene units)", false},
+    {"--screen-scan-step", "screen_scan_step",
+     "scan step (s) of the margin check that screens individuals during the search", false},
+    {"--verification-grid", "verification_grid",
+     "delay grid (s) on which the reported best must be stable over [0, tdm.required]", false},
 };
 constexpr int kNumTunerFlags = sizeof(kTunerFlags) / sizeof(kTunerFlags[0]);
 
@@ -219,7 +223,7 @@ int Run(const TuneOptions& o) {
     cp["timing"] = {{"elapsed_s", elapsed_before + now_s()}};
     out.WriteJson("checkpoint.json", cp);
   }
-  Json tuned = tuning.TunedConfig(result.best);
+  Json tuned = tuning.TunedConfig(summary.best);
   out.WriteJson("tuned.json", tuned);
   out.WriteJson("result.json", res);
   if (o.plot) {
@@ -231,13 +235,29 @@ int Run(const TuneOptions& o) {
   }
 
   const Json& b = res["best"];
+  const tuner::Verification& v = summary.verification;
+  if (!v.passed)
+    std::cerr << "adaptune tune: warning: no candidate of the final population is stable at "
+                 "every delay of the "
+              << Sig(v.grid_s, 6) << " s grid over [0, " << Sig(cfg.tdm.required, 6) << "] s ("
+              << v.candidates_tried
+              << " tried); the reported best is the search's and FAILED verification\n";
+  else if (v.screening_failures > 0)
+    std::cerr << "adaptune tune: note: " << v.screening_failures
+              << " better-ranked candidate(s) passed the screen but not the " << Sig(v.grid_s, 6)
+              << " s grid; reporting rank " << v.candidates_tried - 1 << "\n";
+  for (const auto& a : summary.at_bound)
+    std::cerr << "adaptune tune: warning: tuned gain on its bound: " << a << "\n";
   std::cout << Name(kind) << " " << tuner::Name(tuning.options().algorithm) << ": "
             << result.stop_reason << " after " << result.evaluations << " evaluations; best J "
             << b["J"].dump() << " (linf " << b["terms"]["linf"].dump() << ", rms "
             << b["terms"]["rms"].dump() << ", control " << b["terms"]["control"].dump()
-            << "), time-delay margin " << b["time_delay_margin_s"].dump() << " s, "
-            << (b["feasible"].get<bool>() ? "feasible" : "INFEASIBLE") << "; parameters "
-            << b["parameters"].dump() << "; config gains J " << res["config_gains"]["J"].dump()
+            << "), time-delay margin " << b["time_delay_margin_s"].dump() << " s, HQ delay margin "
+            << b["hq_delay_margin_s"].dump() << ", verification "
+            << (v.passed ? "passed" : "FAILED") << " (" << v.candidates_tried << " tried, "
+            << v.runs << " runs), " << (b["feasible"].get<bool>() ? "feasible" : "INFEASIBLE")
+            << "; parameters " << b["parameters"].dump() << "; config gains J "
+            << res["config_gains"]["J"].dump()
             << (res["config_gains"]["feasible"].get<bool>() ? " (feasible)" : " (infeasible)")
             << "\nwrote " << out.Path("result.json") << ", " << out.Path("history.csv") << ", "
             << out.Path("tuned.json") << (result.ga ? ", " + out.Path("checkpoint.json") : "")

@@ -1,5 +1,5 @@
-// Time-delay margin by simulation (MODEL.md section 12) against the analytic margin, and the
-// search's own bookkeeping.
+// Time-delay margin by simulation (docs/model.md section 12, version 2) against the analytic
+// margin, the search's own bookkeeping, the stability strip and the HQ delay margin.
 #include "evaluators/time_delay_margin.h"
 
 #include <gtest/gtest.h>
@@ -8,7 +8,9 @@
 #include <cmath>
 
 #include "evaluators/analytic_margins.h"
+#include "evaluators/robust_map.h"
 #include "src/config.h"
+#include "src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {
@@ -20,9 +22,9 @@ using testing::PaperCase;
 // reported margin was stable, a delay within one resolution above it was tried and failed (and
 // fails again when rerun: the verdicts are deterministic). For an LTI loop instability is
 // monotone in the delay beyond the margin, so a fresh run at margin + resolution fails too. The
-// adaptive loops are not monotone there: on the paper case MRAC diverges at 0.450 s, is
-// "stable" at 0.451 s (peak 28 g, then 2 g) and diverges from 0.452 s on, so for them only the
-// recorded bracket is checked.
+// adaptive loops need not be monotone there (under version 1, MRAC diverged at 0.450 s, was
+// "stable" at 0.451 s and diverged from 0.452 s on), so for them only the recorded bracket is
+// checked.
 void ExpectConsistentVerdicts(const CaseConfig& cfg, ControllerKind kind, const TdmResult& r) {
   ASSERT_FALSE(r.at_least);
   ASSERT_FALSE(r.tried.empty());
@@ -52,13 +54,13 @@ void ExpectConsistentVerdicts(const CaseConfig& cfg, ControllerKind kind, const 
   EXPECT_EQ(r.simulations(), scanned + bisections);
 }
 
-// MODEL.md section 12: for an LTI loop the simulated margin agrees with the analytic one
-// (minimum over gain crossovers of PM / omega_c) within 10 ms.
+// Section 12: for an LTI loop the simulated margin agrees with the analytic one (minimum over
+// gain crossovers of PM / omega_c) within 3 ms under version 2 (measured: 1.185 s both).
 TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnTheDesiredLoop) {
   const CaseConfig cfg = PaperCase();
   const TdmResult sim = TimeDelayMargin(cfg, ControllerKind::kDesired);
   const LoopMargins an = AnalyticMargins(cfg, ControllerKind::kDesired);
-  EXPECT_NEAR(sim.margin_s, an.time_delay_margin_s, 0.010);
+  EXPECT_NEAR(sim.margin_s, an.time_delay_margin_s, 0.003);
   EXPECT_NEAR(an.time_delay_margin_s, 1.185, 0.003);
   ExpectConsistentVerdicts(cfg, ControllerKind::kDesired, sim);
   const Json j = ToJson(sim);
@@ -74,11 +76,25 @@ TEST(TimeDelayMargin, SimulatedMatchesAnalyticOnAnOffNominalBaseline) {
   const LoopMargins an = AnalyticMargins(cfg, ControllerKind::kBaseline);
   const LoopMargins des = AnalyticMargins(cfg, ControllerKind::kDesired);
   EXPECT_GT(std::abs(an.time_delay_margin_s - des.time_delay_margin_s), 0.02);
-  EXPECT_NEAR(sim.margin_s, an.time_delay_margin_s, 0.010);
+  EXPECT_NEAR(sim.margin_s, an.time_delay_margin_s, 0.003);
 }
 
-// MODEL.md sections 12-13: the adaptive loops at the default gains have a finite margin, below
-// the baseline's, and their search records a consistent verdict sequence.
+// The baseline on the case plant (no pitch break for the margin) is the desired loop: 1.185 s.
+TEST(TimeDelayMargin, BaselineWithinThreeMillisecondsOfTheAnalyticMargin) {
+  const CaseConfig cfg = PaperCase();
+  const TdmResult sim = TimeDelayMargin(cfg, ControllerKind::kBaseline);
+  EXPECT_NEAR(sim.margin_s, 1.185, 0.003);
+  EXPECT_NEAR(sim.margin_s, AnalyticMargins(cfg, ControllerKind::kBaseline).time_delay_margin_s,
+              0.003);
+  ExpectConsistentVerdicts(cfg, ControllerKind::kBaseline, sim);
+}
+
+// Sections 6 and 12-13: the adaptive loops at the default gains (Gamma = 1e-6 I) have a finite
+// margin below the baseline's, and their search records a consistent verdict sequence. With
+// the version-2 leakage (sigma_theta = 1e6: Gamma sigma_theta = 1 1/s, next to the 0.79 rad/s
+// crossover) MRAC's margin is 0.264 s and L1's 0.328 s (measured); with the inert version-1
+// sigma = 0.01 both exceed 0.4 s. So "stable with a 0.3 s delay at Gamma = 1e-6" holds for L1
+// only under version 2 (docs/model.md, findings).
 TEST(TimeDelayMargin, AdaptiveLoopsAtDefaultGains) {
   const CaseConfig cfg = PaperCase();
   const TdmResult base = TimeDelayMargin(cfg, ControllerKind::kBaseline);
@@ -88,26 +104,155 @@ TEST(TimeDelayMargin, AdaptiveLoopsAtDefaultGains) {
     const TdmResult r = TimeDelayMargin(cfg, kind);
     EXPECT_FALSE(r.at_least);
     EXPECT_TRUE(std::isfinite(r.margin_s));
-    EXPECT_GT(r.margin_s, cfg.tdm.required);  // "stable with a 0.3 s delay" at Gamma = 1e-6
+    EXPECT_GT(r.margin_s, 0.2);
     EXPECT_LT(r.margin_s, base.margin_s);
     ExpectConsistentVerdicts(cfg, kind, r);
   }
+  EXPECT_NEAR(TimeDelayMargin(cfg, ControllerKind::kMrac).margin_s, 0.264, 0.003);
+  EXPECT_NEAR(TimeDelayMargin(cfg, ControllerKind::kL1).margin_s, 0.328, 0.003);
+  const CaseConfig v1_sigma = PaperCase({"mrac.sigma_theta=0.01", "l1.sigma_theta=0.01"});
+  for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1})
+    EXPECT_GT(TimeDelayMargin(v1_sigma, kind).margin_s, 0.4) << Name(kind);
 }
 
-// The tuner's question costs at most 8 simulations for a loop whose margin exceeds 0.3 s.
-TEST(CheckDelayMargin, CostsAtMostEightSimulationsWhenSatisfied) {
+// The done-when of case version 2: on the default config no delay inside [0, margin] of a
+// 2 ms strip is unstable, for MRAC and L1 (the version-1 test found a "failure" at 0.116 s of
+// MRAC's 0.448 s margin). The CI profile strips every 6 ms instead of every 2 ms.
+TEST(StabilityStrip, NoPocketBelowTheMarginAtDefaultGains) {
   const CaseConfig cfg = PaperCase();
-  for (ControllerKind kind :
-       {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
+  const double grid = testing::CiProfile() ? 0.006 : 0.002;
+  for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1}) {
     SCOPED_TRACE(Name(kind));
-    const TdmCheck c = CheckDelayMargin(cfg, kind, cfg.tdm.required);
-    EXPECT_TRUE(c.satisfied);
-    EXPECT_LE(c.simulations(), 8);
-    EXPECT_DOUBLE_EQ(c.margin_s, cfg.tdm.required);
-    EXPECT_DOUBLE_EQ(c.tried.back().tau, cfg.tdm.required);
-    for (const auto& v : c.tried) EXPECT_TRUE(v.stable);
-    EXPECT_EQ(c.MarginJson(), Json(">= 0.3"));
+    const TdmResult r = TimeDelayMargin(cfg, kind);
+    const int n = static_cast<int>(std::floor(r.margin_s / grid + 1e-9)) + 1;
+    std::vector<double> taus = DelayGrid(grid, n);
+    taus.push_back(r.margin_s);
+    const std::vector<DelayVerdict> strip = StabilityStrip(cfg, kind, taus);
+    ASSERT_EQ(strip.size(), taus.size());
+    for (const auto& v : strip) EXPECT_TRUE(v.stable) << "unstable at " << v.tau;
+    // And just above the margin the loop fails: the strip is not trivially stable.
+    EXPECT_FALSE(CheckDelay(cfg, kind, r.margin_s + 0.01).stable);
   }
+}
+
+// A strip runs every delay, in order, whatever fails in between, and equals the single runs.
+TEST(StabilityStrip, EveryDelayInOrderAsSingleRuns) {
+  const CaseConfig cfg = PaperCase();
+  const std::vector<double> taus{0.0, 0.3, 0.1, 0.25};
+  oneapi::tbb::task_arena two(2);
+  std::vector<DelayVerdict> strip;
+  two.execute([&] { strip = StabilityStrip(cfg, ControllerKind::kMrac, taus); });
+  ASSERT_EQ(strip.size(), taus.size());
+  int unstable = 0;
+  for (size_t i = 0; i < taus.size(); ++i) {
+    const DelayVerdict one = CheckDelay(cfg, ControllerKind::kMrac, taus[i]);
+    EXPECT_EQ(strip[i].tau, taus[i]);
+    EXPECT_EQ(strip[i].stable, one.stable);
+    EXPECT_EQ(strip[i].peak_first, one.peak_first);
+    EXPECT_EQ(strip[i].peak_last, one.peak_last);
+    unstable += !one.stable;
+  }
+  EXPECT_TRUE(strip[0].stable);
+  EXPECT_EQ(unstable, 1);  // 0.3 s breaks the default MRAC (margin 0.264 s)
+  EXPECT_FALSE(strip[1].stable);
+}
+
+// The delay grid is k * step rounded to 1e-12 s: 0.3 is exactly 0.3.
+TEST(DelayGrid, RoundedMultiplesOfTheStep) {
+  const std::vector<double> g = DelayGrid(0.01, 31);
+  ASSERT_EQ(g.size(), 31u);
+  EXPECT_EQ(g[0], 0.0);
+  EXPECT_EQ(g[30], 0.3);
+  EXPECT_EQ(g[7], 0.07);
+  EXPECT_NE(6 * 0.05, 0.3);  // why the rounding is there: 0.30000000000000004
+  EXPECT_EQ(DelayGrid(0.05, 7)[6], 0.3);
+}
+
+// Version 1 of the test stays reachable through config values: horizon 36 s, windows [16, 26]
+// and [26, 36], scan 0.05 s, with the version-1 sigma (0.01 for both laws) gives the margins
+// that version 1 reported (measured with the version-1 program on the same case).
+TEST(TimeDelayMargin, VersionOneThroughConfigValues) {
+  const CaseConfig v1 =
+      PaperCase({"tdm.horizon=36", "tdm.first_window=[16,26]", "tdm.last_window=[26,36]",
+                 "tdm.scan_step=0.05", "mrac.sigma_theta=0.01", "l1.sigma_theta=0.01"});
+  EXPECT_NEAR(TimeDelayMargin(v1, ControllerKind::kBaseline).margin_s, 1.184375, 1e-12);
+  EXPECT_NEAR(TimeDelayMargin(v1, ControllerKind::kMrac).margin_s, 0.4484375, 1e-12);
+  EXPECT_NEAR(TimeDelayMargin(v1, ControllerKind::kL1).margin_s, 0.496875, 1e-12);
+}
+
+// The HQ delay margin against the levels of single runs of the map's 1 g step: the margin of
+// level L is the last grid delay before the first one worse than L, the margins grow with L
+// and lie below the stability margin.
+TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
+  const CaseConfig cfg = PaperCase();
+  for (ControllerKind kind : {ControllerKind::kBaseline, ControllerKind::kL1}) {
+    SCOPED_TRACE(Name(kind));
+    const HqDelayMargin h = HqDelayMargins(cfg, kind);
+    ASSERT_FALSE(h.taus.empty());
+    EXPECT_EQ(h.taus.size(), h.levels.size());
+    EXPECT_EQ(h.levels.back(), 4);  // the scan stops at the first delay worse than level 3
+    const MapParams p = ReadMapParams(cfg);
+    const PlantParams truth = MakeCell(cfg, p, {}, {}).truth;
+    for (size_t i = 0; i < h.taus.size(); i += 7) {
+      const CellOutcome c =
+          EvaluateStep(cfg, p, ClosedLoop(cfg, kind, truth, h.taus[i]), p.step_amplitude);
+      EXPECT_EQ(c.level, h.levels[i]) << "tau " << h.taus[i];
+    }
+    std::optional<double> previous;
+    const double margin = TimeDelayMargin(cfg, kind).margin_s;
+    for (int L = 1; L <= 3; ++L) {
+      const auto& m = h.margin_s[L - 1];
+      if (!m) {
+        EXPECT_GT(h.levels[0], L);
+        continue;
+      }
+      for (size_t i = 0; i < h.taus.size() && h.taus[i] <= *m; ++i) EXPECT_LE(h.levels[i], L);
+      const size_t next = static_cast<size_t>(std::llround(*m / h.grid_s)) + 1;
+      ASSERT_LT(next, h.levels.size());
+      EXPECT_GT(h.levels[next], L);
+      if (previous) {
+        EXPECT_GE(*m, *previous);
+      }
+      previous = m;
+      EXPECT_LT(*m, margin);
+    }
+  }
+  // Measured on the baseline: level 1 is lost at 0.02 s (its 1 % settling is 9.36 s without
+  // delay against a 10 s bound), level 2 at 0.07 s and level 3 at 0.19 s.
+  const HqDelayMargin b = HqDelayMargins(cfg, ControllerKind::kBaseline);
+  EXPECT_EQ(b.MarginJson(), Json({{"level_1", 0.01}, {"level_2", 0.06}, {"level_3", 0.18}}));
+}
+
+// The tuner's question costs ceil(required / scan_step) + 1 simulations for a loop that meets
+// it: 31 under version 2 (0.01 s scan), 7 with the tuner's 0.05 s screen.
+TEST(CheckDelayMargin, CostsTheScanUpToTheRequirementWhenSatisfied) {
+  for (const double step : {0.01, 0.05}) {
+    const CaseConfig cfg = PaperCase({"tdm.scan_step=" + FormatNumber(step)});
+    for (ControllerKind kind : {ControllerKind::kBaseline, ControllerKind::kL1}) {
+      SCOPED_TRACE(Name(kind));
+      const TdmCheck c = CheckDelayMargin(cfg, kind, cfg.tdm.required);
+      EXPECT_TRUE(c.satisfied);
+      EXPECT_EQ(c.simulations(), static_cast<int>(std::lround(0.3 / step)) + 1);
+      EXPECT_DOUBLE_EQ(c.margin_s, cfg.tdm.required);
+      EXPECT_EQ(c.tried.back().tau, cfg.tdm.required);
+      for (const auto& v : c.tried) EXPECT_TRUE(v.stable);
+      EXPECT_EQ(c.MarginJson(), Json(">= 0.3"));
+    }
+  }
+}
+
+// The verification grid check stops at the first unstable delay and reports it.
+TEST(CheckDelayGrid, PassesOrNamesTheFirstUnstableDelay) {
+  const CaseConfig cfg = PaperCase();
+  const GridCheck ok = CheckDelayGrid(cfg, ControllerKind::kL1, 0.3, 0.01);
+  EXPECT_TRUE(ok.passed);
+  EXPECT_EQ(ok.runs, 31);
+  EXPECT_FALSE(ok.first_unstable_s);
+  const GridCheck bad = CheckDelayGrid(cfg, ControllerKind::kMrac, 0.3, 0.01);
+  EXPECT_FALSE(bad.passed);
+  ASSERT_TRUE(bad.first_unstable_s);
+  EXPECT_NEAR(*bad.first_unstable_s, 0.27, 1e-12);  // MRAC's margin is 0.264 s
+  EXPECT_EQ(bad.runs, 28);
 }
 
 // When the requirement is not met the check answers with the margin itself (so the violation
@@ -122,14 +267,21 @@ TEST(CheckDelayMargin, ViolationIsGradedByTheMarginItself) {
   EXPECT_TRUE(c.MarginJson().is_number());
 }
 
-// MODEL.md section 13: MRAC at Gamma = 4e-6 is not stable with a 0.3 s delay.
-TEST(CheckDelayMargin, HighGainMracViolatesTheConstraint) {
-  const CaseConfig cfg = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]"});
-  const TdmCheck c = CheckDelayMargin(cfg, ControllerKind::kMrac, cfg.tdm.required);
+// Section 13 said "MRAC at Gamma = 4e-6 is not stable with a 0.3 s delay": true with the
+// version-1 sigma (0.01, inert). Under version 2 the leakage rate Gamma sigma_theta grows with
+// Gamma, and MRAC at 4e-6 keeps 0.349 s (measured) while the default 1e-6 keeps only 0.264 s.
+TEST(CheckDelayMargin, HighGainMracViolatesTheConstraintOnlyWithTheVersionOneSigma) {
+  const CaseConfig v1 = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]", "mrac.sigma_theta=0.01"});
+  const TdmCheck c = CheckDelayMargin(v1, ControllerKind::kMrac, v1.tdm.required);
   EXPECT_FALSE(c.satisfied);
-  EXPECT_LT(c.margin_s, cfg.tdm.required);
+  EXPECT_LT(c.margin_s, v1.tdm.required);
   EXPECT_TRUE(c.tried.front().stable);  // stable without delay; the delay breaks it
   EXPECT_GT(c.margin_s, 0.0);
+  const CaseConfig v2 = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]"});
+  EXPECT_TRUE(CheckDelayMargin(v2, ControllerKind::kMrac, v2.tdm.required).satisfied);
+  EXPECT_NEAR(TimeDelayMargin(v2, ControllerKind::kMrac).margin_s, 0.349, 0.003);
+  const CaseConfig paper = PaperCase();
+  EXPECT_FALSE(CheckDelayMargin(paper, ControllerKind::kMrac, paper.tdm.required).satisfied);
 }
 
 // A margin beyond the scan is reported as ">= max_delay", never as a number.
@@ -137,16 +289,16 @@ TEST(TimeDelayMargin, BeyondTheScanIsReportedAsALowerBound) {
   const CaseConfig cfg = PaperCase({"tdm.max_delay=0.5"});
   const TdmResult r = TimeDelayMargin(cfg, ControllerKind::kBaseline);
   EXPECT_TRUE(r.at_least);
-  EXPECT_DOUBLE_EQ(r.margin_s, 0.5);
-  EXPECT_EQ(r.simulations(), 11);  // 0, 0.05, ..., 0.5
+  EXPECT_EQ(r.margin_s, 0.5);
+  EXPECT_EQ(r.simulations(), 51);  // 0, 0.01, ..., 0.5
   EXPECT_EQ(r.MarginJson(), Json(">= 0.5"));
   EXPECT_EQ(ToJson(r).at("time_delay_margin_s"), Json(">= 0.5"));
 }
 
 // The scan's delayed runs are tasks that a second thread may take ahead of order; what it runs
 // past the first unstable delay is dropped, so the search records exactly the sequential
-// search's verdicts. Checked where the scan stops early (MRAC at Gamma = 4e-6 fails at 0.3 s,
-// the full searches fail mid-scan) and where it does not (the baseline's check).
+// search's verdicts. Checked where the scan stops early (the default MRAC fails at 0.27 s, the
+// full searches fail mid-scan) and where it does not (the baseline's check).
 TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
   auto same = [](const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
     ASSERT_EQ(a.size(), b.size());
@@ -154,13 +306,13 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
       EXPECT_EQ(a[i].tau, b[i].tau) << i;
       EXPECT_EQ(a[i].stable, b[i].stable) << i;
       EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
-      EXPECT_EQ(a[i].peak_previous, b[i].peak_previous) << i;
+      EXPECT_EQ(a[i].peak_first, b[i].peak_first) << i;
       EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
     }
   };
   oneapi::tbb::task_arena one(1), two(2);
-  const CaseConfig high = PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]"});
   const CaseConfig paper = PaperCase();
+  const CaseConfig& high = paper;
   for (const auto& [cfg, kind] :
        {std::pair{high, ControllerKind::kMrac}, std::pair{paper, ControllerKind::kBaseline},
         std::pair{paper, ControllerKind::kL1}}) {
@@ -186,17 +338,29 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
   EXPECT_FALSE(early.satisfied);
 }
 
-// One verdict by hand: the envelope test over the two last windows.
-TEST(CheckDelay, VerdictReadsTheTwoLastWindows) {
+// One verdict by hand: the peaks of the two windows, read off a recorded run.
+TEST(CheckDelay, VerdictReadsTheTwoWindows) {
   const CaseConfig cfg = PaperCase();
   const DelayVerdict v0 = CheckDelay(cfg, ControllerKind::kBaseline, 0.0);
   EXPECT_TRUE(v0.stable);
   EXPECT_FALSE(v0.diverged);
-  EXPECT_LE(v0.peak_last, v0.peak_previous);
-  const DelayVerdict v = CheckDelay(cfg, ControllerKind::kBaseline, 1.5);
+  EXPECT_LE(v0.peak_last, v0.peak_first);
+  const DelayVerdict v = CheckDelay(cfg, ControllerKind::kBaseline, 1.19);
   EXPECT_FALSE(v.stable);
-  EXPECT_TRUE(v.diverged || v.peak_last > v.peak_previous);
-  EXPECT_GE(v.peak_last, cfg.tdm.quiet_g);
+  EXPECT_FALSE(v.diverged);  // just past the margin: growing slowly, not yet 50 g
+  EXPECT_GT(v.peak_last, v.peak_first);
+  // The same peaks from the trajectory: [20, 30) and [50, 60] s.
+  const ClosedLoop loop(cfg, ControllerKind::kBaseline, MarginPlant(cfg), 1.19);
+  const SimulationResult run = Simulate(loop, cfg, cfg.command, cfg.tdm.horizon, Record::kNz);
+  ASSERT_TRUE(run.ok());
+  ASSERT_EQ(run.traj.nz.size(), 60001u);
+  double first = 0, last = 0;
+  for (size_t i = 0; i < run.traj.nz.size(); ++i) {
+    if (i >= 20000 && i < 30000) first = std::max(first, std::abs(run.traj.nz[i]));
+    if (i >= 50000) last = std::max(last, std::abs(run.traj.nz[i]));
+  }
+  EXPECT_EQ(v.peak_first, first);
+  EXPECT_EQ(v.peak_last, last);
 }
 
 }  // namespace

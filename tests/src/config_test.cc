@@ -265,3 +265,99 @@ TEST(Cli, SimulateWritesTimeseriesAndSummary) {
 
 }  // namespace
 }  // namespace adaptune
+
+namespace adaptune {
+namespace {
+
+// Case version 2: one sigma per law, the version-1 `sigma` refused with its replacements named.
+TEST(ConfigV2, TwoSigmaPerLawAndTheOldKeyNamesItsReplacement) {
+  const CaseConfig c = testing::PaperCase();
+  EXPECT_EQ(c.mrac.sigma_theta, 1e6);
+  EXPECT_EQ(c.mrac.sigma_lambda, 0.01);
+  EXPECT_EQ(c.l1.adapt.sigma_theta, 1e6);
+  EXPECT_EQ(c.l1.adapt.sigma_lambda, 0.01);
+  for (const char* law : {"mrac", "l1"}) {
+    Json j = PaperJson();
+    j[law]["sigma"] = 0.01;
+    EXPECT_EQ(ErrorOf(j), std::string(law) + ".sigma: replaced by " + law + ".sigma_theta and " +
+                              law +
+                              ".sigma_lambda (case version 2; both = 0.01 gives the "
+                              "version-1 behaviour)");
+    EXPECT_EQ(ErrorOf(With(std::string(law) + ".sigma_theta", -1.0)),
+              std::string(law) + ".sigma_theta = -1 violates " + law + ".sigma_theta >= 0");
+    EXPECT_EQ(ErrorOf(With(std::string(law) + ".sigma_lambda", "x")),
+              std::string(law) + ".sigma_lambda: expected a number, got a string");
+    Json k = PaperJson();
+    k[law].erase("sigma_lambda");
+    EXPECT_EQ(ErrorOf(k), std::string(law) + ".sigma_lambda: missing key");
+  }
+}
+
+// Case version 2 of the margin test: its windows, the removed `window` key, and bad values.
+TEST(ConfigV2, MarginWindowsAndTheirRules) {
+  const CaseConfig c = testing::PaperCase();
+  EXPECT_EQ(c.tdm.horizon, 60.0);
+  EXPECT_EQ(c.tdm.first_window.begin, 20.0);
+  EXPECT_EQ(c.tdm.first_window.end, 30.0);
+  EXPECT_EQ(c.tdm.last_window.begin, 50.0);
+  EXPECT_EQ(c.tdm.last_window.end, 60.0);
+  EXPECT_EQ(c.tdm.scan_step, 0.01);
+  EXPECT_EQ(c.tdm.resolution, 0.002);
+  EXPECT_EQ(c.tdm.hq_grid, 0.01);
+  Json j = PaperJson();
+  j["tdm"]["window"] = 10.0;
+  EXPECT_NE(ErrorOf(j).find("tdm.window: replaced by tdm.first_window and tdm.last_window"),
+            std::string::npos)
+      << ErrorOf(j);
+  EXPECT_EQ(ErrorOf(With("tdm.last_window", Json{50.0, 70.0})),
+            "tdm.last_window[1] = 70 violates tdm.last_window[1] <= tdm.horizon (= 60)");
+  EXPECT_EQ(ErrorOf(With("tdm.first_window", Json{30.0, 20.0})),
+            "tdm.first_window[1] = 20 violates tdm.first_window[1] > tdm.first_window[0] (= 30)");
+  EXPECT_EQ(ErrorOf(With("tdm.first_window", Json{20.0, 55.0})),
+            "tdm.first_window[1] = 55 violates tdm.first_window[1] <= tdm.last_window[0] (= 50)");
+  EXPECT_EQ(ErrorOf(With("tdm.first_window", Json{-1.0, 30.0})),
+            "tdm.first_window[0] = -1 violates tdm.first_window[0] >= 0");
+  EXPECT_EQ(ErrorOf(With("tdm.first_window", Json{20.0})),
+            "tdm.first_window: expected 2 numbers, got 1");
+  EXPECT_EQ(ErrorOf(With("tdm.hq_grid", 0.0)), "tdm.hq_grid = 0 violates tdm.hq_grid > 0");
+  EXPECT_EQ(ErrorOf(With("tdm.hq_grid", 3.0)),
+            "tdm.hq_grid = 3 violates tdm.hq_grid <= tdm.max_delay");
+  EXPECT_EQ(ErrorOf(With("tdm.scan_step", 3.0)),
+            "tdm.scan_step = 3 violates tdm.scan_step <= tdm.max_delay");
+}
+
+// The CLI: bad input to every new key and flag exits 2, names it, and writes nothing.
+TEST(ConfigV2, BadNewKeysAndFlagsExitTwoAndWriteNothing) {
+  const testing::TempDir dir("v2-bad");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"tdm --set mrac.sigma_theta=-1", "mrac.sigma_theta"},
+      {"tdm --set l1.sigma_lambda=-0.5", "l1.sigma_lambda"},
+      {"tdm --set tdm.first_window=[30,20]", "tdm.first_window[1]"},
+      {"tdm --set tdm.last_window=[50,61]", "tdm.last_window[1]"},
+      {"tdm --set tdm.hq_grid=-1", "tdm.hq_grid"},
+      {"tdm --strip 0:0.3", "--strip"},
+      {"tdm --strip 0:0.3:1", "--strip"},
+      {"tdm --strip 0.3:0.1:5", "--strip"},
+      {"tdm --strip -1:0.3:5", "--strip"},
+      {"tdm --strip 0:9:5", "--strip"},
+      {"tdm --strip 0:x:5", "--strip"},
+      {"tdm --strip 0:0.3:1e9", "--strip"},
+      {"tune --controller mrac --set tuner.screen_scan_step=0.001", "tuner.screen_scan_step"},
+      {"tune --controller mrac --verification-grid 0.1", "tuner.verification_grid"},
+      {"tune --controller mrac --set tuner.verification_grid=-1", "tuner.verification_grid"},
+      {"reproduce --set report.seeds=0", "report.seeds"},
+      {"reproduce --set report.profiles.quick.seeds=1.5", "report.profiles.quick.seeds"},
+  };
+  for (const auto& [args, key] : cases) {
+    SCOPED_TRACE(args);
+    const std::string out = dir / "out";
+    const testing::CliResult r =
+        testing::RunCli(args + " --config " + testing::PaperConfigPath() + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(key), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+  }
+}
+
+}  // namespace
+}  // namespace adaptune
