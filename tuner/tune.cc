@@ -234,7 +234,8 @@ TuneSummary Tuning::Summarise(const TuneOutcome& out) const {
                             {"first_unstable_s", *g.first_unstable_s},
                             {"runs", g.runs}});
   }
-  const CaseConfig best = problem_.Apply(s.best.x);
+  CaseConfig best = cfg_;  // with its map section: the HQ margin runs the map's step
+  problem_.ApplyTo(&best, s.best.x);
   s.margin = TimeDelayMargin(best, kind_);
   s.hq = HqDelayMargins(best, kind_);
   s.at_bound = problem_.AtBound(s.best.x);

@@ -163,10 +163,14 @@ std::vector<double> TuningProblem::Decode(const Genes& genes) const {
 Genes TuningProblem::ConfigGenes() const { return config_genes_; }
 
 CaseConfig TuningProblem::Apply(const Genes& genes) const {
-  const std::vector<double> v = Decode(genes);
   CaseConfig c = base_;
-  for (size_t i = 0; i < v.size(); ++i) SetGain(&c, tuned_[i].path, v[i]);
+  ApplyTo(&c, genes);
   return c;
+}
+
+void TuningProblem::ApplyTo(CaseConfig* cfg, const Genes& genes) const {
+  const std::vector<double> v = Decode(genes);
+  for (size_t i = 0; i < v.size(); ++i) SetGain(cfg, tuned_[i].path, v[i]);
 }
 
 Json TuningProblem::TunedConfig(const Json& resolved, const Genes& genes) const {

@@ -61,8 +61,10 @@ class TuningProblem final : public Problem {
   std::vector<double> Decode(const Genes& genes) const;
   /// Gene-space image of the case's current values of the tuned gains.
   Genes ConfigGenes() const;
-  /// The case with the genes' gains set (struct fields only).
+  /// The case with the genes' gains set (struct fields only; its JSON members are empty).
   CaseConfig Apply(const Genes& genes) const;
+  /// Sets the genes' gains in `cfg`'s struct fields (a full case keeps its JSON sections).
+  void ApplyTo(CaseConfig* cfg, const Genes& genes) const;
   /// The resolved config JSON of `cfg` with the genes' gains written at their paths: a full
   /// config that every subcommand accepts via --config.
   Json TunedConfig(const Json& resolved, const Genes& genes) const;

@@ -81,10 +81,8 @@ ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
             "a whole number in [1, 1000]");
     return static_cast<int>(v);
   };
-  if (p.Has("seeds"))
-    out.seeds = read_seeds(p, "seeds");
-  else if (r.Has("seeds"))
-    out.seeds = read_seeds(r, "seeds");
+  if (r.Has("seeds")) out.seeds = read_seeds(r, "seeds");
+  if (p.Has("seeds")) out.seeds = read_seeds(p, "seeds");
   if (p.Has("strip")) out.strip = p.String("strip");
   p.Finish();
   return out;

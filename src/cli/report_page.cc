@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 #include "src/cli/common.h"
 #include "src/config.h"
@@ -21,15 +22,20 @@ namespace {
 
 const char* const kControllers[] = {"mrac", "l1"};
 
+// The tuning directory of one controller and seed, as reproduce names it.
+std::string TuneDir(const std::string& controller, const std::string& seed) {
+  return "tune_" + controller + "_seed" + seed;
+}
+
 std::vector<std::string> RequiredInputs() {
   return {"pipeline.json",
           "config.json",
           "tuned_config.json",
-          "tune_mrac/result.json",
-          "tune_l1/result.json",
-          "tune_mrac/convergence.png",
-          "tune_l1/convergence.png",
+          "seeds.json",
           "tdm_baseline/tdm.json",
+          "tdm_mrac/strip.svg",
+          "tdm_l1/strip.svg",
+          "cost_mrac_at_l1_gains/cost.json",
           "tdm_mrac/tdm.json",
           "tdm_l1/tdm.json",
           "margins/margins.json",
@@ -436,7 +442,20 @@ void CheckReportInputs(const std::string& dir) {
   if (dir.empty() || !fs::is_directory(dir))
     throw ConfigError("--in",
                       "--in: " + dir + " is not a directory (a reproduce output directory)");
-  for (const auto& f : RequiredInputs())
+  std::vector<std::string> files = RequiredInputs();
+  // Every seed's tuning that seeds.json lists (read only once it is known to exist).
+  if (fs::is_regular_file(fs::path(dir) / "seeds.json")) {
+    const Json seeds = ReadJsonFile((fs::path(dir) / "seeds.json").string());
+    if (!seeds.contains("seeds") || !seeds["seeds"].is_array() || seeds["seeds"].empty())
+      throw ConfigError("--in", "--in: " + dir + "/seeds.json has no list of seeds");
+    for (const char* k : kControllers)
+      for (const auto& s : seeds["seeds"]) {
+        if (!s.is_string()) throw ConfigError("--in", "--in: seeds.json: a seed is not a string");
+        files.push_back(TuneDir(k, s.get<std::string>()) + "/result.json");
+        files.push_back(TuneDir(k, s.get<std::string>()) + "/convergence.png");
+      }
+  }
+  for (const auto& f : files)
     if (!fs::is_regular_file(fs::path(dir) / f))
       throw ConfigError("--in", "--in: " + dir + " lacks " + f +
                                     " (not a complete adaptune reproduce directory)");
@@ -451,7 +470,12 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const Json tuned = J("tuned_config.json");
   const Json report_cfg = tuned.value("report", Json::object());
   const Json paper = report_cfg.value("paper", Json::object());
-  const Json tune[2] = {J("tune_mrac/result.json"), J("tune_l1/result.json")};
+  const Json seeds = J("seeds.json");
+  const std::string chosen[2] = {seeds["controllers"]["mrac"]["chosen_seed"].get<std::string>(),
+                                 seeds["controllers"]["l1"]["chosen_seed"].get<std::string>()};
+  const Json tune[2] = {J(TuneDir("mrac", chosen[0]) + "/result.json"),
+                        J(TuneDir("l1", chosen[1]) + "/result.json")};
+  const Json mrac_at_l1 = J("cost_mrac_at_l1_gains/cost.json");
   const Json tdm_b = J("tdm_baseline/tdm.json"), tdm_m = J("tdm_mrac/tdm.json"),
              tdm_l = J("tdm_l1/tdm.json");
   const Json margins = J("margins/margins.json");
@@ -473,9 +497,11 @@ void WriteReport(const std::string& dir, bool draw_figures) {
       "et al., \"Similarities of Hedging and L1 Adaptive Control\"";
   d.Heading(1, title);
   const Json& prov = pipeline["provenance"];
-  d.Para("Profile " + pipeline.value("profile", std::string("?")) + ", tuning seed " +
-         Num(pipeline["seed"]) + ", adaptune " + prov.value("version", std::string("?")) +
-         " (git " + prov.value("git_commit", std::string("?")) +
+  d.Para("Profile " + pipeline.value("profile", std::string("?")) + ", tuning seeds " +
+         seeds["seeds"].front().get<std::string>() + " to " +
+         seeds["seeds"].back().get<std::string>() + " for each controller, adaptune " +
+         prov.value("version", std::string("?")) + " (git " +
+         prov.value("git_commit", std::string("?")) +
          "). Every number below is read "
          "from the result files of this directory (named with each table); `adaptune report "
          "--in DIR` rebuilds this page from them. Pipeline wall time " +
@@ -538,14 +564,31 @@ void WriteReport(const std::string& dir, bool draw_figures) {
            Num(cost["w_inf"]) + ", w_2 = " + Num(cost["w_2"]) + ", w_u = " + Num(cost["w_u"]) +
            " (weights not given in the paper), e against the desired "
            "response = the baseline on the nominal plant without the pitch break.",
-       "Time-delay margin: the largest tau for which every delay in [0, tau] is stable, "
-       "stability judged by the envelope of |nz| over the last two " +
-           Num(tdm_b["settings"]["window_s"]) + " s windows of a " +
-           Num(tdm_b["settings"]["horizon_s"]) + " s run, found by a " +
+       "Time-delay margin (case version 2): the largest tau for which every delay in [0, tau] "
+       "is stable; a delayed run of the tuning command over " +
+           Num(tdm_b["settings"]["horizon_s"]) +
+           " s is stable if it did not diverge and the peak |nz| over " +
+           tdm_b["settings"]["last_window_s"].dump() + " s is below " +
+           Num(tdm_b["settings"]["quiet_g"]) + " g or no larger than the peak over " +
+           tdm_b["settings"]["first_window_s"].dump() + " s; found by a " +
            Num(tdm_b["settings"]["scan_step_s"]) + " s scan and bisection to " +
            Num(tdm_b["settings"]["resolution_s"]) + " s; pitch break " +
            (tdm_b["settings"]["pitch_break"].get<bool>() ? "on" : "off") +
-           ". Tuning constraint: margin >= " + Num(tdm_b["settings"]["required_s"]) + " s.",
+           ". Tuning constraint: margin >= " + Num(tdm_b["settings"]["required_s"]) +
+           " s, screened on a " + Num(tune[0]["verification"]["screen_scan_step_s"]) +
+           " s scan during the search and verified on a " + Num(tune[0]["verification"]["grid_s"]) +
+           " s grid for the reported gains.",
+       "HQ delay margin (new in case version 2): for each level, the largest delay of a " +
+           Num(tdm_b["hq_delay_margin"]["grid_s"]) +
+           " s grid up to which the map's 1 g step on the nominal plant keeps that level or "
+           "better at every grid delay.",
+       "sigma-modification: one sigma per law keeping the paper's leakage rates; sigma_theta "
+       "= " +
+           Num(tuned["mrac"]["sigma_theta"]) +
+           " (Gamma sigma_theta = 2.5 1/s at Gamma = 2.5e-6), "
+           "sigma_lambda = " +
+           Num(tuned["mrac"]["sigma_lambda"]) +
+           " (the paper's 0.01 with gamma_lambda at the paper's scale).",
        "Gains in this page's units (rad, g): the paper's Gamma of about 250 does not transfer; "
        "the plant's load-factor gain is about 1500 g/rad, so the tuned Gamma are of order "
        "1e-6 and are searched on a log scale.",
@@ -567,8 +610,12 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   rows.clear();
   for (const char* k : {"G_nz", "G_q", "G_eI", "gamma_lambda", "k"})
     rows.push_back({k, par(bm, k), par(bl1, k), paper_val("mrac", k), paper_val("l1", k)});
-  rows.push_back({"sigma (fixed)", Num(tuned["mrac"]["sigma"]), Num(tuned["l1"]["sigma"]),
-                  paper_val("mrac", "sigma"), paper_val("l1", "sigma")});
+  rows.push_back({"sigma_theta (fixed)", Num(tuned["mrac"]["sigma_theta"]),
+                  Num(tuned["l1"]["sigma_theta"]), paper_val("mrac", "sigma"),
+                  paper_val("l1", "sigma")});
+  rows.push_back({"sigma_lambda (fixed)", Num(tuned["mrac"]["sigma_lambda"]),
+                  Num(tuned["l1"]["sigma_lambda"]), paper_val("mrac", "sigma"),
+                  paper_val("l1", "sigma")});
   rows.push_back({"J", Num(bm["J"]), Num(bl1["J"]), paper_val("mrac", "J"), paper_val("l1", "J")});
   for (const char* t : {"linf", "rms", "control"})
     rows.push_back(
@@ -577,19 +624,104 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                   Num(tune[1]["config_gains"]["J"]), "n/a", "n/a"});
   rows.push_back(
       {"feasible (margin >= required)", Num(bm["feasible"]), Num(bl1["feasible"]), "", ""});
+  const auto verif = [](const Json& r) {
+    const Json& v = r["verification"];
+    return std::string(v["passed"].get<bool>() ? "passed" : "FAILED") + " (" + Num(v["runs"]) +
+           " runs on a " + Num(v["grid_s"]) + " s grid, " + Num(v["candidates_tried"]) +
+           " candidate(s) tried)";
+  };
+  rows.push_back({"verification: stable at every grid delay up to the requirement", verif(tune[0]),
+                  verif(tune[1]), "", ""});
+  const auto bound = [](const Json& best) {
+    std::string s;
+    for (const auto& a : best["at_bound"]) s += (s.empty() ? "" : ", ") + a.get<std::string>();
+    return s.empty() ? std::string("none") : s;
+  };
+  rows.push_back({"gains on a bound of the search", bound(bm), bound(bl1), "", ""});
   rows.push_back({"evaluations / generations",
                   Num(tune[0]["evaluations"]) + " / " + Num(tune[0]["generations"]),
                   Num(tune[1]["evaluations"]) + " / " + Num(tune[1]["generations"]), "", ""});
   rows.push_back({"stop reason", Num(tune[0]["stop_reason"]), Num(tune[1]["stop_reason"]), "", ""});
-  rows.push_back({"seed, population",
+  rows.push_back({"seed (best verified of the seeds), population",
                   Num(tune[0]["seed"]) + ", " + Num(tune[0]["options"]["population"]),
                   Num(tune[1]["seed"]) + ", " + Num(tune[1]["options"]["population"]), "", ""});
-  d.Table(
-      "Tuned gains and tracking cost (tune_mrac/result.json, tune_l1/result.json; paper "
-      "values from the config's report.paper.table3, Gamma in the paper's units)",
-      {"parameter", "MRAC (this run)", "L1 (this run)", "MRAC (paper)", "L1 (paper)"}, rows);
-  d.Figure("tune_mrac/convergence.png", "MRAC tuning convergence");
-  d.Figure("tune_l1/convergence.png", "L1 tuning convergence");
+  d.Table("Tuned gains and tracking cost of each controller's best verified seed (" +
+              TuneDir("mrac", chosen[0]) + "/result.json, " + TuneDir("l1", chosen[1]) +
+              "/result.json; paper values from the config's report.paper.table3, Gamma in the "
+              "paper's units)",
+          {"parameter", "MRAC (this run)", "L1 (this run)", "MRAC (paper)", "L1 (paper)"}, rows);
+  d.Figure(TuneDir("mrac", chosen[0]) + "/convergence.png",
+           "MRAC tuning convergence (seed " + chosen[0] + ")");
+  d.Figure(TuneDir("l1", chosen[1]) + "/convergence.png",
+           "L1 tuning convergence (seed " + chosen[1] + ")");
+
+  // 2b. Over the seeds.
+  d.Heading(2, "2b. Over the GA seeds: the verdict MRAC vs L1", "seeds");
+  const Json& rt = seeds["rank_test"];
+  {
+    rows.clear();
+    const auto stat = [&](const char* k, const char* what) {
+      const Json& st = seeds["controllers"][k]["statistics"][what];
+      return Num(st["median"]) + " [" + Num(st["min"]) + ", " + Num(st["max"]) + "]";
+    };
+    for (const auto& [what, label] : std::vector<std::pair<const char*, std::string>>{
+             {"J", "tuned J"},
+             {"time_delay_margin_s", "time-delay margin (s)"},
+             {"hq_level_1", "HQ delay margin, level 1 (s)"},
+             {"hq_level_2", "HQ delay margin, level 2 (s)"},
+             {"hq_level_3", "HQ delay margin, level 3 (s)"}})
+      rows.push_back({label, stat("mrac", what), stat("l1", what)});
+    rows.push_back({"seeds whose best passed verification",
+                    Num(seeds["controllers"]["mrac"]["verified_seeds"]) + " of " +
+                        std::to_string(seeds["seeds"].size()),
+                    Num(seeds["controllers"]["l1"]["verified_seeds"]) + " of " +
+                        std::to_string(seeds["seeds"].size())});
+    d.Table("Median [min, max] over " + std::to_string(seeds["seeds"].size()) +
+                " GA seeds per controller (seeds.json; a margin '>= x' counts as x, a level "
+                "not held without delay as 0)",
+            {"quantity", "MRAC with hedging", "L1"}, rows);
+    rows.clear();
+    for (const char* k : kControllers)
+      for (const auto& r : seeds["controllers"][k]["runs"]) {
+        std::string b;
+        for (const auto& a : r["at_bound"]) b += (b.empty() ? "" : ", ") + a.get<std::string>();
+        const auto hq_cell = [&](const char* L) {
+          const Json& m = r["hq_delay_margin_s"][L];
+          return m.is_null() ? std::string("none") : Num(m);
+        };
+        rows.push_back({k, Num(r["seed"]), Num(r["J"], 6), Num(r["time_delay_margin_s"]),
+                        hq_cell("level_1"), hq_cell("level_2"), hq_cell("level_3"),
+                        Num(r["verified"]), b.empty() ? "none" : b});
+      }
+    d.Table("Every seed's tuned best (tune_<controller>_seed<seed>/result.json)",
+            {"controller", "seed", "J", "margin (s)", "HQ L1 (s)", "HQ L2 (s)", "HQ L3 (s)",
+             "verified", "gains on a bound"},
+            rows);
+  }
+  d.Para("Mann-Whitney U test (two-sided, " + Num(rt["method"]) +
+         ") of J(MRAC) against J(L1) "
+         "over the seeds: U(MRAC) = " +
+         Num(rt["u_a"]) + ", U(L1) = " + Num(rt["u_b"]) + ", p = " + Num(rt["p_value"]) +
+         ". Verdict: " + rt["verdict"].get<std::string>() + "." +
+         (seeds["seeds"].size() < 4
+              ? " With " + std::to_string(seeds["seeds"].size()) +
+                    " seeds per controller the smallest possible two-sided p is above 0.05: "
+                    "this profile cannot find a significant difference; the full profile runs "
+                    "more seeds."
+              : std::string()));
+  {
+    const double jm = bm["J"].get<double>(), jl = bl1["J"].get<double>();
+    const double jx = mrac_at_l1["J"].get<double>();
+    d.Para(
+        "What hedging does here, stated as measured: both controllers hedge (their reference "
+        "model or predictor sees the control deficiency), so this comparison cannot attribute a "
+        "difference to hedging itself; it compares hedging alone (MRAC) with hedging plus L1's "
+        "adaptive low-pass filter. Run with L1's tuned adaptation gains (Gamma, gamma_lambda), "
+        "MRAC scores J = " +
+        Fmt(jx) + " (cost_mrac_at_l1_gains/cost.json) against L1's " + Fmt(jl) +
+        " and its own tuned " + Fmt(jm) +
+        ": the part of the difference that remains at equal adaptation gains is the filter's.");
+  }
 
   // 3. Table 4.
   d.Heading(2, "3. Time-delay margins (Table 4 analogue)", "table4");
@@ -600,13 +732,41 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const auto p4v = [&](const char* k) {
     return p4.contains(k) ? Num(p4[k]) + " s" : std::string("n/a");
   };
-  d.Table(
-      "Simulated time-delay margins with the tuned gains (tdm_*/tdm.json)",
-      {"controller", "this run", "paper", "simulations"},
-      {{"baseline", tdm_str(tdm_b) + " (analytic " + Num(margins["time_delay_margin_s"]) + " s)",
-        p4v("baseline"), Num(tdm_b["simulations"])},
-       {"MRAC", tdm_str(tdm_m), p4v("mrac"), Num(tdm_m["simulations"])},
-       {"L1", tdm_str(tdm_l), p4v("l1"), Num(tdm_l["simulations"])}});
+  const auto hq = [](const Json& t, const char* L) {
+    const Json& m = t["hq_delay_margin_s"][L];
+    return m.is_null() ? std::string("not even at 0 s") : Num(m) + " s";
+  };
+  const auto row4 = [&](const std::string& name, const Json& t, const std::string& extra,
+                        const char* key) {
+    return std::vector<std::string>{
+        name,
+        tdm_str(t) + extra,
+        p4v(key),
+        hq(t, "level_1"),
+        hq(t, "level_2"),
+        hq(t, "level_3"),
+        Num(t["simulations"]) + " + " + Num(t["hq_delay_margin"]["simulations"])};
+  };
+  d.Table("Stability and handling-qualities delay margins with the tuned gains (tdm_*/tdm.json)",
+          {"controller", "time-delay margin (this run)", "paper", "HQ delay margin level 1",
+           "level 2", "level 3", "simulations (stability + HQ)"},
+          {row4("baseline", tdm_b, " (analytic " + Num(margins["time_delay_margin_s"]) + " s)",
+                "baseline"),
+           row4("MRAC", tdm_m, "", "mrac"), row4("L1", tdm_l, "", "l1")});
+  for (const auto& [t, name, rel] :
+       {std::tuple{&tdm_m, "MRAC", "tdm_mrac"}, std::tuple{&tdm_l, "L1", "tdm_l1"}}) {
+    const Json& st = (*t)["strip"];
+    std::string pockets;
+    for (const auto& iv : st["unstable_intervals_s"])
+      pockets +=
+          (pockets.empty() ? "" : ", ") + std::string("[") + Num(iv[0]) + ", " + Num(iv[1]) + "]";
+    d.Para(std::string(name) + " stability strip " + Num(st["spec"]) + " (" + Num(st["points"]) +
+           " delays): " + Num(st["unstable"]) + " unstable; unstable stretches " +
+           (pockets.empty() ? std::string("none") : pockets) + "; margin found by the search " +
+           tdm_str(*t) + ".");
+    d.Figure(std::string(rel) + "/strip.svg",
+             std::string(name) + ": stability verdict and peak ratio against the delay");
+  }
 
   // 4. Time histories.
   d.Heading(2, "4. Time histories on the tuning command (Figs. 5-9)", "histories");

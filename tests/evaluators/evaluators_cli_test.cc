@@ -104,8 +104,8 @@ TEST(EvaluatorsCli, TdmCheckWritesTheMarginAndEveryVerdict) {
   EXPECT_EQ(j.at("time_delay_margin_s"), ">= 0.3");
   EXPECT_EQ(j.at("mode"), "check");
   EXPECT_TRUE(j.at("satisfied").get<bool>());
-  EXPECT_EQ(j.at("tried").size(), 7u);
-  EXPECT_LE(j.at("simulations").get<int>(), 8);
+  EXPECT_EQ(j.at("tried").size(), 31u);  // 0, 0.01, ..., 0.3 (case version 2)
+  EXPECT_EQ(j.at("simulations").get<int>(), 31);
   EXPECT_TRUE(j.at("wall_time_s").is_number());
   EXPECT_TRUE(j.at("provenance").at("config").is_object());
   EXPECT_NE(r.out.find("stable"), std::string::npos) << r.out;
@@ -119,7 +119,7 @@ TEST(EvaluatorsCli, TdmSearchReportsANumber) {
   const auto j = ReadJson(out / "tdm.json");
   ASSERT_TRUE(j.at("time_delay_margin_s").is_number());
   const double m = j.at("time_delay_margin_s").get<double>();
-  EXPECT_GT(m, 0.3);
+  EXPECT_GT(m, 0.2);  // 0.264 s at the default gains under case version 2
   EXPECT_LT(m, 1.0);
   EXPECT_EQ(j.at("mode"), "search");
   EXPECT_EQ(j.at("tried").size(), j.at("simulations").get<size_t>());
@@ -129,6 +129,57 @@ TEST(EvaluatorsCli, TdmSearchReportsANumber) {
       EXPECT_TRUE(v.at("stable").get<bool>());
     }
   }
+}
+
+// tdm --strip: every delay of the grid in strip.csv (columns as documented), the figures, the
+// strip's summary and the HQ delay margins in tdm.json.
+TEST(EvaluatorsCli, TdmStripAndHqDelayMargin) {
+  const fs::path out = Scratch() / "tdm_strip";
+  const RunResult r =
+      RunAdaptune("tdm --controller mrac --strip 0.2:0.32:13 --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = ReadJson(out / "tdm.json");
+  const std::string csv = ReadText(out / "strip.csv");
+  std::istringstream lines(csv);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line, "tau_s,stable,diverged,peak_first_g,peak_last_g");
+  std::vector<std::pair<double, bool>> rows;
+  while (std::getline(lines, line))
+    rows.push_back({std::stod(line), line[line.find(',') + 1] == '1'});
+  ASSERT_EQ(rows.size(), 13u);
+  EXPECT_EQ(rows.front().first, 0.2);
+  EXPECT_EQ(rows[5].first, 0.25);
+  EXPECT_EQ(rows.back().first, 0.32);
+  // The default MRAC's margin is 0.264 s: stable to 0.26, unstable from 0.27 on.
+  const double m = j.at("time_delay_margin_s").get<double>();
+  int unstable = 0;
+  for (const auto& [tau, stable] : rows) {
+    EXPECT_EQ(stable, tau <= m) << tau;
+    unstable += !stable;
+  }
+  const auto& st = j.at("strip");
+  EXPECT_EQ(st.at("unstable").get<int>(), unstable);
+  EXPECT_EQ(st.at("points").get<int>(), 13);
+  EXPECT_EQ(st.at("first_unstable_s").get<double>(), 0.27);
+  EXPECT_EQ(st.at("unstable_intervals_s"), nlohmann::json::parse("[[0.27, 0.32]]"));
+  for (const char* f : {"strip.png", "strip.svg"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+    EXPECT_FALSE(fs::exists(out / (std::string(f) + ".tmp"))) << f;
+  }
+  const auto& hq = j.at("hq_delay_margin_s");
+  for (const char* L : {"level_1", "level_2", "level_3"}) {
+    ASSERT_TRUE(hq.at(L).is_number()) << L;
+    EXPECT_LT(hq.at(L).get<double>(), m) << L;
+  }
+  EXPECT_TRUE(j.at("settings").at("last_window_s") == nlohmann::json::parse("[50, 60]"));
+  // --no-plot: the data without the figures.
+  const fs::path np = Scratch() / "tdm_strip_noplot";
+  ASSERT_EQ(RunAdaptune("tdm --controller baseline --strip 0:0.1:3 --no-plot --out " + np.string())
+                .exit_code,
+            0);
+  EXPECT_TRUE(fs::exists(np / "strip.csv"));
+  EXPECT_FALSE(fs::exists(np / "strip.png"));
 }
 
 TEST(EvaluatorsCli, CostWritesJAndItsTerms) {

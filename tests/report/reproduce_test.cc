@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "tests/test_util.h"
@@ -62,12 +63,12 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   const auto run = RunCli(ReproduceArgs(out));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   // Progress on stderr: every stage announced as k/n.
-  EXPECT_NE(run.output.find("[reproduce 1/16"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("[reproduce 16/16"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("[reproduce 1/19"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("[reproduce 19/19"), std::string::npos) << run.output;
 
   // pipeline.json: every stage with its command line, exit code 0 and a wall time.
   const Json pipeline = ReadJsonFile(out + "/pipeline.json");
-  ASSERT_EQ(pipeline["stages"].size(), 16u);
+  ASSERT_EQ(pipeline["stages"].size(), 19u);
   std::set<std::string> names;
   for (const auto& s : pipeline["stages"]) {
     names.insert(s["name"].get<std::string>());
@@ -75,27 +76,76 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     EXPECT_GE(s["wall_s"].get<double>(), 0.0);
     EXPECT_FALSE(s["command"].get<std::string>().empty());
   }
-  for (const char* n : {"tune_mrac", "tune_l1", "merge", "tdm_baseline", "tdm_mrac", "tdm_l1",
+  for (const char* n : {"tune_mrac_seed1", "tune_mrac_seed2", "tune_l1_seed1", "tune_l1_seed2",
+                        "merge", "tdm_baseline", "tdm_mrac", "tdm_l1", "cost_mrac_at_l1_gains",
                         "margins", "sim_baseline", "sim_mrac", "sim_l1", "map_malpha_mq",
                         "map_lambda", "frf", "l1cond", "equivalence", "report"})
     EXPECT_TRUE(names.count(n)) << n;
   EXPECT_EQ(pipeline["seed"], "1");
+  EXPECT_EQ(pipeline["seeds"], Json({"1", "2"}));
 
-  // Same seed and budget for both tunings; the merged config carries each one's gains.
-  const Json tm = ReadJsonFile(out + "/tune_mrac/result.json");
-  const Json tl = ReadJsonFile(out + "/tune_l1/result.json");
-  EXPECT_EQ(tm["seed"], tl["seed"]);
-  EXPECT_EQ(tm["options"]["population"], tl["options"]["population"]);
-  EXPECT_EQ(tm["options"]["max_generations"], tl["options"]["max_generations"]);
+  // Same seeds and budget for both controllers; every seed's best verified on the 2 ms grid.
+  const Json seeds = ReadJsonFile(out + "/seeds.json");
+  for (const char* s : {"1", "2"}) {
+    const Json tm = ReadJsonFile(out + "/tune_mrac_seed" + s + "/result.json");
+    const Json tl = ReadJsonFile(out + "/tune_l1_seed" + s + "/result.json");
+    EXPECT_EQ(tm["seed"], tl["seed"]);
+    EXPECT_EQ(tm["seed"].get<long>(), std::stol(s));
+    EXPECT_EQ(tm["options"]["population"], tl["options"]["population"]);
+    EXPECT_EQ(tm["options"]["max_generations"], tl["options"]["max_generations"]);
+    for (const Json* r : {&tm, &tl}) {
+      EXPECT_EQ((*r)["verification"]["grid_s"], 0.002);
+      EXPECT_TRUE((*r)["verification"]["passed"].get<bool>()) << (*r)["verification"].dump();
+      EXPECT_GE((*r)["verification"]["runs"].get<int>(), 151);
+      EXPECT_TRUE((*r)["best"]["hq_delay_margin_s"].contains("level_2"));
+    }
+  }
+  // The merged config carries each controller's chosen seed's gains.
   const Json merged = ReadJsonFile(out + "/tuned_config.json");
+  const std::string cm = seeds["controllers"]["mrac"]["chosen_seed"];
+  const std::string cl = seeds["controllers"]["l1"]["chosen_seed"];
+  const Json tm = ReadJsonFile(out + "/tune_mrac_seed" + cm + "/result.json");
+  const Json tl = ReadJsonFile(out + "/tune_l1_seed" + cl + "/result.json");
   EXPECT_EQ(merged["mrac"]["gamma"][0].get<double>(),
             tm["best"]["parameters"]["G_nz"].get<double>());
   EXPECT_EQ(merged["l1"]["k"].get<double>(), tl["best"]["parameters"]["k"].get<double>());
+  for (const char* k : {"mrac", "l1"}) {
+    const Json& c = seeds["controllers"][k];
+    ASSERT_EQ(c["runs"].size(), 2u);
+    double lowest = 1e300;
+    for (const auto& r : c["runs"]) lowest = std::min(lowest, r["J"].get<double>());
+    EXPECT_EQ(c["statistics"]["J"]["min"].get<double>(), lowest);
+    EXPECT_EQ(c["statistics"]["J"]["count"], 2);
+  }
+  // The rank test over 2 + 2 seeds cannot reach 5 % (smallest two-sided p = 1/3).
+  const Json& rt = seeds["rank_test"];
+  EXPECT_EQ(rt["method"], "exact");
+  EXPECT_GE(rt["p_value"].get<double>(), 1.0 / 3.0 - 1e-12);
+  EXPECT_EQ(rt["verdict"], "no significant difference at the 5 % level");
 
-  // Known answers that do not depend on the tuning: the baseline margin (MODEL.md: simulated
-  // 1.184 s) and the equivalence checks.
+  // The tuned controllers' strips: every delay of the 2 ms grid up to the requirement stable.
+  for (const char* k : {"mrac", "l1"}) {
+    const Json t = ReadJsonFile(out + "/tdm_" + k + "/tdm.json");
+    const std::string csv = ReadText(out + "/tdm_" + k + "/strip.csv");
+    EXPECT_EQ(csv.substr(0, csv.find('\n')), "tau_s,stable,diverged,peak_first_g,peak_last_g");
+    EXPECT_EQ(t["strip"]["points"], 301);
+    std::stringstream ss(csv.substr(csv.find('\n') + 1));
+    int rows = 0;
+    for (std::string line; std::getline(ss, line); ++rows) {
+      const double tau = std::stod(line.substr(0, line.find(',')));
+      const bool stable = line[line.find(',') + 1] == '1';
+      if (tau <= 0.3 + 1e-12) {
+        EXPECT_TRUE(stable) << k << " unstable at " << tau;
+      }
+    }
+    EXPECT_EQ(rows, 301);
+    EXPECT_TRUE(t["hq_delay_margin_s"].is_object());
+  }
+
+  // Known answers that do not depend on the tuning: the baseline margin (analytic 1.185 s,
+  // case version 2 within 3 ms) and the equivalence checks.
   const Json tdm = ReadJsonFile(out + "/tdm_baseline/tdm.json");
-  EXPECT_NEAR(tdm["time_delay_margin_s"].get<double>(), 1.184, 0.003);
+  EXPECT_NEAR(tdm["time_delay_margin_s"].get<double>(), 1.185, 0.003);
   const Json eq = ReadJsonFile(out + "/equivalence/equivalence.json");
   ASSERT_EQ(eq["checks"].size(), 3u);
   EXPECT_TRUE(eq["all_hold"].get<bool>()) << eq["checks"].dump();
@@ -116,16 +166,18 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   for (auto it = std::sregex_iterator(html.begin(), html.end(), data_file);
        it != std::sregex_iterator(); ++it, ++embedded)
     EXPECT_TRUE(fs::is_regular_file(out + "/" + (*it)[1].str())) << (*it)[1].str();
-  // Bode, 2 convergence, 4 histories, 3 level maps, lambda metrics, 2 frequency-response figures.
-  EXPECT_EQ(embedded, 13u);
+  // Bode, 2 convergence, 2 strips, 4 histories, 3 level maps, lambda metrics, 2
+  // frequency-response figures.
+  EXPECT_EQ(embedded, 15u);
   EXPECT_EQ(md_links, embedded);
   // Self-contained: no resource fetched from anywhere.
   EXPECT_EQ(Count(html, "src=\"http"), 0u);
   EXPECT_EQ(Count(html, "href=\"http"), 0u);
   EXPECT_EQ(Count(html, "<img src=\"data:image/"), embedded);
   // Every section the issue lists, and the paper's Table 4 next to ours.
-  for (const char* h : {"1. The case", "Table 3 analogue", "Table 4 analogue", "Figs. 5-9",
-                        "Figs. 12-13", "Figs. 10-11", "L1 stability condition",
+  for (const char* h : {"1. The case", "Table 3 analogue", "Over the GA seeds", "Mann-Whitney",
+                        "What hedging does here", "HQ delay margin", "Table 4 analogue",
+                        "Figs. 5-9", "Figs. 12-13", "Figs. 10-11", "L1 stability condition",
                         "equivalence checks", "Where MRAC and L1 differ", "Provenance"})
     EXPECT_NE(html.find(h), std::string::npos) << h;
   EXPECT_NE(html.find("<td>1.19 s</td>"), std::string::npos);
@@ -192,6 +244,17 @@ TEST(Reproduce, BadProfileOrSeedIsRefusedByNameBeforeWriting) {
   r = RunCli(base + " --set report.profiles.quick.malpha_mq_points=[5]");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("report.profiles.quick.malpha_mq_points"), std::string::npos) << r.output;
+  r = RunCli(base + " --set report.profiles.quick.strip=0:0.6");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("report.profiles.quick.strip"), std::string::npos) << r.output;
+  r = RunCli(base + " --set report.seeds=0");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunCli(base + " --set report.profiles.quick.seeds=0");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("report.profiles.quick.seeds = 0 violates"), std::string::npos)
+      << r.output;
+  r = RunCli(base + " --seed 99999999999999999");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
   r = RunCli(base + " --seed abc");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--seed"), std::string::npos) << r.output;

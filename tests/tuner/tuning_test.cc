@@ -92,7 +92,7 @@ TEST(TunerOptions, BadValuesNameTheField) {
   // The config's own gains must lie in the bounds when they seed the population.
   EXPECT_EQ(
       ErrorOf([] { Tuning(PaperCase({"mrac.gamma=[1e-6,1e-6,1e-12]"}), ControllerKind::kMrac); }),
-      "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.1]; widen "
+      "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.001]; widen "
       "the bounds or set tuner.initial_from_config = false");
   EXPECT_EQ(ErrorOf([] { Tuning(PaperCase(), ControllerKind::kBaseline); }),
             "--controller: only mrac and l1 can be tuned");
@@ -130,29 +130,55 @@ TEST(TuningProblem, GenesMapToTheConfigFields) {
   EXPECT_EQ(q.Apply({-6, -6, -6, -2}).l1.k, cfg.l1.k);
 }
 
-TEST(TuningProblem, DefaultGainsAreFeasibleAndTermsAddUp) {
-  // MODEL.md section 13: MRAC at Gamma = 1e-6 is stable with a 0.3 s delay (margin 0.448 s).
+TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
+  // Case version 2: with sigma_theta = 1e6 the default L1 keeps 0.328 s of margin and the
+  // default MRAC only 0.264 s (time_delay_margin_test.cc). The search screens on a 0.05 s scan:
+  // 7 runs for a loop that is stable up to 0.3 s, and a bisection to 2 ms for one that is not.
   const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
-  const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
-  const FitnessValue f = p.Fitness(p.ConfigGenes());
+  EXPECT_EQ(o.screen_scan_step, 0.05);
+  EXPECT_EQ(o.verification_grid, 0.002);
+  const TuningProblem l1(cfg, ControllerKind::kL1, o.genes_l1, o.screen_scan_step);
+  const FitnessValue f = l1.Fitness(l1.ConfigGenes());
   EXPECT_TRUE(f.error.empty());
   EXPECT_TRUE(f.feasible());
   EXPECT_EQ(f.violation, 0.0);
   EXPECT_EQ(f.extras[TuningProblem::kMargin], 0.3);      // the check stops at the requirement
   EXPECT_EQ(f.extras[TuningProblem::kMarginRuns], 7.0);  // tau = 0, 0.05, ..., 0.3
   EXPECT_NEAR(f.J, f.extras[0] + f.extras[1] + f.extras[2], 1e-12);
-  EXPECT_EQ(f.J, TuningCost(p.Apply(p.ConfigGenes()), ControllerKind::kMrac).J);
+  EXPECT_EQ(f.J, TuningCost(l1.Apply(l1.ConfigGenes()), ControllerKind::kL1).J);
   // Better than the baseline with the pitch break (0.447 + 0.178 + 0.194).
   EXPECT_LT(f.J, 0.819);
+  const TuningProblem mrac(cfg, ControllerKind::kMrac, o.genes_mrac, o.screen_scan_step);
+  const FitnessValue m = mrac.Fitness(mrac.ConfigGenes());
+  EXPECT_FALSE(m.feasible());
+  EXPECT_NEAR(m.extras[TuningProblem::kMargin], 0.264, 0.003);
+  EXPECT_NEAR(m.violation, 0.3 - m.extras[TuningProblem::kMargin], 1e-15);
+  EXPECT_EQ(m.extras[TuningProblem::kMarginRuns], 7.0 + 5.0);  // scan to 0.3, 5 bisections
+  EXPECT_EQ(mrac.screen_scan_step(), 0.05);
+  // Without a screening step the case's own 0.01 s scan is used.
+  EXPECT_EQ(TuningProblem(cfg, ControllerKind::kL1, o.genes_l1).screen_scan_step(), 0.01);
+}
+
+TEST(TuningProblem, GainsOnTheirBoundsAreNamed) {
+  const CaseConfig cfg = PaperCase();
+  const TunerOptions o = ReadTunerOptions(cfg.tuner);
+  const TuningProblem p(cfg, ControllerKind::kL1, o.genes_l1);
+  const Bounds b = p.Bounds();
+  EXPECT_EQ(p.AtBound({-6.0, -6.0, -6.0, -2.0, 1.3}), std::vector<std::string>{});
+  EXPECT_EQ(p.AtBound({b.lower[0], -6.0, b.upper[2], -2.0, b.upper[4]}),
+            (std::vector<std::string>{"G_nz lower", "G_eI upper", "k upper"}));
+  // Within 0.5 % of the gene range (0.03 decades of the 6 decades of Gamma): on the bound.
+  EXPECT_EQ(p.AtBound({-8.98, -6.0, -6.0, -2.0, 1.3}), std::vector<std::string>{"G_nz lower"});
+  EXPECT_EQ(p.AtBound({-8.9, -6.0, -6.0, -2.0, 1.3}), std::vector<std::string>{});
 }
 
 TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
-  // MRAC with Gamma = 1e-3 I peaks near 29 g on the tuning command (J about 469 with the
-  // paper's 50 g divergence limit); with the limit at 20 g the same run ends as diverged.
-  // Fitness returns a finite penalty graded by survival and a violation, so the GA ranks it
-  // below the default gains, and nothing throws.
-  const CaseConfig cfg = PaperCase({"sim.divergence_nz=20"});
+  // MRAC with Gamma = 1e-3 I and the version-1 sigma (inert leakage) peaks near 29 g on the
+  // tuning command (J about 469 with the paper's 50 g divergence limit); with the limit at 20 g
+  // the same run ends as diverged. Fitness returns a finite penalty graded by survival and a
+  // violation, so the GA ranks it below the default gains, and nothing throws.
+  const CaseConfig cfg = PaperCase({"sim.divergence_nz=20", "mrac.sigma_theta=0.01"});
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
   const FitnessValue f = SafeFitness(p, {-3.0, -3.0, -3.0, -2.0});
@@ -181,8 +207,9 @@ TEST(ShortTuning, L1EndsFeasibleBelowTheDefaultGains) {
   const TuneOutcome out = t.Run();
   const TuneSummary s = t.Summarise(out);
   EXPECT_TRUE(s.config_gains.f.feasible());
-  EXPECT_TRUE(out.best.f.feasible());
-  EXPECT_LT(out.best.f.J, s.config_gains.f.J) << "no improvement on the default gains";
+  EXPECT_TRUE(s.best.f.feasible());
+  EXPECT_TRUE(s.verification.passed);
+  EXPECT_LT(s.best.f.J, s.config_gains.f.J) << "no improvement on the default gains";
   ASSERT_TRUE(s.margin.margin_s >= 0.3) << "full margin " << s.margin.margin_s;
   const Json r = t.Result(out, s);
   EXPECT_TRUE(r["best"]["feasible"].get<bool>());
@@ -210,9 +237,18 @@ TEST(ShortTuning, MracReturnsItsBestByDebsRulesAndStatesFeasibility) {
   const TuneSummary s = t.Summarise(out);
   const Json r = t.Result(out, s);
   const bool feasible = r["best"]["feasible"].get<bool>();
-  EXPECT_EQ(feasible, out.best.f.violation == 0.0);
-  // The statement agrees with the full margin search of the best.
-  EXPECT_EQ(feasible, s.margin.margin_s >= 0.3) << "full margin " << s.margin.margin_s;
+  // The statement is the screen's, checked independently: the reported gains rerun on the
+  // 0.05 s screening scan up to 0.3 s.
+  CaseConfig best = cfg;
+  t.problem().ApplyTo(&best, s.best.x);
+  best.tdm.scan_step = 0.05;
+  EXPECT_EQ(feasible, CheckDelayMargin(best, ControllerKind::kMrac, 0.3).satisfied);
+  // A verified best is stable on the 2 ms grid, so the full 0.01 s search finds >= 0.3 s.
+  EXPECT_EQ(r["verification"]["passed"].get<bool>(), s.verification.passed);
+  if (s.verification.passed) {
+    EXPECT_TRUE(feasible);
+    EXPECT_GE(s.margin.margin_s, 0.3) << "full margin " << s.margin.margin_s;
+  }
   std::cout << "MRAC short tuning: " << (feasible ? "feasible" : "infeasible") << ", J "
             << out.best.f.J << ", margin " << s.margin.margin_s << " s\n";
 }
@@ -246,6 +282,35 @@ TEST(ShortTuning, NloptAlternativesKeepTheEvaluationBudget) {
   EXPECT_EQ(b.stop_reason, "ga: max_evaluations; cobyla: max_evaluations");
   const std::vector<int> order = RankOrder(b.ga->population);
   EXPECT_FALSE(DebBetter(b.ga->population[order[0]].f, b.best.f)) << "the polish lost the GA best";
+}
+
+// Case version 2, done-when: both tunings report a best verified on the 2 ms grid over
+// [0, 0.3] s, and a 2 ms stability strip of the tuned config over [0, 0.3] s is stable
+// everywhere. The full profile tunes at the paper's size (population 50, 60 generations, stall
+// 15); the CI profile with population 8 for 3 generations. The strip is full size in both.
+TEST(TunedBest, VerifiedAndStableOnATwoMillisecondStrip) {
+  for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1}) {
+    SCOPED_TRACE(Name(kind));
+    const CaseConfig cfg = FullProfile() ? PaperCase() : ShortRun(8, 3, 1);
+    const Tuning t(cfg, kind, 2);
+    const TuneOutcome out = t.Run();
+    const TuneSummary s = t.Summarise(out);
+    ASSERT_TRUE(s.verification.passed) << t.Result(out, s)["verification"].dump();
+    EXPECT_EQ(s.verification.grid_s, 0.002);
+    EXPECT_GE(s.verification.runs, 151);
+    CaseConfig tuned = cfg;
+    t.problem().ApplyTo(&tuned, s.best.x);
+    const std::vector<DelayVerdict> strip = StabilityStrip(tuned, kind, DelayGrid(0.002, 151));
+    ASSERT_EQ(strip.size(), 151u);
+    EXPECT_EQ(strip.back().tau, 0.3);
+    for (const auto& v : strip) EXPECT_TRUE(v.stable) << "unstable at " << v.tau;
+    const Json r = t.Result(out, s);
+    EXPECT_TRUE(r["best"]["at_bound"].is_array());
+    EXPECT_TRUE(r["best"]["hq_delay_margin_s"].is_object());
+    std::cout << Name(kind) << " tuned: J " << s.best.f.J << ", margin " << s.margin.margin_s
+              << " s, verification " << r["verification"].dump() << ", at bound "
+              << r["best"]["at_bound"].dump() << "\n";
+  }
 }
 
 // --- the command line -------------------------------------------------------------------
@@ -300,10 +365,13 @@ TEST_F(TuneCli, OneAndTwoThreadsGiveIdenticalFiles) {
   EXPECT_EQ(Json::parse(ReadText(a / "result.json"))["timing"]["threads"], 1);
   EXPECT_EQ(Json::parse(ReadText(b / "result.json"))["timing"]["threads"], 2);
   // The keys other tools rely on.
-  for (const char* k : {"evaluations", "stop_reason", "seed", "provenance"})
+  for (const char* k : {"evaluations", "stop_reason", "seed", "provenance", "verification"})
     EXPECT_TRUE(ra.contains(k)) << k;
-  for (const char* k : {"parameters", "J", "terms", "time_delay_margin_s", "feasible"})
+  for (const char* k : {"parameters", "J", "terms", "time_delay_margin_s", "feasible",
+                        "hq_delay_margin_s", "at_bound"})
     EXPECT_TRUE(ra["best"].contains(k)) << k;
+  for (const char* k : {"grid_s", "runs", "passed", "candidates_tried"})
+    EXPECT_TRUE(ra["verification"].contains(k)) << k;
   EXPECT_EQ(ra["evaluations"], 6 + 2 * 5);
   EXPECT_EQ(ra["stop_reason"], "max_generations");
   EXPECT_EQ(ra["seed"], 9);
