@@ -36,7 +36,8 @@ configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/adaptune/version.h
 
 # One library holds the simulation core, the evaluators and the tuner; the executable's main is
 # thin. Each folder's sources are globbed so that adding a block needs no edit here.
-file(GLOB ADAPTUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
+file(GLOB ADAPTUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc
+     ${CMAKE_SOURCE_DIR}/src/controllers/*.cc)
 file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
 file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
 add_library(adaptune_lib STATIC ${ADAPTUNE_CORE_SOURCES} ${ADAPTUNE_EVAL_SOURCES}

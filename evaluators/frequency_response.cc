@@ -57,7 +57,7 @@ int NextPowerOfTwo(int n) {
 }  // namespace
 
 FrfParams ReadFrf(const CaseConfig& cfg) {
-  // Every key is optional: an absent key keeps the default of FrfParams (MODEL.md section 15,
+  // Every key is optional: an absent key keeps the default of FrfParams (docs/model.md section 15,
   // the values configs/paper.json spells out), so a config written before this section existed
   // (a tuner's output, say) still runs. A present key is validated, an unknown one rejected.
   JsonReader r(cfg.frf, "frf");

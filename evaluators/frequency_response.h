@@ -17,7 +17,7 @@ enum class WindowCombine {
   kInverseVariance,  // spectra averaged with CIFER-like weights K g2 / (1 - g2)
 };
 
-/// Options of the spectral estimate (config section `frf`, MODEL.md section 15).
+/// Options of the spectral estimate (config section `frf`, docs/model.md section 15).
 struct SpectralOptions {
   std::vector<double> windows_s{10.0, 20.0, 30.0, 45.0, 60.0, 80.0};  // s, Welch windows
   double overlap = 0.8;       // fraction of a window shared by neighbouring segments
@@ -49,7 +49,7 @@ struct FrfParams {
 FrfParams ReadFrf(const CaseConfig& cfg);
 Json ToJson(const FrfParams& p);
 
-/// The frf run's command: the case's chirp, started lead_s later (MODEL.md section 15).
+/// The frf run's command: the case's chirp, started lead_s later (docs/model.md section 15).
 CommandSpec FrfCommand(const CaseConfig& cfg, const FrfParams& p);
 /// The frf run's length: lead_s + chirp.start + chirp.duration + tail_s, in steps of sim.dt.
 int FrfSteps(const CaseConfig& cfg, const FrfParams& p);
@@ -96,7 +96,7 @@ SpectralEstimate EstimateFrequencyResponse(const std::vector<double>& x,
                                            const std::vector<double>& omega,
                                            const SpectralOptions& options);
 
-/// The desired loop of MODEL.md section 4 as an LTI model r -> nz: design coefficients, no
+/// The desired loop of docs/model.md section 4 as an LTI model r -> nz: design coefficients, no
 /// pitch break, lambda = 1, the full modelled input channel (filter, Pade, actuator), the
 /// baseline of eq. 32 with its integrator eI' = r - nz, and nz including the eta feedthrough.
 /// States [alpha, q, eI, channel].

@@ -11,6 +11,8 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "evaluators/lti_balance.h"
+#include "src/controllers/l1.h"
+#include "src/controllers/registry.h"
 #include "src/input_channel.h"
 #include "src/reference_model.h"
 
@@ -244,7 +246,7 @@ L1ConditionReport L1Condition(const CaseConfig& cfg, const L1NormOptions& opt) {
   L1ConditionReport rep;
   rep.alpha = cfg.projection.theta_max.cwiseAbs().sum();
   rep.lambda_ratio = cfg.projection.lambda_max / cfg.projection.lambda_min;
-  rep.k = cfg.l1.k;
+  rep.k = ParamsOf<controllers::L1>(cfg).k;
   const StateSpace H = ReferenceInputResponse(cfg);
   rep.H = L1Norm(H, opt);
   const StateSpace channel = InputChannel::FromParams(cfg.input).ToStateSpace();
@@ -269,11 +271,11 @@ L1ConditionReport L1Condition(const CaseConfig& cfg, const L1NormOptions& opt) {
   const double lams[3] = {1.0, cfg.projection.lambda_min, cfg.projection.lambda_max};
   const char* names[3] = {"l1", "l1@lambda_min", "l1@lambda_max"};
   for (int i = 0; i < 3; ++i) {
-    const double bw = lams[i] * cfg.l1.k;
+    const double bw = lams[i] * rep.k;
     const StateSpace filter = ToStateSpace(TransferFunction{{bw}, {1.0, bw}});
     add(names[i],
         "C(s) = " + Fmt(bw) + " / (s + " + Fmt(bw) + ") * channel (lambda_hat = " + Fmt(lams[i]) +
-            ", k = " + Fmt(cfg.l1.k) + ")",
+            ", k = " + Fmt(rep.k) + ")",
         lams[i], bw, Series(filter, channel));
   }
   return rep;

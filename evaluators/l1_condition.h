@@ -20,7 +20,7 @@ struct L1NormOptions {
 /// The L1 norm of a stable LTI system: per output row, |D_i| + int_0^inf |c_i e^{At} B| dt.
 struct L1NormResult {
   std::vector<double> rows;        // per output row
-  double norm = 0.0;               // max over rows (the system's L1 norm, MODEL.md section 16)
+  double norm = 0.0;               // max over rows (the system's L1 norm, docs/model.md section 16)
   std::vector<double> tail_bound;  // rigorous bound on the integral beyond horizon_s, per row
   double error_bound = 0.0;        // max over rows of tail_bound (the integral itself is exact
                                    // on each grid interval up to round-off)
@@ -46,7 +46,7 @@ struct L1NormResult {
 /// two) first. @throws std::invalid_argument if B is not one column or A is not Hurwitz.
 L1NormResult L1Norm(const StateSpace& sys, const L1NormOptions& options = {});
 
-/// The L1 stability condition (MODEL.md section 16; paper eq. 16, 17, 24, 25) for one input
+/// The L1 stability condition (docs/model.md section 16; paper eq. 16, 17, 24, 25) for one input
 /// dynamics C(s) with C(0) = 1:
 ///   known lambda   (eq. 16):  ||G||_L1 alpha < 1,          G(s) = (sI - A_M)^-1 b (C(s) - 1)
 ///   unknown lambda (eq. 24):  ||H||_L1 ||C - 1||_L1 (lambda_max / lambda_min) alpha < 1,

@@ -58,7 +58,7 @@ Json ToJson(const MuadEnvelope& e) {
 
 MuadParams ReadMuad(JsonReader r) {
   MuadParams p;
-  // An absent envelope keeps its MODEL.md default; a present one must be complete.
+  // An absent envelope keeps its docs/model.md default; a present one must be complete.
   if (r.Has("upper_gain")) p.upper_gain = ReadEnvelope(r.Object("upper_gain"));
   if (r.Has("lower_gain")) p.lower_gain = ReadEnvelope(r.Object("lower_gain"));
   if (r.Has("upper_phase")) p.upper_phase = ReadEnvelope(r.Object("upper_phase"));

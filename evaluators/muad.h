@@ -8,7 +8,7 @@
 namespace adaptune {
 
 /// One MUAD boundary curve (maximum unnoticeable added dynamics, Wood & Hodgkinson,
-/// MIL-HDBK-1797; MODEL.md section 15): a rational function times a pure exponential,
+/// MIL-HDBK-1797; docs/model.md section 15): a rational function times a pure exponential,
 ///   B(s) = num(s)/den(s) e^(delay_exponent_s s),
 /// read as a magnitude in dB (gain bounds) or a phase in degrees (phase bounds) at s = j omega.
 struct MuadEnvelope {
@@ -16,7 +16,7 @@ struct MuadEnvelope {
   double delay_exponent_s = 0.0;  // s; > 0 is a lead e^(+T s), < 0 a lag e^(-T s)
 };
 
-/// The four envelopes. Defaults are MODEL.md section 15; the sign of the upper phase bound's
+/// The four envelopes. Defaults are docs/model.md section 15; the sign of the upper phase bound's
 /// exponential is disputed between sources, which is why it is a config value.
 struct MuadParams {
   MuadEnvelope upper_gain{{{3.16, 31.61, 22.79}, {1.0, 27.14, 1.84}}, 0.0};

@@ -13,7 +13,7 @@
 
 namespace adaptune {
 
-/// One axis of a robust-performance grid (MODEL.md section 14): a plant parameter, the step
+/// One axis of a robust-performance grid (docs/model.md section 14): a plant parameter, the step
 /// amplitude or the pitch break, and the values it takes.
 ///
 /// Paths: plant.Za, plant.Zq, plant.Ma, plant.Mq, plant.Ze, plant.Me, plant.lambda (the true
@@ -53,15 +53,15 @@ MapAxis ReadAxis(JsonReader r);
 Json ToJson(const MapAxis& a);
 
 /// The `map` section of the config (configs/README.md). Every key is optional; the defaults
-/// below are MODEL.md section 14 and equal configs/paper.json, so that a config written before
+/// below are docs/model.md section 14 and equal configs/paper.json, so that a config written before
 /// the section existed (e.g. an early tuned.json) still maps the paper's scenario.
 struct MapParams {
   double step_time = 1.0;       // s, time of the step
   double step_amplitude = 1.0;  // g
   double after_step = 30.0;     // s, the run lasts step_time + after_step
   bool pitch_break = false;     // applied to the truth plant of every cell
-  std::vector<ControllerKind> controllers{ControllerKind::kBaseline, ControllerKind::kMrac,
-                                          ControllerKind::kL1};
+  /// Default: every registered controller, in registry order.
+  std::vector<ControllerKind> controllers = AllControllers();
   std::map<std::string, std::vector<MapAxis>> grids;  // named default grids
   std::string default_grid = "malpha_mq";
   long max_cells = 100000;  // guard against an accidental huge N-D grid
@@ -69,7 +69,7 @@ struct MapParams {
   double horizon() const { return step_time + after_step; }
 };
 
-/// Reads and validates `cfg.map` (path "map"); missing grids default to MODEL.md section 14:
+/// Reads and validates `cfg.map` (path "map"); missing grids default to docs/model.md section 14:
 /// malpha_mq = plant.Ma in [-1, 0.5] x plant.Mq in [-1.5, 0], 21 x 21; lambda = plant.lambda in
 /// [0.2, 3.0], 29 points. @throws ConfigError naming the field.
 MapParams ReadMapParams(const CaseConfig& cfg);

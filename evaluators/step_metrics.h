@@ -8,7 +8,7 @@
 
 namespace adaptune {
 
-/// Step-response metrics of MODEL.md section 10 for a step of amplitude A at t0 (y = nz):
+/// Step-response metrics of docs/model.md section 10 for a step of amplitude A at t0 (y = nz):
 ///   overshoot = max(0, max(y) - A) / A
 ///   rise80    = first t - t0 with y >= 0.8 A
 ///   settle_b  = time from t0 after which |y - A| <= b |A| holds to the end of the run.

@@ -9,7 +9,7 @@
 
 namespace adaptune {
 
-/// The verdict of one delayed run (MODEL.md section 12, version 2): the tuning command over
+/// The verdict of one delayed run (docs/model.md section 12, version 2): the tuning command over
 /// tdm.horizon on MarginPlant; stable iff the run did not diverge and the peak |nz| over
 /// tdm.last_window is below tdm.quiet_g or no larger than the peak over tdm.first_window, i.e.
 /// the response has not grown between the two windows.
@@ -86,7 +86,7 @@ struct GridCheck {
 };
 GridCheck CheckDelayGrid(const CaseConfig& cfg, ControllerKind kind, double required, double grid);
 
-/// The handling-qualities delay margin (MODEL.md section 12, version 2): for each level L of
+/// The handling-qualities delay margin (docs/model.md section 12, version 2): for each level L of
 /// Table 5, the largest tau of the grid k * tdm.hq_grid such that the map's step (map section:
 /// step time and amplitude, 30 s after it, map.pitch_break) on the nominal plant keeps level L
 /// or better for every grid delay in [0, tau]. `margin_s[L-1]` is empty when the level is not

@@ -6,7 +6,7 @@
 
 namespace adaptune {
 
-/// The desired response of MODEL.md section 4 on one command: the nominal baseline loop's
+/// The desired response of docs/model.md section 4 on one command: the nominal baseline loop's
 /// nz_des, q_des, u_des, alpha_des, and the ideal control u_ideal = u_des - f(alpha_des)/Me,
 /// what cancels the (true plant's) pitch break along the desired trajectory.
 struct DesiredResponse {
@@ -19,7 +19,7 @@ struct DesiredResponse {
 DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>& r);
 
 /// J = w_inf max|e| + w_2 rms(e) + w_u rms(u_cmd - u_ideal) / max|u_ideal|, e = nz - nz_des,
-/// over every sample t = 0..T (MODEL.md section 11). Terms are reported weighted.
+/// over every sample t = 0..T (docs/model.md section 11). Terms are reported weighted.
 struct CostTerms {
   double J = 0.0;
   double linf = 0.0;     // w_inf max|e|

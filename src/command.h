@@ -7,7 +7,7 @@
 
 namespace adaptune {
 
-/// Exponential sweep for frequency-response identification (MODEL.md section 15):
+/// Exponential sweep for frequency-response identification (docs/model.md section 15):
 ///   omega(t) = omega_min exp(c t'),  c = ln(omega_max/omega_min)/duration,  t' = t - start,
 ///   r(t) = amplitude w(t') sin(omega_min (exp(c t') - 1) / c),
 /// with w a raised-cosine fade-in and fade-out of `fade` seconds.

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "src/controllers/registry.h"
 #include "src/reference_model.h"
 
 namespace adaptune {
@@ -163,12 +164,9 @@ CaseConfig ParseConfig(const Json& j) {
     c.Q0 = ref.Matrix3("Q0");
     ref.Finish();
   }
-  {
-    JsonReader m = r.Object("mrac");
-    c.mrac = ReadAdaptive(m);
-    m.Finish();
-  }
-  c.l1 = ReadL1(r.Object("l1"));
+  // Every registered controller's own section (mrac, l1, ...).
+  for (const ControllerInfo& info : Controllers())
+    c.controllers.push_back(info.section.empty() ? std::any() : info.read(r.Object(info.section)));
   c.projection = ReadProjection(r.Object("projection"));
   {
     JsonReader s = r.Object("sim");

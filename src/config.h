@@ -1,4 +1,5 @@
 #pragma once
+#include <any>
 #include <array>
 #include <string>
 #include <vector>
@@ -12,14 +13,14 @@
 
 namespace adaptune {
 
-/// Fixed-step RK4 settings (MODEL.md section 9).
+/// Fixed-step RK4 settings (docs/model.md section 9).
 struct SimParams {
   double dt = 1e-3;             // s
   double horizon = 25.0;        // s, the tuning scenario's length
   double divergence_nz = 50.0;  // g; |nz| above this ends a run as diverged
 };
 
-/// Tracking-cost weights (MODEL.md section 11).
+/// Tracking-cost weights (docs/model.md section 11).
 struct CostParams {
   double w_inf = 1.0;
   double w_2 = 1.0;
@@ -42,7 +43,7 @@ struct TimeWindow {
   double end = 0.0;    // s
 };
 
-/// Time-delay margin search (MODEL.md section 12, version 2). A delayed run of the tuning
+/// Time-delay margin search (docs/model.md section 12, version 2). A delayed run of the tuning
 /// command is stable iff it did not diverge and the peak |nz| over last_window is below
 /// quiet_g or no larger than the peak over first_window. Version 1 is horizon 36,
 /// first_window [16, 26], last_window [26, 36], scan_step 0.05.
@@ -68,8 +69,10 @@ struct CaseConfig {
   InputChannelParams input;
   BaselineParams baseline;
   Eigen::Matrix3d Q0 = Eigen::Matrix3d::Identity();
-  AdaptiveParams mrac;
-  L1Params l1;
+  /// The parsed config section of every registered controller, by registry index (std::any
+  /// of that controller's Params; empty for a controller without a section). Read them with
+  /// ParamsOf<C>(cfg) (src/controllers/registry.h).
+  std::vector<std::any> controllers;
   ProjectionParams projection;
   SimParams sim;
   CommandSpec command;  // the tuning command

@@ -7,7 +7,7 @@
 
 namespace adaptune {
 
-/// The reference model (MODEL.md section 5): the nominal closed loop without input dynamics
+/// The reference model (docs/model.md section 5): the nominal closed loop without input dynamics
 /// and without the eta feedthrough, in output coordinates y = [nz, q, eI]. With c = -(V/g) Za,
 /// T = diag(c, 1, 1), A_ext = [[Za, 1+Zq, 0], [Ma, Mq, 0], [-c, 0, 0]], b_ext = [Ze, Me, 0]':
 ///   A_M = T (A_ext + b_ext ky' T) T^-1,  b = T b_ext,  b_M = T (b_ext kr + [0, 0, 1]'),

@@ -10,6 +10,9 @@
 #include <vector>
 
 #include "src/config.h"
+#include "src/controllers/l1.h"
+#include "src/controllers/mrac.h"
+#include "src/controllers/registry.h"
 #include "src/transfer_function.h"
 
 namespace adaptune::testing {
@@ -20,6 +23,14 @@ inline CaseConfig PaperCase(const std::vector<std::string>& sets = {}) {
   return LoadConfig(PaperConfigPath(), sets);
 }
 inline Json PaperJson() { return ReadJsonFile(PaperConfigPath()); }
+
+/// The adaptive-law gains of MRAC and the parameters of L1 in a parsed case.
+inline AdaptiveParams& MracOf(CaseConfig& c) { return ParamsOf<controllers::Mrac>(&c).adapt; }
+inline const AdaptiveParams& MracOf(const CaseConfig& c) {
+  return ParamsOf<controllers::Mrac>(c).adapt;
+}
+inline L1Params& L1Of(CaseConfig& c) { return ParamsOf<controllers::L1>(&c); }
+inline const L1Params& L1Of(const CaseConfig& c) { return ParamsOf<controllers::L1>(c); }
 
 /// True when the reduced CI profile is selected (ADAPTUNE_PROFILE=ci).
 inline bool CiProfile() {

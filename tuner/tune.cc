@@ -49,8 +49,12 @@ TunerOptions ReadTunerOptions(const Json& tuner) {
   o.verification_grid = r.Positive("verification_grid");
   {
     JsonReader g = r.Object("genes");
-    o.genes_mrac = ReadGenes(g.Raw("mrac"), ControllerKind::kMrac, g.PathOf("mrac"));
-    o.genes_l1 = ReadGenes(g.Raw("l1"), ControllerKind::kL1, g.PathOf("l1"));
+    o.genes_by_id.resize(Controllers().size());
+    for (ControllerKind k : TunableControllers()) {
+      const std::string name = adaptune::Name(k);
+      o.genes_by_id[k.id()] =
+          g.Has(name) ? ReadGenes(g.Raw(name), k, g.PathOf(name)) : DefaultGenes(k);
+    }
     g.Finish();
   }
   r.Finish();

@@ -26,10 +26,10 @@ struct TunerOptions {
   double cobyla_xtol = 1e-3;          // gene units (decades for log genes)
   double screen_scan_step = 0.05;     // s, the margin check's scan step during the search
   double verification_grid = 0.002;   // s, the grid the reported best must be stable on
-  std::vector<GeneSpec> genes_mrac, genes_l1;
-  const std::vector<GeneSpec>& genes(ControllerKind k) const {
-    return k == ControllerKind::kL1 ? genes_l1 : genes_mrac;
-  }
+  /// The genes of every tunable registered controller, by registry index: the config's
+  /// `tuner.genes.<name>` where given, else the controller's DefaultGenes.
+  std::vector<std::vector<GeneSpec>> genes_by_id;
+  const std::vector<GeneSpec>& genes(ControllerKind k) const { return genes_by_id.at(k.id()); }
 };
 
 /// Reads and validates `tuner` strictly (every key required, unknown keys rejected).
@@ -47,7 +47,7 @@ struct TuneOutcome {
   std::optional<GaState> ga;
 };
 
-/// The reported best's check on a fine delay grid (MODEL.md section 12, version 2): the
+/// The reported best's check on a fine delay grid (docs/model.md section 12, version 2): the
 /// search screens individuals on a coarse scan; afterwards the candidates of the final
 /// population that the screen found feasible are verified in rank order, stable at every
 /// delay k * grid over [0, required], and the first that passes is reported.

@@ -11,26 +11,29 @@
 namespace adaptune::tuner {
 
 std::vector<std::string> TunablePaths(ControllerKind kind) {
-  if (kind == ControllerKind::kMrac)
-    return {"mrac.gamma[0]", "mrac.gamma[1]", "mrac.gamma[2]", "mrac.gamma_lambda"};
-  if (kind == ControllerKind::kL1)
-    return {"l1.gamma[0]", "l1.gamma[1]", "l1.gamma[2]", "l1.gamma_lambda", "l1.k"};
-  return {};
+  std::vector<std::string> paths;
+  if (kind.desired()) return paths;
+  for (const GeneDefault& g : Info(kind).genes) paths.push_back(g.path);
+  return paths;
+}
+
+std::vector<GeneSpec> DefaultGenes(ControllerKind kind) {
+  std::vector<GeneSpec> out;
+  for (const GeneDefault& g : Info(kind).genes)
+    out.push_back({g.name, g.path, g.lower, g.upper, g.log, true});
+  return out;
 }
 
 namespace {
 
-// The struct field behind a tunable path.
+// The struct field behind a tunable path: the controller whose config section is the path's
+// first component declares it.
 double* Field(CaseConfig* c, const std::string& path) {
-  if (path == "mrac.gamma[0]") return &c->mrac.gamma[0];
-  if (path == "mrac.gamma[1]") return &c->mrac.gamma[1];
-  if (path == "mrac.gamma[2]") return &c->mrac.gamma[2];
-  if (path == "mrac.gamma_lambda") return &c->mrac.gamma_lambda;
-  if (path == "l1.gamma[0]") return &c->l1.adapt.gamma[0];
-  if (path == "l1.gamma[1]") return &c->l1.adapt.gamma[1];
-  if (path == "l1.gamma[2]") return &c->l1.adapt.gamma[2];
-  if (path == "l1.gamma_lambda") return &c->l1.adapt.gamma_lambda;
-  if (path == "l1.k") return &c->l1.k;
+  const std::string section = path.substr(0, path.find_first_of(".["));
+  const auto& all = Controllers();
+  for (size_t i = 0; i < all.size(); ++i)
+    if (!all[i].section.empty() && all[i].section == section)
+      if (double* f = all[i].gain(&c->controllers.at(i), path)) return f;
   throw std::invalid_argument("not a tunable gain: " + path);
 }
 
@@ -96,7 +99,8 @@ TuningProblem::TuningProblem(const CaseConfig& cfg, ControllerKind kind,
     : base_(cfg),
       kind_(kind),
       screen_scan_step_(screen_scan_step > 0.0 ? screen_scan_step : cfg.tdm.scan_step) {
-  RequireThat(IsAdaptive(kind), "--controller", "only mrac and l1 can be tuned");
+  RequireThat(!kind.desired() && Info(kind).tunable(), "--controller",
+              std::string(adaptune::Name(kind)) + " has no tunable gains");
   for (auto& g : genes)
     if (g.tune) tuned_.push_back(g);
   RequireThat(!tuned_.empty(), std::string("tuner.genes.") + adaptune::Name(kind),

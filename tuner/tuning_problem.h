@@ -20,9 +20,12 @@ struct GeneSpec {
   bool tune = true;
 };
 
-/// The config fields a gene of `kind` may set: mrac.gamma[0..2], mrac.gamma_lambda for MRAC;
-/// l1.gamma[0..2], l1.gamma_lambda, l1.k for L1.
+/// The config fields a gene of `kind` may set: what the controller declares (Genes(), e.g.
+/// mrac.gamma[0..2], mrac.gamma_lambda for MRAC; the same under l1. plus l1.k for L1).
 std::vector<std::string> TunablePaths(ControllerKind kind);
+/// The controller's own tunable gains with their default bounds and scales, all tuned: what
+/// `tuner.genes.<controller>` defaults to when the config does not list them.
+std::vector<GeneSpec> DefaultGenes(ControllerKind kind);
 
 /// Reads and validates `tuner.genes.<controller>` (path `prefix`).
 /// @throws ConfigError naming the element and field.
@@ -34,7 +37,7 @@ double GetGain(const CaseConfig& cfg, const std::string& path);
 /// Sets the struct field behind `path`; the case's JSON image is not touched.
 void SetGain(CaseConfig* cfg, const std::string& path, double value);
 
-/// The tuning problem of the paper's Section 4 (MODEL.md sections 11-13):
+/// The tuning problem of the paper's Section 4 (docs/model.md sections 11-13):
 ///   minimise J(genes) = TuningCost of the controller with the genes' gains
 ///   subject to   time-delay margin >= tdm.required,
 /// violation = max(0, tdm.required - margin), the margin found by CheckDelayMargin (its

@@ -83,7 +83,7 @@ void RegisterBench(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "bench", "time the 25 s tuning scenario (or the margin search) in one process");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+  sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--what", o->what, "sim, cost, tdm_check or tdm")->capture_default_str();
   sub->add_option("--runs", o->runs, "timed repetitions")->capture_default_str();

@@ -1,4 +1,4 @@
-// adaptune cost: the tuning cost J of one controller (MODEL.md section 11), as DIR/cost.json.
+// adaptune cost: the tuning cost J of one controller (docs/model.md section 11), as DIR/cost.json.
 #include <chrono>
 #include <iostream>
 
@@ -49,7 +49,7 @@ void RegisterCost(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "cost", "tuning cost J = w_inf max|e| + w_2 rms(e) + w_u rms(u - u_ideal)/max|u_ideal|");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+  sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });

@@ -1,5 +1,5 @@
-// adaptune equivalence: the paper's three equivalence claims (MODEL.md section 8) measured on the
-// case, as equivalence.json. The same library calls as tests/src/closed_loop_test.cc, with the
+// adaptune equivalence: the paper's three equivalence claims (docs/model.md section 8) measured on
+// the case, as equivalence.json. The same library calls as tests/src/closed_loop_test.cc, with the
 // measured differences reported instead of asserted.
 #include <algorithm>
 #include <cmath>
@@ -7,6 +7,8 @@
 
 #include "src/cli/common.h"
 #include "src/closed_loop.h"
+#include "src/controllers/l1.h"
+#include "src/controllers/mrac.h"
 #include "src/simulator.h"
 
 namespace adaptune::cli {
@@ -23,7 +25,7 @@ SimulationResult Run(const CaseConfig& cfg, ControllerKind kind, double horizon)
 }
 
 CaseConfig MracBehindFilter(CaseConfig cfg, double k) {
-  cfg.mrac = cfg.l1.adapt;
+  ParamsOf<controllers::Mrac>(&cfg).adapt = ParamsOf<controllers::L1>(cfg).adapt;
   cfg.input.structural_filter = TransferFunction{{k}, {1.0, k}};
   return cfg;
 }
@@ -41,8 +43,9 @@ Json Diffs(const Trajectory& a, const Trajectory& b) {
 
 // The adaptation gains every check uses: clearly active, as in the core tests.
 void Activate(CaseConfig* cfg, double gamma_lambda) {
-  cfg->l1.adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
-  cfg->l1.adapt.gamma_lambda = gamma_lambda;
+  AdaptiveParams& a = ParamsOf<controllers::L1>(cfg).adapt;
+  a.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
+  a.gamma_lambda = gamma_lambda;
 }
 
 int RunEquivalence(const EquivalenceOptions& o) {
@@ -55,9 +58,9 @@ int RunEquivalence(const EquivalenceOptions& o) {
   {  // 8.1: predictor form vs hedged reference form.
     CaseConfig cfg = base;
     Activate(&cfg, 0.5);
-    cfg.l1.form = PredictorForm::kHedged;
+    ParamsOf<controllers::L1>(&cfg).form = PredictorForm::kHedged;
     const auto hedged = Run(cfg, ControllerKind::kL1, horizon);
-    cfg.l1.form = PredictorForm::kPredictor;
+    ParamsOf<controllers::L1>(&cfg).form = PredictorForm::kPredictor;
     const auto predictor = Run(cfg, ControllerKind::kL1, horizon);
     const Json d = Diffs(hedged.traj, predictor.traj);
     const double worst = std::max({d["nz"].get<double>(), d["nz_m"].get<double>()});
@@ -78,7 +81,8 @@ int RunEquivalence(const EquivalenceOptions& o) {
     CaseConfig cfg = base;
     Activate(&cfg, 0.0);
     const auto l1 = Run(cfg, ControllerKind::kL1, horizon);
-    const auto mrac = Run(MracBehindFilter(cfg, cfg.l1.k), ControllerKind::kMrac, horizon);
+    const auto mrac = Run(MracBehindFilter(cfg, ParamsOf<controllers::L1>(cfg).k),
+                          ControllerKind::kMrac, horizon);
     const Json d = Diffs(l1.traj, mrac.traj);
     const bool ok =
         l1.ok() && mrac.ok() && d["nz"].get<double>() < 1e-9 && MaxAbs(l1.traj.theta_nz) > 1e-5;
@@ -91,7 +95,9 @@ int RunEquivalence(const EquivalenceOptions& o) {
           "Gamma = diag(2e-6, 1e-6, 1e-6), gamma_lambda = 0, k = l1.k; MRAC's real and "
           "modelled channel preceded by k/(s+k)"},
          {"max_abs_difference", d},
-         {"activity", {{"max_abs_theta_nz", MaxAbs(l1.traj.theta_nz)}, {"k", cfg.l1.k}}},
+         {"activity",
+          {{"max_abs_theta_nz", MaxAbs(l1.traj.theta_nz)},
+           {"k", ParamsOf<controllers::L1>(cfg).k}}},
          {"criterion", "max |nz difference| < 1e-9 g"},
          {"holds", ok}});
   }
@@ -100,19 +106,20 @@ int RunEquivalence(const EquivalenceOptions& o) {
     cfg.plant.lambda = 0.5;
     Activate(&cfg, 50.0);
     const auto l1 = Run(cfg, ControllerKind::kL1, horizon);
-    const auto mrac = Run(MracBehindFilter(cfg, cfg.l1.k), ControllerKind::kMrac, horizon);
+    const auto mrac = Run(MracBehindFilter(cfg, ParamsOf<controllers::L1>(cfg).k),
+                          ControllerKind::kMrac, horizon);
     const Json d = Diffs(l1.traj, mrac.traj);
     const auto& u = l1.traj.u_cmd;
     const double dt = cfg.sim.dt;
     const double scale = MaxAbs(u);
     int checked = 0;
+    const double k = ParamsOf<controllers::L1>(cfg).k;
     double worst_rel = 0.0;
     for (size_t i = 1; i + 1 < u.size(); ++i) {
       const double gap = u[i] - l1.traj.u_c[i];
       if (std::abs(gap) < 0.05 * scale) continue;
       const double bandwidth = -(u[i + 1] - u[i - 1]) / (2.0 * dt) / gap;
-      worst_rel =
-          std::max(worst_rel, std::abs(bandwidth - l1.traj.lambda_hat[i] * cfg.l1.k) / cfg.l1.k);
+      worst_rel = std::max(worst_rel, std::abs(bandwidth - l1.traj.lambda_hat[i] * k) / k);
       ++checked;
     }
     const auto [lo, hi] = std::minmax_element(l1.traj.lambda_hat.begin(), l1.traj.lambda_hat.end());
@@ -125,7 +132,10 @@ int RunEquivalence(const EquivalenceOptions& o) {
           "filter bandwidth is lambda_hat k, moving with the estimate"},
          {"setup", "plant.lambda = 0.5, Gamma = diag(2e-6, 1e-6, 1e-6), gamma_lambda = 50"},
          {"max_abs_difference", d},
-         {"activity", {{"lambda_hat_min", *lo}, {"lambda_hat_max", *hi}, {"k", cfg.l1.k}}},
+         {"activity",
+          {{"lambda_hat_min", *lo},
+           {"lambda_hat_max", *hi},
+           {"k", ParamsOf<controllers::L1>(cfg).k}}},
          {"bandwidth_check",
           {{"samples", checked},
            {"max_relative_error", worst_rel},
@@ -156,8 +166,8 @@ int RunEquivalence(const EquivalenceOptions& o) {
 
 void RegisterEquivalence(CLI::App& app) {
   auto o = std::make_shared<EquivalenceOptions>();
-  CLI::App* sub = app.add_subcommand("equivalence",
-                                     "measure the paper's equivalence claims (MODEL.md section 8)");
+  CLI::App* sub = app.add_subcommand(
+      "equivalence", "measure the paper's equivalence claims (docs/model.md section 8)");
   AddCaseOptions(sub, &o->c);
   sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)");
   sub->add_option("--out", o->out, "output directory")->required();

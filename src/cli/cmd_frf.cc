@@ -16,23 +16,18 @@ namespace {
 
 struct FrfOptions {
   CaseOptions c;
-  std::string controllers = "desired,baseline,mrac,l1";
+  std::string controllers;  // not given: desired and every registered controller
   int threads = 0;
   std::string out;
+  CLI::App* sub = nullptr;
 };
 
 const char* Colour(ControllerKind k) {
-  switch (k) {
-    case ControllerKind::kDesired:
-      return "black";
-    case ControllerKind::kBaseline:
-      return "#d62728";
-    case ControllerKind::kMrac:
-      return "#2ca02c";
-    case ControllerKind::kL1:
-      return "#1f77b4";
-  }
-  return "gray";
+  // Desired black; the registered controllers in registry order.
+  static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",
+                                        "#9467bd", "#ff7f0e", "#8c564b"};
+  if (k.desired()) return "black";
+  return palette[k.id() % (sizeof palette / sizeof palette[0])];
 }
 
 std::string FrfCsv(const FrfResult& res) {
@@ -184,7 +179,9 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
 int Run(const FrfOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const FrfParams p = ReadFrf(cfg);
-  const std::vector<ControllerKind> kinds = ParseControllers(o.controllers, "--controllers");
+  std::vector<ControllerKind> kinds{ControllerKind::kDesired};
+  for (ControllerKind k : AllControllers()) kinds.push_back(k);
+  if (o.sub->count("--controllers") > 0) kinds = ParseControllers(o.controllers, "--controllers");
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 
@@ -211,10 +208,10 @@ void RegisterFrf(CLI::App& app) {
   auto o = std::make_shared<FrfOptions>();
   CLI::App* sub = app.add_subcommand(
       "frf", "chirp frequency responses nz/r, deviation from the desired loop, MUAD (Figs. 10-11)");
+  o->sub = sub;
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controllers", o->controllers,
-                  "comma-separated list of desired, baseline, mrac, l1")
-      ->capture_default_str();
+                  "comma-separated list of desired and registered controllers (default: all)");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores)")->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });

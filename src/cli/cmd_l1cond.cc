@@ -1,4 +1,4 @@
-// adaptune l1cond: the L1 stability condition (MODEL.md section 16; paper eq. 16, 17, 24, 25)
+// adaptune l1cond: the L1 stability condition (docs/model.md section 16; paper eq. 16, 17, 24, 25)
 // for MRAC's and L1's input dynamics, as DIR/l1cond.json.
 #include <chrono>
 #include <cstdio>

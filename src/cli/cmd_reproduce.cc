@@ -1,10 +1,11 @@
 // adaptune reproduce: the paper's whole study as a pipeline of the other subcommands, each run
 // as a child process of this executable with explicit arguments in its own subdirectory, then
-// the report (MODEL.md; issue 7).
+// the report (docs/model.md; issue 7).
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -240,13 +241,31 @@ double MarginValue(const Json& m) {
   return 0.0;
 }
 
-// seeds.json: per controller, every seed's tuned J, margins, verification and bound flags, the
-// median / min / max of each, and the seed whose gains the rest of the pipeline uses (lowest
-// J among the verified, else lowest J); then the Mann-Whitney U test of J(MRAC) vs J(L1).
-Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds) {
+// The two-sided Mann-Whitney U test of J(a) against J(b) over the seeds, with its verdict.
+Json RankTest(const std::string& a, const std::string& b, const std::vector<double>& Ja,
+              const std::vector<double>& Jb) {
+  const MannWhitneyResult mw = MannWhitneyU(Ja, Jb);
+  std::string verdict = "no significant difference at the 5 % level";
+  if (mw.p_value < 0.05 && mw.direction != 0)
+    verdict = (mw.direction < 0 ? a : b) + " better";  // lower J is better
+  Json test = ToJson(mw);
+  test["a"] = a;
+  test["b"] = b;
+  test["samples"] = "a = J(" + a + ") over the seeds, b = J(" + b + ") over the seeds";
+  test["alpha"] = 0.05;
+  test["verdict"] = verdict;
+  return test;
+}
+
+// seeds.json: per tuned controller, every seed's J, margins, verification and bound flags, the
+// median / min / max of each, and the seed whose gains the rest of the pipeline uses (lowest J
+// among the verified, else lowest J); then the Mann-Whitney U test of every pair, and the
+// paper's question, MRAC vs L1, as `rank_test` when both were tuned.
+Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
+               const std::vector<std::string>& tuned) {
   Json controllers = Json::object();
   std::map<std::string, std::vector<double>> J;
-  for (const char* k : {"mrac", "l1"}) {
+  for (const std::string& k : tuned) {
     Json runs = Json::array();
     std::map<std::string, std::vector<double>> values;
     std::string chosen;
@@ -292,21 +311,26 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds) {
                           {"chosen_seed", chosen},
                           {"chosen_verified", chosen_verified}};
   }
-  const MannWhitneyResult mw = MannWhitneyU(J["mrac"], J["l1"]);
-  std::string verdict = "no significant difference at the 5 % level";
-  if (mw.p_value < 0.05 && mw.direction != 0)
-    verdict = mw.direction < 0 ? "MRAC better" : "L1 better";  // a = MRAC: lower J is better
-  Json test = ToJson(mw);
-  test["samples"] = "a = J(MRAC) over the seeds, b = J(L1) over the seeds";
-  test["alpha"] = 0.05;
-  test["verdict"] = verdict;
-  return Json{{"format", "adaptune-seeds-1"},
-              {"seeds", seeds},
-              {"controllers", controllers},
-              {"notes",
-               "margins as numbers for the statistics: '>= x' counts as x, null (level not held "
-               "without delay) as 0"},
-              {"rank_test", test}};
+  Json pairs = Json::array();
+  for (size_t i = 0; i < tuned.size(); ++i)
+    for (size_t j = i + 1; j < tuned.size(); ++j)
+      pairs.push_back(RankTest(tuned[i], tuned[j], J[tuned[i]], J[tuned[j]]));
+  Json out{{"format", "adaptune-seeds-2"},
+           {"seeds", seeds},
+           {"tuned", tuned},
+           {"controllers", controllers},
+           {"notes",
+            "margins as numbers for the statistics: '>= x' counts as x, null (level not held "
+            "without delay) as 0"},
+           {"rank_tests", pairs}};
+  if (J.count("mrac") && J.count("l1")) {
+    Json t = RankTest("mrac", "l1", J["mrac"], J["l1"]);
+    // The paper's names in the headline verdict.
+    const std::string v = t["verdict"];
+    t["verdict"] = v == "mrac better" ? "MRAC better" : v == "l1 better" ? "L1 better" : v;
+    out["rank_test"] = t;
+  }
+  return out;
 }
 
 int RunReproduce(const ReproduceOptions& o) {
@@ -352,6 +376,29 @@ int RunReproduce(const ReproduceOptions& o) {
     return Stage{"sim_" + k,
                  {"simulate", "--config", tuned, "--controller", k, "--out", "sim_" + k}};
   };
+  // The controllers to tune and compare: report.controllers, else every tunable one.
+  std::vector<std::string> tuned_names;
+  if (cfg.report.contains("controllers")) {
+    const Json& c = cfg.report["controllers"];
+    RequireThat(c.is_array() && !c.empty(), "report.controllers",
+                "expected a non-empty array of controller names");
+    const auto tunable = TunableControllers();
+    for (size_t i = 0; i < c.size(); ++i) {
+      const std::string field = "report.controllers[" + std::to_string(i) + "]";
+      RequireThat(c[i].is_string(), field, "expected a string");
+      const ControllerKind k = ParseController(c[i].get<std::string>(), field);
+      RequireThat(std::find(tunable.begin(), tunable.end(), k) != tunable.end(), field,
+                  c[i].get<std::string>() + " has no tunable gains");
+      RequireThat(std::find(tuned_names.begin(), tuned_names.end(), Name(k)) == tuned_names.end(),
+                  field, "given twice");
+      tuned_names.push_back(Name(k));
+    }
+  } else {
+    for (ControllerKind k : TunableControllers()) tuned_names.push_back(Name(k));
+  }
+  const bool paper_pair =
+      std::find(tuned_names.begin(), tuned_names.end(), "mrac") != tuned_names.end() &&
+      std::find(tuned_names.begin(), tuned_names.end(), "l1") != tuned_names.end();
   std::vector<std::string> map_m{"map", "--config", tuned};
   map_m.insert(map_m.end(), malpha_axes.begin(), malpha_axes.end());
   map_m.insert(map_m.end(), {"--threads", threads, "--quiet", "--out", "map_malpha_mq"});
@@ -366,54 +413,57 @@ int RunReproduce(const ReproduceOptions& o) {
   Stage mrac_at_l1{"cost_mrac_at_l1_gains",
                    {"cost", "--config", "mrac_at_l1_gains.json", "--controller", "mrac", "--out",
                     "cost_mrac_at_l1_gains"}};
-  const std::vector<Stage> after_merge{
-      tdm("baseline", false),
-      tdm("mrac", true),
-      tdm("l1", true),
-      mrac_at_l1,
+  std::vector<Stage> after_merge{tdm("baseline", false)};
+  for (const auto& k : tuned_names) after_merge.push_back(tdm(k, true));
+  if (paper_pair) after_merge.push_back(mrac_at_l1);
+  after_merge.push_back(
       {"margins",
-       {"margins", "--config", tuned, "--controller", "baseline", "--plot", "--out", "margins"}},
-      sim("baseline"),
-      sim("mrac"),
-      sim("l1"),
-      {"map_malpha_mq", map_m},
-      {"map_lambda", map_l},
-      {"frf", frf},
-      {"l1cond", {"l1cond", "--config", tuned, "--out", "l1cond"}},
-      // The checks set their own adaptation gains; they run on the case as given (its l1.k), as
-      // the core tests do: with a tuned k at its upper bound, k dt = 0.3 and the sampled
-      // bandwidth check is no longer accurate to 0.2 %.
-      {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}};
+       {"margins", "--config", tuned, "--controller", "baseline", "--plot", "--out", "margins"}});
+  after_merge.push_back(sim("baseline"));
+  for (const auto& k : tuned_names) after_merge.push_back(sim(k));
+  after_merge.insert(
+      after_merge.end(),
+      {{"map_malpha_mq", map_m},
+       {"map_lambda", map_l},
+       {"frf", frf},
+       {"l1cond", {"l1cond", "--config", tuned, "--out", "l1cond"}},
+       // The checks set their own adaptation gains; they run on the case as given (its l1.k), as
+       // the core tests do: with a tuned k at its upper bound, k dt = 0.3 and the sampled
+       // bandwidth check is no longer accurate to 0.2 %.
+       {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}});
   std::vector<std::string> seeds;
   for (int i = 0; i < prof.seeds; ++i) seeds.push_back(std::to_string(std::stoull(seed) + i));
   const auto t0 = std::chrono::steady_clock::now();
-  Pipeline p(out.dir(), 2 * seeds.size() + 1 + after_merge.size() + 1);
+  Pipeline p(out.dir(), tuned_names.size() * seeds.size() + 1 + after_merge.size() + 1);
   std::cerr << "adaptune reproduce: profile " << profile_name << ", seeds " << seeds.front() << ".."
             << seeds.back() << " (" << seeds.size() << " per controller), population "
             << prof.population << " x " << prof.max_generations << " generations, into "
             << out.dir() << "\n";
-  for (const char* k : {"mrac", "l1"})
+  for (const auto& k : tuned_names)
     for (const auto& s : seeds) p.Run(tune(k, s));
   p.RunInternal("merge",
-                "seeds.json: every seed's tuned result, their statistics and the rank test; "
-                "tuned_config.json = config.json with mrac.* and l1.* from each controller's "
+                "seeds.json: every seed's tuned result, their statistics and the rank tests; "
+                "tuned_config.json = config.json with each tuned controller's section from its "
                 "best verified seed; mrac_at_l1_gains.json = tuned_config.json with MRAC's "
                 "adaptation gains set to L1's",
                 [&] {
-                  const Json summary = SeedStudy(out.dir(), seeds);
+                  const Json summary = SeedStudy(out.dir(), seeds, tuned_names);
                   out.WriteJson("seeds.json", summary);
                   Json merged = cfg.resolved;
-                  for (const char* k : {"mrac", "l1"}) {
+                  for (const auto& k : tuned_names) {
+                    const std::string section = Info(ParseController(k)).section;
                     const std::string dir = TuneDir(k, summary["controllers"][k]["chosen_seed"]);
-                    merged[k] = ReadJsonFile(out.Path(dir + "/tuned.json")).at(k);
+                    merged[section] = ReadJsonFile(out.Path(dir + "/tuned.json")).at(section);
                   }
                   ParseConfig(merged);  // the merged case must be a valid one
                   out.WriteJson(tuned, merged);
-                  Json at_l1 = merged;
-                  for (const char* key : {"gamma", "gamma_lambda"})
-                    at_l1["mrac"][key] = merged["l1"][key];
-                  ParseConfig(at_l1);
-                  out.WriteJson("mrac_at_l1_gains.json", at_l1);
+                  if (paper_pair) {
+                    Json at_l1 = merged;
+                    for (const char* key : {"gamma", "gamma_lambda"})
+                      at_l1["mrac"][key] = merged["l1"][key];
+                    ParseConfig(at_l1);
+                    out.WriteJson("mrac_at_l1_gains.json", at_l1);
+                  }
                 });
   for (const auto& s : after_merge) p.Run(s);
   const auto write_pipeline = [&] {
@@ -421,6 +471,7 @@ int RunReproduce(const ReproduceOptions& o) {
                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     j["seed"] = seed;
     j["seeds"] = seeds;
+    j["tuned"] = tuned_names;
     j["threads"] = o.threads;
     j["profile_settings"] = cfg.report["profiles"][profile_name];
     j["provenance"] = Provenance(cfg);

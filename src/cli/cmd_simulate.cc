@@ -117,7 +117,7 @@ void RegisterSimulate(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
   CLI::App* sub = app.add_subcommand("simulate", "one closed-loop run against the desired loop");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+  sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--command", o->command,
                   "steps:T=V,... (e.g. steps:1=1,11=0), chirp, or a CSV file of t,r "

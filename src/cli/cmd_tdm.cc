@@ -189,7 +189,7 @@ void RegisterTdm(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "tdm", "time-delay margin by simulation: scan in tdm.scan_step, bisect to tdm.resolution");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--controller", o->controller, "desired, baseline, mrac or l1")
+  sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--check", o->check,

@@ -2,6 +2,7 @@
 // time-delay-margin constraint, parallel, deterministic and resumable.
 #include <oneapi/tbb/global_control.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -162,8 +163,12 @@ int Run(const TuneOptions& o) {
       ApplyOverride(&config, std::string("tuner.") + kTunerFlags[i].key + "=" + o.values[i]);
   const CaseConfig cfg = ParseConfig(config);
   const ControllerKind kind = ParseController(controller);
-  RequireThat(IsAdaptive(kind), "--controller",
-              "--controller = \"" + controller + "\" violates --controller in {mrac, l1}");
+  std::string tunable;
+  for (ControllerKind k : TunableControllers())
+    tunable += (tunable.empty() ? "" : ", ") + std::string(Name(k));
+  const auto list = TunableControllers();
+  RequireThat(std::find(list.begin(), list.end(), kind) != list.end(), "--controller",
+              "--controller = \"" + controller + "\" violates --controller in {" + tunable + "}");
   OutputDir out(resuming ? o.resume : o.out);
 
   std::unique_ptr<oneapi::tbb::global_control> limit;

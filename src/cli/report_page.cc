@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -15,37 +16,35 @@
 #include "src/cli/common.h"
 #include "src/config.h"
 #include "src/config_error.h"
+#include "src/controllers/registry.h"
 
 namespace adaptune::cli {
 namespace fs = std::filesystem;
 namespace {
-
-const char* const kControllers[] = {"mrac", "l1"};
 
 // The tuning directory of one controller and seed, as reproduce names it.
 std::string TuneDir(const std::string& controller, const std::string& seed) {
   return "tune_" + controller + "_seed" + seed;
 }
 
+// How the report names a controller: its registry description ("MRAC with hedging", ...).
+std::string Label(const std::string& name) {
+  return Info(ParseController(name, "seeds.json: tuned")).description;
+}
+
+// The inputs of every page whatever was tuned; the per-controller ones are added from
+// seeds.json (CheckReportInputs).
 std::vector<std::string> RequiredInputs() {
   return {"pipeline.json",
           "config.json",
           "tuned_config.json",
           "seeds.json",
           "tdm_baseline/tdm.json",
-          "tdm_mrac/strip.svg",
-          "tdm_l1/strip.svg",
           "cost_mrac_at_l1_gains/cost.json",
-          "tdm_mrac/tdm.json",
-          "tdm_l1/tdm.json",
           "margins/margins.json",
           "margins/bode.png",
           "sim_baseline/timeseries.csv",
-          "sim_mrac/timeseries.csv",
-          "sim_l1/timeseries.csv",
           "sim_baseline/summary.json",
-          "sim_mrac/summary.json",
-          "sim_l1/summary.json",
           "map_malpha_mq/map.json",
           "map_lambda/map.json",
           "frf/frf.json",
@@ -310,25 +309,24 @@ std::string Replace(std::string s, const std::string& from, const std::string& t
   return s;
 }
 
-void DrawFigure(const std::string& dir, const std::string& name, const std::string& title,
-                const std::vector<Panel>& rows) {
+void DrawFigure(const std::string& dir, const std::vector<std::string>& tuned,
+                const std::string& name, const std::string& title, const std::vector<Panel>& rows) {
   const std::string figs = (fs::path(dir) / "figures").string();
   fs::create_directories(figs);
   const std::string svg = (fs::path(figs) / (name + ".svg")).string();
   const std::string tmp = svg + ".tmp";
   const std::string base = (fs::path(dir) / "sim_baseline" / "timeseries.csv").string();
   std::ostringstream g;
-  g << "set terminal svg size 1200," << 330 * rows.size() + 60
+  g << "set terminal svg size " << 600 * tuned.size() << "," << 330 * rows.size() + 60
     << " font 'Sans,11' background '#ffffff'\n"
     << "set output '" << tmp << "'\nset datafile separator ','\nset key autotitle columnhead\n"
     << "set grid\nset format y '%.3g'\nset key top right font 'Sans,9'\nset xlabel 't (s)'\n"
-    << "set multiplot layout " << rows.size() << ",2 title '" << title << "'\n";
+    << "set multiplot layout " << rows.size() << "," << tuned.size() << " title '" << title
+    << "'\n";
   for (const auto& p : rows) {
-    for (const char* k : kControllers) {
-      const std::string csv =
-          (fs::path(dir) / ("sim_" + std::string(k)) / "timeseries.csv").string();
-      g << "set title '" << (std::string(k) == "mrac" ? "MRAC with hedging" : "L1 adaptive")
-        << "'\nset ylabel '" << p.ylabel << "'\nplot ";
+    for (const auto& k : tuned) {
+      const std::string csv = (fs::path(dir) / ("sim_" + k) / "timeseries.csv").string();
+      g << "set title '" << Label(k) << "'\nset ylabel '" << p.ylabel << "'\nplot ";
       for (size_t i = 0; i < p.curves.size(); ++i)
         g << (i ? ", " : "") << Replace(Replace(p.curves[i], "%F", csv), "%B", base);
       g << "\n";
@@ -338,9 +336,10 @@ void DrawFigure(const std::string& dir, const std::string& name, const std::stri
   RunGnuplot(g.str(), figs, {svg});
 }
 
-void DrawTimeHistories(const std::string& dir) {
+void DrawTimeHistories(const std::string& dir, const std::vector<std::string>& tuned) {
   const std::string ev = " every 20 ";
-  DrawFigure(dir, "fig5_response", "Fig. 5 analogue: load factor and pitch rate, tuning command",
+  DrawFigure(dir, tuned, "fig5_response",
+             "Fig. 5 analogue: load factor and pitch rate, tuning command",
              {{"n_z (g)",
                {"'%F'" + ev + "using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r'",
                 "'%B'" + ev + "using 't':'nz' with lines lw 1.5 lc '#999999' title 'baseline'",
@@ -356,7 +355,7 @@ void DrawTimeHistories(const std::string& dir) {
                 "'%F'" + ev +
                     "using 't':(column('q')*180/pi) with lines lw 1.5 lc 'red' title "
                     "'adaptive'"}}});
-  DrawFigure(dir, "fig6_errors", "Fig. 6 analogue: errors against the desired response",
+  DrawFigure(dir, tuned, "fig6_errors", "Fig. 6 analogue: errors against the desired response",
              {{"n_z - n_{z,des} (g)",
                {"'%B'" + ev +
                     "using 't':(column('nz')-column('nz_des')) with lines lw 1.5 lc "
@@ -371,7 +370,7 @@ void DrawTimeHistories(const std::string& dir) {
                 "'%F'" + ev +
                     "using 't':((column('q')-column('q_des'))*180/pi) with lines lw "
                     "1.5 lc 'red' title 'adaptive'"}}});
-  DrawFigure(dir, "fig7_elevator", "Fig. 7 analogue: elevator deflection and rate",
+  DrawFigure(dir, tuned, "fig7_elevator", "Fig. 7 analogue: elevator deflection and rate",
              {{"eta (deg)",
                {"'%B'" + ev +
                     "using 't':(column('eta')*180/pi) with lines lw 1.5 lc '#999999' "
@@ -388,7 +387,7 @@ void DrawTimeHistories(const std::string& dir) {
                     "title 'adaptive'"}}});
   // The adaptive parameters can chatter fast (a large tuned gain): every 2nd sample, no aliasing.
   const std::string ev2 = " every 2 ";
-  DrawFigure(dir, "fig8_9_adaptive",
+  DrawFigure(dir, tuned, "fig8_9_adaptive",
              "Figs. 8-9 analogue: adaptive parameters and control-effectiveness estimate",
              {{"theta",
                {"'%F'" + ev2 +
@@ -448,12 +447,28 @@ void CheckReportInputs(const std::string& dir) {
     const Json seeds = ReadJsonFile((fs::path(dir) / "seeds.json").string());
     if (!seeds.contains("seeds") || !seeds["seeds"].is_array() || seeds["seeds"].empty())
       throw ConfigError("--in", "--in: " + dir + "/seeds.json has no list of seeds");
-    for (const char* k : kControllers)
+    if (!seeds.contains("tuned") || !seeds["tuned"].is_array())
+      throw ConfigError("--in", "--in: " + dir + "/seeds.json has no list of tuned controllers");
+    std::vector<std::string> names;
+    for (const auto& k : seeds["tuned"]) {
+      if (!k.is_string())
+        throw ConfigError("--in", "--in: seeds.json: a tuned controller is not a string");
+      names.push_back(k.get<std::string>());
+    }
+    for (const char* k : {"mrac", "l1"})
+      if (std::find(names.begin(), names.end(), k) == names.end())
+        throw ConfigError("--in", std::string("--in: seeds.json: the report compares MRAC and L1, "
+                                              "but ") +
+                                      k + " was not tuned");
+    for (const auto& k : names) {
+      for (const char* f : {"/strip.svg", "/tdm.json"}) files.push_back("tdm_" + k + f);
+      for (const char* f : {"/timeseries.csv", "/summary.json"}) files.push_back("sim_" + k + f);
       for (const auto& s : seeds["seeds"]) {
         if (!s.is_string()) throw ConfigError("--in", "--in: seeds.json: a seed is not a string");
         files.push_back(TuneDir(k, s.get<std::string>()) + "/result.json");
         files.push_back(TuneDir(k, s.get<std::string>()) + "/convergence.png");
       }
+    }
   }
   for (const auto& f : files)
     if (!fs::is_regular_file(fs::path(dir) / f))
@@ -471,25 +486,52 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const Json report_cfg = tuned.value("report", Json::object());
   const Json paper = report_cfg.value("paper", Json::object());
   const Json seeds = J("seeds.json");
-  const std::string chosen[2] = {seeds["controllers"]["mrac"]["chosen_seed"].get<std::string>(),
-                                 seeds["controllers"]["l1"]["chosen_seed"].get<std::string>()};
-  const Json tune[2] = {J(TuneDir("mrac", chosen[0]) + "/result.json"),
-                        J(TuneDir("l1", chosen[1]) + "/result.json")};
+  // Every tuned controller (registry order), each with its best verified seed's results.
+  struct Tuned {
+    std::string name, label, seed;
+    Json result, tdm, summary;
+    std::map<std::string, std::vector<double>> ts;
+  };
+  std::vector<Tuned> tc;
+  std::vector<std::string> tuned_names;
+  for (const auto& k : seeds["tuned"]) {
+    Tuned t;
+    t.name = k.get<std::string>();
+    t.label = Label(t.name);
+    t.seed = seeds["controllers"][t.name]["chosen_seed"].get<std::string>();
+    t.result = J(TuneDir(t.name, t.seed) + "/result.json");
+    t.tdm = J("tdm_" + t.name + "/tdm.json");
+    t.summary = J("sim_" + t.name + "/summary.json");
+    t.ts = ReadCsv((fs::path(dir) / ("sim_" + t.name) / "timeseries.csv").string());
+    tuned_names.push_back(t.name);
+    tc.push_back(std::move(t));
+  }
+  const auto find = [&](const std::string& name) -> const Tuned& {
+    for (const auto& t : tc)
+      if (t.name == name) return t;
+    throw std::runtime_error("no tuned controller " + name);
+  };
+  // The paper's pair, for the comparisons that are the paper's.
+  const Tuned& tm = find("mrac");
+  const Tuned& tl = find("l1");
+  const std::string chosen[2] = {tm.seed, tl.seed};
+  const Json tune[2] = {tm.result, tl.result};
   const Json mrac_at_l1 = J("cost_mrac_at_l1_gains/cost.json");
-  const Json tdm_b = J("tdm_baseline/tdm.json"), tdm_m = J("tdm_mrac/tdm.json"),
-             tdm_l = J("tdm_l1/tdm.json");
+  const Json tdm_b = J("tdm_baseline/tdm.json");
+  const Json& tdm_m = tm.tdm;
+  const Json& tdm_l = tl.tdm;
   const Json margins = J("margins/margins.json");
-  const Json sum_b = J("sim_baseline/summary.json"), sum_m = J("sim_mrac/summary.json"),
-             sum_l = J("sim_l1/summary.json");
+  const Json sum_b = J("sim_baseline/summary.json");
+  const Json& sum_m = tm.summary;
   const Json map_m = J("map_malpha_mq/map.json"), map_l = J("map_lambda/map.json");
   const Json frf = J("frf/frf.json");
   const Json l1c = J("l1cond/l1cond.json");
   const Json eq = J("equivalence/equivalence.json");
   const auto ts_b = ReadCsv((fs::path(dir) / "sim_baseline/timeseries.csv").string());
-  const auto ts_m = ReadCsv((fs::path(dir) / "sim_mrac/timeseries.csv").string());
-  const auto ts_l = ReadCsv((fs::path(dir) / "sim_l1/timeseries.csv").string());
+  const auto& ts_m = tm.ts;
+  const auto& ts_l = tl.ts;
 
-  if (draw_figures) DrawTimeHistories(dir);
+  if (draw_figures) DrawTimeHistories(dir, tuned_names);
 
   Doc d(dir);
   const std::string title =
@@ -546,7 +588,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
        {"analytic time-delay margin", Num(margins["time_delay_margin_s"]) + " s"}});
   d.Figure("margins/bode.png", "Baseline loop broken at u_cmd: Bode plot");
   const Json& cost = tuned["cost"];
-  d.Para("Where the paper leaves gaps, MODEL.md fixes them; the choices and why:");
+  d.Para("Where the paper leaves gaps, docs/model.md fixes them; the choices and why:");
   d.List(
       {"Structural filter: its transfer function is lost in the paper (Table 2 shows \"0\"); "
        "here " +
@@ -604,56 +646,101 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   };
   const Json& bm = tune[0]["best"];
   const Json& bl1 = tune[1]["best"];
-  const auto par = [](const Json& best, const char* k) {
+  const auto par = [](const Json& best, const std::string& k) {
     return best["parameters"].contains(k) ? Num(best["parameters"][k]) : std::string("-");
   };
+  // One column per tuned controller, then the paper's two.
+  const auto per = [&](const std::function<std::string(const Tuned&)>& f, const std::string& pm,
+                       const std::string& pl) {
+    std::vector<std::string> r;
+    for (const auto& t : tc) r.push_back(f(t));
+    r.push_back(pm);
+    r.push_back(pl);
+    return r;
+  };
+  const auto row = [&](const std::string& label, const std::function<std::string(const Tuned&)>& f,
+                       const std::string& pm = "", const std::string& pl = "") {
+    std::vector<std::string> r{label};
+    for (auto& c : per(f, pm, pl)) r.push_back(c);
+    rows.push_back(r);
+  };
   rows.clear();
-  for (const char* k : {"G_nz", "G_q", "G_eI", "gamma_lambda", "k"})
-    rows.push_back({k, par(bm, k), par(bl1, k), paper_val("mrac", k), paper_val("l1", k)});
-  rows.push_back({"sigma_theta (fixed)", Num(tuned["mrac"]["sigma_theta"]),
-                  Num(tuned["l1"]["sigma_theta"]), paper_val("mrac", "sigma"),
-                  paper_val("l1", "sigma")});
-  rows.push_back({"sigma_lambda (fixed)", Num(tuned["mrac"]["sigma_lambda"]),
-                  Num(tuned["l1"]["sigma_lambda"]), paper_val("mrac", "sigma"),
-                  paper_val("l1", "sigma")});
-  rows.push_back({"J", Num(bm["J"]), Num(bl1["J"]), paper_val("mrac", "J"), paper_val("l1", "J")});
-  for (const char* t : {"linf", "rms", "control"})
-    rows.push_back(
-        {std::string("J term ") + t, Num(bm["terms"][t]), Num(bl1["terms"][t]), "n/a", "n/a"});
-  rows.push_back({"J of the untuned config gains", Num(tune[0]["config_gains"]["J"]),
-                  Num(tune[1]["config_gains"]["J"]), "n/a", "n/a"});
-  rows.push_back(
-      {"feasible (margin >= required)", Num(bm["feasible"]), Num(bl1["feasible"]), "", ""});
+  std::vector<std::string> gene_names;
+  for (const auto& t : tc)
+    for (const auto& [k, v] : t.result["best"]["parameters"].items())
+      if (std::find(gene_names.begin(), gene_names.end(), k) == gene_names.end())
+        gene_names.push_back(k);
+  std::sort(gene_names.begin(), gene_names.end(), [](const std::string& a, const std::string& b) {
+    static const std::vector<std::string> order{"G_nz", "G_q", "G_eI", "gamma_lambda", "k"};
+    const auto ia = std::find(order.begin(), order.end(), a) - order.begin();
+    const auto ib = std::find(order.begin(), order.end(), b) - order.begin();
+    return ia != ib ? ia < ib : a < b;
+  });
+  for (const auto& k : gene_names)
+    row(
+        k, [&](const Tuned& t) { return par(t.result["best"], k); }, paper_val("mrac", k),
+        paper_val("l1", k));
+  const auto section_value = [&](const Tuned& t, const char* key) {
+    const std::string section = Info(ParseController(t.name, "seeds.json")).section;
+    return tuned.contains(section) && tuned[section].contains(key) ? Num(tuned[section][key])
+                                                                   : std::string("-");
+  };
+  row(
+      "sigma_theta (fixed)", [&](const Tuned& t) { return section_value(t, "sigma_theta"); },
+      paper_val("mrac", "sigma"), paper_val("l1", "sigma"));
+  row(
+      "sigma_lambda (fixed)", [&](const Tuned& t) { return section_value(t, "sigma_lambda"); },
+      paper_val("mrac", "sigma"), paper_val("l1", "sigma"));
+  row(
+      "J", [](const Tuned& t) { return Num(t.result["best"]["J"]); }, paper_val("mrac", "J"),
+      paper_val("l1", "J"));
+  for (const char* term : {"linf", "rms", "control"})
+    row(
+        std::string("J term ") + term,
+        [&](const Tuned& t) { return Num(t.result["best"]["terms"][term]); }, "n/a", "n/a");
+  row(
+      "J of the untuned config gains",
+      [](const Tuned& t) { return Num(t.result["config_gains"]["J"]); }, "n/a", "n/a");
+  row("feasible (margin >= required)",
+      [](const Tuned& t) { return Num(t.result["best"]["feasible"]); });
   const auto verif = [](const Json& r) {
     const Json& v = r["verification"];
     return std::string(v["passed"].get<bool>() ? "passed" : "FAILED") + " (" + Num(v["runs"]) +
            " runs on a " + Num(v["grid_s"]) + " s grid, " + Num(v["candidates_tried"]) +
            " candidate(s) tried)";
   };
-  rows.push_back({"verification: stable at every grid delay up to the requirement", verif(tune[0]),
-                  verif(tune[1]), "", ""});
+  row("verification: stable at every grid delay up to the requirement",
+      [&](const Tuned& t) { return verif(t.result); });
   const auto bound = [](const Json& best) {
     std::string s;
     for (const auto& a : best["at_bound"]) s += (s.empty() ? "" : ", ") + a.get<std::string>();
     return s.empty() ? std::string("none") : s;
   };
-  rows.push_back({"gains on a bound of the search", bound(bm), bound(bl1), "", ""});
-  rows.push_back({"evaluations / generations",
-                  Num(tune[0]["evaluations"]) + " / " + Num(tune[0]["generations"]),
-                  Num(tune[1]["evaluations"]) + " / " + Num(tune[1]["generations"]), "", ""});
-  rows.push_back({"stop reason", Num(tune[0]["stop_reason"]), Num(tune[1]["stop_reason"]), "", ""});
-  rows.push_back({"seed (best verified of the seeds), population",
-                  Num(tune[0]["seed"]) + ", " + Num(tune[0]["options"]["population"]),
-                  Num(tune[1]["seed"]) + ", " + Num(tune[1]["options"]["population"]), "", ""});
-  d.Table("Tuned gains and tracking cost of each controller's best verified seed (" +
-              TuneDir("mrac", chosen[0]) + "/result.json, " + TuneDir("l1", chosen[1]) +
-              "/result.json; paper values from the config's report.paper.table3, Gamma in the "
-              "paper's units)",
-          {"parameter", "MRAC (this run)", "L1 (this run)", "MRAC (paper)", "L1 (paper)"}, rows);
-  d.Figure(TuneDir("mrac", chosen[0]) + "/convergence.png",
-           "MRAC tuning convergence (seed " + chosen[0] + ")");
-  d.Figure(TuneDir("l1", chosen[1]) + "/convergence.png",
-           "L1 tuning convergence (seed " + chosen[1] + ")");
+  row("gains on a bound of the search", [&](const Tuned& t) { return bound(t.result["best"]); });
+  row("evaluations / generations", [](const Tuned& t) {
+    return Num(t.result["evaluations"]) + " / " + Num(t.result["generations"]);
+  });
+  row("stop reason", [](const Tuned& t) { return Num(t.result["stop_reason"]); });
+  row("seed (best verified of the seeds), population", [](const Tuned& t) {
+    return Num(t.result["seed"]) + ", " + Num(t.result["options"]["population"]);
+  });
+  {
+    std::vector<std::string> head{"parameter"};
+    std::string files;
+    for (const auto& t : tc) {
+      head.push_back(t.label + " (this run)");
+      files += (files.empty() ? "" : ", ") + TuneDir(t.name, t.seed) + "/result.json";
+    }
+    head.push_back("MRAC (paper)");
+    head.push_back("L1 (paper)");
+    d.Table("Tuned gains and tracking cost of each controller's best verified seed (" + files +
+                "; paper values from the config's report.paper.table3, Gamma in the paper's "
+                "units)",
+            head, rows);
+  }
+  for (const auto& t : tc)
+    d.Figure(TuneDir(t.name, t.seed) + "/convergence.png",
+             t.label + " tuning convergence (seed " + t.seed + ")");
 
   // 2b. Over the seeds.
   d.Heading(2, "2b. Over the GA seeds: the verdict MRAC vs L1", "seeds");
@@ -669,20 +756,28 @@ void WriteReport(const std::string& dir, bool draw_figures) {
              {"time_delay_margin_s", "time-delay margin (s)"},
              {"hq_level_1", "HQ delay margin, level 1 (s)"},
              {"hq_level_2", "HQ delay margin, level 2 (s)"},
-             {"hq_level_3", "HQ delay margin, level 3 (s)"}})
-      rows.push_back({label, stat("mrac", what), stat("l1", what)});
-    rows.push_back({"seeds whose best passed verification",
-                    Num(seeds["controllers"]["mrac"]["verified_seeds"]) + " of " +
-                        std::to_string(seeds["seeds"].size()),
-                    Num(seeds["controllers"]["l1"]["verified_seeds"]) + " of " +
-                        std::to_string(seeds["seeds"].size())});
+             {"hq_level_3", "HQ delay margin, level 3 (s)"}}) {
+      std::vector<std::string> r{label};
+      for (const auto& t : tc) r.push_back(stat(t.name.c_str(), what));
+      rows.push_back(r);
+    }
+    {
+      std::vector<std::string> r{"seeds whose best passed verification"};
+      for (const auto& t : tc)
+        r.push_back(Num(seeds["controllers"][t.name]["verified_seeds"]) + " of " +
+                    std::to_string(seeds["seeds"].size()));
+      rows.push_back(r);
+    }
+    std::vector<std::string> head{"quantity"};
+    for (const auto& t : tc) head.push_back(t.label);
     d.Table("Median [min, max] over " + std::to_string(seeds["seeds"].size()) +
                 " GA seeds per controller (seeds.json; a margin '>= x' counts as x, a level "
                 "not held without delay as 0)",
-            {"quantity", "MRAC with hedging", "L1"}, rows);
+            head, rows);
     rows.clear();
-    for (const char* k : kControllers)
-      for (const auto& r : seeds["controllers"][k]["runs"]) {
+    for (const auto& t : tc)
+      for (const auto& r : seeds["controllers"][t.name]["runs"]) {
+        const std::string k = t.name;
         std::string b;
         for (const auto& a : r["at_bound"]) b += (b.empty() ? "" : ", ") + a.get<std::string>();
         const auto hq_cell = [&](const char* L) {
@@ -709,6 +804,16 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                     "this profile cannot find a significant difference; the full profile runs "
                     "more seeds."
               : std::string()));
+  if (seeds["rank_tests"].size() > 1) {
+    rows.clear();
+    for (const auto& t : seeds["rank_tests"])
+      rows.push_back({Label(t["a"]) + " vs " + Label(t["b"]), Num(t["u_a"]), Num(t["u_b"]),
+                      Num(t["p_value"]), Num(t["method"]), t["verdict"].get<std::string>()});
+    d.Table(
+        "Every pair of tuned controllers: two-sided Mann-Whitney U of J over the seeds "
+        "(seeds.json rank_tests)",
+        {"pair (a vs b)", "U(a)", "U(b)", "p", "method", "verdict (5 % level)"}, rows);
+  }
   {
     const double jm = bm["J"].get<double>(), jl = bl1["J"].get<double>();
     const double jx = mrac_at_l1["J"].get<double>();
@@ -750,11 +855,17 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   d.Table("Stability and handling-qualities delay margins with the tuned gains (tdm_*/tdm.json)",
           {"controller", "time-delay margin (this run)", "paper", "HQ delay margin level 1",
            "level 2", "level 3", "simulations (stability + HQ)"},
-          {row4("baseline", tdm_b, " (analytic " + Num(margins["time_delay_margin_s"]) + " s)",
-                "baseline"),
-           row4("MRAC", tdm_m, "", "mrac"), row4("L1", tdm_l, "", "l1")});
-  for (const auto& [t, name, rel] :
-       {std::tuple{&tdm_m, "MRAC", "tdm_mrac"}, std::tuple{&tdm_l, "L1", "tdm_l1"}}) {
+          [&] {
+            std::vector<std::vector<std::string>> r{
+                row4("baseline", tdm_b, " (analytic " + Num(margins["time_delay_margin_s"]) + " s)",
+                     "baseline")};
+            for (const auto& t : tc) r.push_back(row4(t.label, t.tdm, "", t.name.c_str()));
+            return r;
+          }());
+  for (const auto& tt : tc) {
+    const Json* t = &tt.tdm;
+    const std::string name = tt.label;
+    const std::string rel = "tdm_" + tt.name;
     const Json& st = (*t)["strip"];
     std::string pockets;
     for (const auto& iv : st["unstable_intervals_s"])
@@ -789,8 +900,11 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   d.Table("Tracking on the tuning command (sim_*/summary.json, sim_*/timeseries.csv)",
           {"controller", "status", "J", "max|e|", "rms(e)", "control term", "max|nz - nz_des| (g)",
            "max|eta| (deg)", "max|eta rate| (deg/s)"},
-          {track_row("baseline", sum_b, ts_b), track_row("MRAC", sum_m, ts_m),
-           track_row("L1", sum_l, ts_l)});
+          [&] {
+            std::vector<std::vector<std::string>> r{track_row("baseline", sum_b, ts_b)};
+            for (const auto& t : tc) r.push_back(track_row(t.label, t.summary, t.ts));
+            return r;
+          }());
   const auto figs = ReportFigures();
   d.Figure(figs[0], "Load factor and pitch rate against the reference and the desired response");
   d.Figure(figs[1], "Errors against the desired response");
@@ -810,12 +924,13 @@ void WriteReport(const std::string& dir, bool draw_figures) {
            (m["scenario"]["pitch_break"].get<bool>() ? "on" : "off") + ".");
     std::vector<std::vector<std::string>> r;
     const auto& base_lv = m["controllers"]["baseline"]["level"];
-    for (const char* k : {"baseline", "mrac", "l1"}) {
+    for (const auto& info : Controllers()) {
+      const std::string k = info.name;
       if (!m["controllers"].contains(k)) continue;
       const Json& c = m["controllers"][k];
       const Json& n = c["level_counts"];
       std::string vs = "-";
-      if (std::string(k) != "baseline") {
+      if (k != "baseline") {
         int better = 0, same = 0, worse = 0;
         for (size_t i = 0; i < c["level"].size(); ++i) {
           const int a = c["level"][i].get<int>(), b = base_lv[i].get<int>();
@@ -873,7 +988,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
           rows);
 
   // 8. Equivalence.
-  d.Heading(2, "8. The equivalence checks of MODEL.md section 8", "equivalence");
+  d.Heading(2, "8. The equivalence checks of docs/model.md section 8", "equivalence");
   rows.clear();
   for (const auto& c : eq["checks"]) {
     const Json& df = c["max_abs_difference"];

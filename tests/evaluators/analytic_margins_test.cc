@@ -110,7 +110,7 @@ TEST(ComputeMargins, WarnsWhenTheGridEndsAboveUnitGain) {
   EXPECT_THROW(ComputeMargins(Tf({1.0}, {1.0, 0.0}), o), std::invalid_argument);
 }
 
-// The paper's baseline loop (MODEL.md section 3; Octave's control package and scipy): one gain
+// The paper's baseline loop (docs/model.md section 3; Octave's control package and scipy): one gain
 // crossover at 0.786 rad/s, PM 53.35 deg, time-delay margin 1.185 s, GM 21.1 dB at 3.18 rad/s.
 TEST(AnalyticMargins, BaselineLoopKnownAnswers) {
   const CaseConfig cfg = PaperCase();

@@ -197,7 +197,7 @@ TEST(FrequencyResponse, DesiredLoopModelMatchesTheSimulatedLoop) {
   double worst = 0.0;
   for (size_t i = 0; i < y.size(); ++i) worst = std::max(worst, std::abs(sim.traj.nz[i] - y[i]));
   EXPECT_LT(worst, 1e-9);
-  // And the known step answer (MODEL.md section 3): overshoot 4.58 %.
+  // And the known step answer (docs/model.md section 3): overshoot 4.58 %.
   EXPECT_NEAR(*std::max_element(y.begin(), y.end()), 1.0458, 5e-4);
 }
 

@@ -1,4 +1,4 @@
-// L1 norms of impulse responses and the L1 stability condition (MODEL.md section 16).
+// L1 norms of impulse responses and the L1 stability condition (docs/model.md section 16).
 #include "evaluators/l1_condition.h"
 
 #include <gtest/gtest.h>
@@ -158,8 +158,8 @@ TEST(L1Condition, PaperCaseIsFarFromSatisfied) {
   ASSERT_EQ(rep.cases.size(), 4u);
   EXPECT_EQ(rep.cases[0].name, "mrac");
   EXPECT_EQ(rep.cases[1].name, "l1");
-  EXPECT_NEAR(rep.cases[2].filter_bandwidth_rad_s, 0.3 * cfg.l1.k, 1e-12);
-  EXPECT_NEAR(rep.cases[3].filter_bandwidth_rad_s, 5.0 * cfg.l1.k, 1e-12);
+  EXPECT_NEAR(rep.cases[2].filter_bandwidth_rad_s, 0.3 * testing::L1Of(cfg).k, 1e-12);
+  EXPECT_NEAR(rep.cases[3].filter_bandwidth_rad_s, 5.0 * testing::L1Of(cfg).k, 1e-12);
   const StateSpace H = ReferenceInputResponse(cfg);
   for (const auto& c : rep.cases) {
     SCOPED_TRACE(c.name);

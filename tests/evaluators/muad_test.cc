@@ -30,7 +30,7 @@ struct HandEnvelope {
   double Deg(double w) const { return (num.Arg(w) - den.Arg(w) + delay * w) * kDeg; }
 };
 
-// MODEL.md section 15, typed in from the page.
+// docs/model.md section 15, typed in from the page.
 const HandEnvelope kUpperGain{{3.16, 31.61, 22.79}, {1.0, 27.14, 1.84}, 0.0};
 const HandEnvelope kLowerGain{{0.0955, 9.92, 2.15}, {1.0, 11.6, 4.96}, 0.0};
 const HandEnvelope kUpperPhase{{68.89, 1100.12, -275.22}, {1.0, 39.94, 9.99}, 0.0059};

@@ -243,8 +243,14 @@ TEST(MapConfig, BadSectionNamesTheField) {
             "map.default_grid: \"mq\" is not a key of map.grids");
   EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.after_step=-1"})); }),
             "map.after_step = -1 violates map.after_step > 0");
-  EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.controllers=[\"mrac\",\"x\"]"})); }),
-            "map.controllers = \"x\" violates map.controllers in {desired, baseline, mrac, l1}");
+  {
+    Json k = ReadJsonFile(kPaper);
+    k["map"]["controllers"] = {"mrac", "x"};
+    EXPECT_EQ(ErrorOf([&] { ReadMapParams(ParseConfig(k)); }),
+              "map.controllers = \"x\" violates map.controllers in " + ControllerNames());
+    // Without the key: every registered controller.
+    EXPECT_EQ(ReadMapParams(PaperCase()).controllers, AllControllers());
+  }
   Json j = ReadJsonFile(kPaper);
   j["map"]["bogus"] = 1;
   EXPECT_NE(ErrorOf([&] { ReadMapParams(ParseConfig(j)); }).find("map.bogus"), std::string::npos);
@@ -253,7 +259,7 @@ TEST(MapConfig, BadSectionNamesTheField) {
 // ---------------------------------------------------------------------------------------------
 // Known answers
 
-// Metrics and level of a 1 g step written out from MODEL.md section 10, independently of
+// Metrics and level of a 1 g step written out from docs/model.md section 10, independently of
 // ComputeStepMetrics / HandlingQualityLevel.
 struct HandMetrics {
   double overshoot, rise80, settle5, settle1;
@@ -295,7 +301,7 @@ TEST(RobustMap, HandCheckedBaselineCells) {
   EXPECT_EQ(on.overrides, (std::vector<std::string>{"plant.pitch_break=true"}));
   EXPECT_EQ(on.command, "steps:1=1");
 
-  // Nominal plant without the pitch break: MODEL.md section 3's step, level 1.
+  // Nominal plant without the pitch break: docs/model.md section 3's step, level 1.
   const CellOutcome a = EvaluateCell(cfg, p, ControllerKind::kBaseline, off);
   CommandSpec cmd;
   const SimulationResult ra = SimulateLikeCli(cfg.resolved, off.overrides,
@@ -313,7 +319,7 @@ TEST(RobustMap, HandCheckedBaselineCells) {
   EXPECT_DOUBLE_EQ(a.metrics.settle5_s, ha.settle5);
   EXPECT_DOUBLE_EQ(a.metrics.settle1_s, ha.settle1);
 
-  // With the pitch break: about 47 % overshoot (MODEL.md section 3), worse than level 3, but
+  // With the pitch break: about 47 % overshoot (docs/model.md section 3), worse than level 3, but
   // the run itself is fine.
   const CellOutcome b = EvaluateCell(cfg, p, ControllerKind::kBaseline, on);
   const SimulationResult rb =
@@ -388,7 +394,7 @@ TEST(RobustMap, CellsWithAmplitudeAndPitchBreakReRunAlone) {
 // ---------------------------------------------------------------------------------------------
 // Whole maps
 
-// Largest real part of the eigenvalues of the linear baseline loop (MODEL.md sections 1-3, no
+// Largest real part of the eigenvalues of the linear baseline loop (docs/model.md sections 1-3, no
 // pitch break, tau = 0) on `p`, built here from the equations and independently of ClosedLoop:
 // states [alpha, q, eI, input channel], u = ky' [nz, q, eI], eta = C_ch x_ch.
 double BaselineSpectralAbscissa(const CaseConfig& cfg, const PlantParams& p) {

@@ -1,4 +1,4 @@
-// Step metrics and handling-quality levels (MODEL.md section 10) on hand-made signals whose
+// Step metrics and handling-quality levels (docs/model.md section 10) on hand-made signals whose
 // answers follow from the definitions by inspection.
 #include "evaluators/step_metrics.h"
 
@@ -175,7 +175,7 @@ TEST(HandlingQualityLevel, BoundariesExactlyAtEachBound) {
       EXPECT_EQ(with(std::nextafter(bounds[metric], 0.0)), level + 1);
     }
   }
-  // The measured desired-loop step (MODEL.md section 3) is level 1.
+  // The measured desired-loop step (docs/model.md section 3) is level 1.
   StepMetrics desired;
   desired.overshoot = 0.0458;
   desired.rise80_s = 3.286;
@@ -190,8 +190,8 @@ TEST(HandlingQualityLevel, BoundariesExactlyAtEachBound) {
 namespace adaptune {
 namespace {
 
-// MODEL.md section 3: a 1 g step on the desired loop gives overshoot 4.58 %, 80 % rise 3.286 s,
-// 5 % settling 3.876 s, 1 % settling 9.362 s (level 1); with the pitch break the baseline
+// docs/model.md section 3: a 1 g step on the desired loop gives overshoot 4.58 %, 80 % rise 3.286
+// s, 5 % settling 3.876 s, 1 % settling 9.362 s (level 1); with the pitch break the baseline
 // overshoots by about 47 % and does not settle to 5 % within 25 s.
 TEST(StepMetrics, DesiredLoopStepMatchesTheModelPage) {
   const CaseConfig cfg = LoadConfig(std::string(ADAPTUNE_CONFIG_DIR) + "/paper.json");

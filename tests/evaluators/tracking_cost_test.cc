@@ -1,4 +1,4 @@
-// Tracking cost J (MODEL.md section 11).
+// Tracking cost J (docs/model.md section 11).
 #include "evaluators/tracking_cost.h"
 
 #include <gtest/gtest.h>
@@ -123,7 +123,7 @@ TEST(TrackingCost, MismatchedSamplesThrow) {
   }
 }
 
-// MODEL.md section 11: on the reference the baseline with the pitch break scores about
+// docs/model.md section 11: on the reference the baseline with the pitch break scores about
 // 0.45 + 0.18 + 0.19; section 13: MRAC at Gamma = 1e-6 tracks far better than the baseline.
 TEST(TrackingCost, BaselineAndMracOnThePaperCase) {
   const CaseConfig cfg = PaperCase();

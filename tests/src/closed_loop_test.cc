@@ -1,4 +1,4 @@
-// The simulation core against MODEL.md: the desired loop's step (section 3), the paper's three
+// The simulation core against docs/model.md: the desired loop's step (section 3), the paper's three
 // equivalence claims (section 8), adaptation, projection and divergence.
 #include "src/closed_loop.h"
 
@@ -69,11 +69,11 @@ TEST(BaselineLoop, WithoutPitchBreakEqualsDesiredLoop) {
 // (eq. 21) integrated on the same signals give the same trajectories to round-off.
 TEST(Equivalence, PredictorFormEqualsHedgedReferenceForm) {
   CaseConfig cfg = PaperCase();
-  cfg.l1.adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);  // adaptation clearly active
-  cfg.l1.adapt.gamma_lambda = 0.5;
-  cfg.l1.form = PredictorForm::kHedged;
+  testing::L1Of(cfg).adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);  // adaptation clearly active
+  testing::L1Of(cfg).adapt.gamma_lambda = 0.5;
+  testing::L1Of(cfg).form = PredictorForm::kHedged;
   const auto hedged = RunLoop(cfg, ControllerKind::kL1, cfg.command, 25.0);
-  cfg.l1.form = PredictorForm::kPredictor;
+  testing::L1Of(cfg).form = PredictorForm::kPredictor;
   const auto predictor = RunLoop(cfg, ControllerKind::kL1, cfg.command, 25.0);
   ASSERT_TRUE(hedged.ok() && predictor.ok());
   EXPECT_GT(MaxAbs(hedged.traj.theta_nz), 1e-5);  // the check is not vacuous
@@ -84,7 +84,7 @@ TEST(Equivalence, PredictorFormEqualsHedgedReferenceForm) {
 }
 
 CaseConfig MracBehindFilter(CaseConfig cfg, double k) {
-  cfg.mrac = cfg.l1.adapt;
+  testing::MracOf(cfg) = testing::L1Of(cfg).adapt;
   cfg.input.structural_filter = TransferFunction{{k}, {1.0, k}};  // k/(s+k) in front of both
   return cfg;
 }
@@ -93,11 +93,11 @@ CaseConfig MracBehindFilter(CaseConfig cfg, double k) {
 // equals MRAC with hedging whose real and modelled input channel are preceded by k/(s+k).
 TEST(Equivalence, KnownEffectivenessL1EqualsMracBehindFixedFilter) {
   CaseConfig cfg = PaperCase();
-  cfg.l1.adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
-  cfg.l1.adapt.gamma_lambda = 0.0;
+  testing::L1Of(cfg).adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
+  testing::L1Of(cfg).adapt.gamma_lambda = 0.0;
   const auto l1 = RunLoop(cfg, ControllerKind::kL1, cfg.command, 25.0);
-  const auto mrac =
-      RunLoop(MracBehindFilter(cfg, cfg.l1.k), ControllerKind::kMrac, cfg.command, 25.0);
+  const auto mrac = RunLoop(MracBehindFilter(cfg, testing::L1Of(cfg).k), ControllerKind::kMrac,
+                            cfg.command, 25.0);
   ASSERT_TRUE(l1.ok() && mrac.ok());
   EXPECT_GT(MaxAbs(l1.traj.theta_nz), 1e-5);
   EXPECT_EQ(MaxAbs(l1.traj.lambda_hat), 1.0);
@@ -115,11 +115,11 @@ TEST(Equivalence, KnownEffectivenessL1EqualsMracBehindFixedFilter) {
 TEST(Equivalence, UnknownEffectivenessDiffersAndBandwidthIsLambdaHatK) {
   CaseConfig cfg = PaperCase();
   cfg.plant.lambda = 0.5;
-  cfg.l1.adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
-  cfg.l1.adapt.gamma_lambda = 50.0;
+  testing::L1Of(cfg).adapt.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
+  testing::L1Of(cfg).adapt.gamma_lambda = 50.0;
   const auto l1 = RunLoop(cfg, ControllerKind::kL1, cfg.command, 25.0);
-  const auto mrac =
-      RunLoop(MracBehindFilter(cfg, cfg.l1.k), ControllerKind::kMrac, cfg.command, 25.0);
+  const auto mrac = RunLoop(MracBehindFilter(cfg, testing::L1Of(cfg).k), ControllerKind::kMrac,
+                            cfg.command, 25.0);
   ASSERT_TRUE(l1.ok() && mrac.ok());
   const auto [lo, hi] = std::minmax_element(l1.traj.lambda_hat.begin(), l1.traj.lambda_hat.end());
   ASSERT_GT(*hi - *lo, 0.05) << "lambda_hat must move for this check to mean anything";
@@ -135,7 +135,9 @@ TEST(Equivalence, UnknownEffectivenessDiffersAndBandwidthIsLambdaHatK) {
     const double gap = u[i] - l1.traj.u_c[i];
     if (std::abs(gap) < 0.05 * scale) continue;
     const double bandwidth = -(u[i + 1] - u[i - 1]) / (2.0 * dt) / gap;
-    EXPECT_NEAR(bandwidth, l1.traj.lambda_hat[i] * cfg.l1.k, 2e-3 * cfg.l1.k) << "t = " << i * dt;
+    EXPECT_NEAR(bandwidth, l1.traj.lambda_hat[i] * testing::L1Of(cfg).k,
+                2e-3 * testing::L1Of(cfg).k)
+        << "t = " << i * dt;
     ++checked;
   }
   EXPECT_GT(checked, 50);
@@ -166,7 +168,8 @@ TEST(Projection, KeepsEveryParameterInItsSet) {
   cfg.projection.lambda_min = 0.9;
   cfg.projection.lambda_max = 1.1;
   for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1}) {
-    AdaptiveParams& a = kind == ControllerKind::kMrac ? cfg.mrac : cfg.l1.adapt;
+    AdaptiveParams& a =
+        kind == ControllerKind::kMrac ? testing::MracOf(cfg) : testing::L1Of(cfg).adapt;
     a.gamma = Eigen::Vector3d(3e-6, 3e-6, 3e-6);
     a.gamma_lambda = 200.0;
     const auto run = RunLoop(cfg, kind, cfg.command, 25.0);
@@ -193,7 +196,7 @@ TEST(Projection, KeepsEveryParameterInItsSet) {
 
 TEST(Divergence, AbsurdGainEndsAsDivergedWithoutNaN) {
   CaseConfig cfg = PaperCase();
-  cfg.mrac.gamma = Eigen::Vector3d(1.0, 1.0, 1.0);
+  testing::MracOf(cfg).gamma = Eigen::Vector3d(1.0, 1.0, 1.0);
   cfg.projection.theta_max = Eigen::Vector3d(1e3, 1e3, 1e3);
   const auto run = RunLoop(cfg, ControllerKind::kMrac, cfg.command, 25.0);
   EXPECT_EQ(run.status, SimStatus::kDiverged);

@@ -41,8 +41,8 @@ TEST(Config, PaperCaseCarriesModelValues) {
   EXPECT_DOUBLE_EQ(c.baseline.ky[0], 5.0e-4);
   EXPECT_DOUBLE_EQ(c.baseline.ky[1], 2.0e-3);
   EXPECT_DOUBLE_EQ(c.baseline.ky[2], -5.0e-4);
-  EXPECT_DOUBLE_EQ(c.mrac.gamma[0], 1e-6);
-  EXPECT_DOUBLE_EQ(c.l1.k, 20.0);
+  EXPECT_DOUBLE_EQ(testing::MracOf(c).gamma[0], 1e-6);
+  EXPECT_DOUBLE_EQ(testing::L1Of(c).k, 20.0);
   EXPECT_DOUBLE_EQ(c.projection.theta_max[2], 9.0);
   EXPECT_DOUBLE_EQ(c.sim.dt, 1e-3);
   EXPECT_EQ(c.command.switches.size(), 2u);
@@ -58,9 +58,9 @@ TEST(Config, OverridesByDottedPath) {
   const CaseConfig c = ParseConfig(j);
   EXPECT_DOUBLE_EQ(c.plant.coef.Ma, -0.3);
   EXPECT_DOUBLE_EQ(c.design.Ma, -0.484);  // the design model is untouched
-  EXPECT_DOUBLE_EQ(c.mrac.gamma[0], 0.02);
+  EXPECT_DOUBLE_EQ(testing::MracOf(c).gamma[0], 0.02);
   EXPECT_DOUBLE_EQ(c.input.tau, 0.1);
-  EXPECT_EQ(c.l1.form, PredictorForm::kPredictor);
+  EXPECT_EQ(testing::L1Of(c).form, PredictorForm::kPredictor);
   EXPECT_DOUBLE_EQ(c.projection.theta_max[1], 4.0);
   EXPECT_EQ(c.resolved.at("plant").at("Ma").get<double>(), -0.3);
 }
@@ -188,7 +188,7 @@ TEST(ReferenceModel, LyapunovSolutionAndEigenvalues) {
   EXPECT_LT(residual.cwiseAbs().maxCoeff(), 1e-9 * m.P.norm());
   Eigen::Vector3cd ev = m.A_M.eigenvalues();
   std::sort(ev.data(), ev.data() + 3, [](auto a, auto b) { return a.imag() < b.imag(); });
-  // MODEL.md section 5: -0.473 +- 1.003j, -0.580.
+  // docs/model.md section 5: -0.473 +- 1.003j, -0.580.
   EXPECT_NEAR(ev[0].real(), -0.473, 5e-4);
   EXPECT_NEAR(ev[0].imag(), -1.003, 5e-4);
   EXPECT_NEAR(ev[1].real(), -0.580, 5e-4);
@@ -272,10 +272,10 @@ namespace {
 // Case version 2: one sigma per law, the version-1 `sigma` refused with its replacements named.
 TEST(ConfigV2, TwoSigmaPerLawAndTheOldKeyNamesItsReplacement) {
   const CaseConfig c = testing::PaperCase();
-  EXPECT_EQ(c.mrac.sigma_theta, 1e6);
-  EXPECT_EQ(c.mrac.sigma_lambda, 0.01);
-  EXPECT_EQ(c.l1.adapt.sigma_theta, 1e6);
-  EXPECT_EQ(c.l1.adapt.sigma_lambda, 0.01);
+  EXPECT_EQ(testing::MracOf(c).sigma_theta, 1e6);
+  EXPECT_EQ(testing::MracOf(c).sigma_lambda, 0.01);
+  EXPECT_EQ(testing::L1Of(c).adapt.sigma_theta, 1e6);
+  EXPECT_EQ(testing::L1Of(c).adapt.sigma_lambda, 0.01);
   for (const char* law : {"mrac", "l1"}) {
     Json j = PaperJson();
     j[law]["sigma"] = 0.01;

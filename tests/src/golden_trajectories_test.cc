@@ -1,8 +1,9 @@
-// Golden trajectories recorded with the version-1 program (before the two sigma): with both
-// sigma of each law at the version-1 value 0.01, desired, baseline, mrac and l1 reproduce them
-// bit for bit on the tuning command. tests/golden/trajectories_v1.csv holds, per controller and
-// column, the sample count, an FNV-1a 64 digest of every sample's bits and every 500th sample
-// (%.17g); the same file guards refactors of the simulation core.
+// Golden trajectories on the tuning command. tests/golden/trajectories_v1.csv was recorded with
+// the version-1 program (before the two sigma): with both sigma of each law at the version-1
+// value 0.01, desired, baseline, mrac and l1 reproduce it bit for bit. trajectories_v2.csv was
+// recorded with the version-2 program before the controllers became plug-in blocks: the
+// default config reproduces it bit for bit. Each holds, per controller and column, the sample
+// count, an FNV-1a 64 digest of every sample's bits and every 500th sample (%.17g).
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -24,8 +25,9 @@ struct GoldenColumn {
 };
 
 // controller -> column -> golden
-std::map<std::string, std::map<std::string, GoldenColumn>> ReadGolden() {
-  std::ifstream in(std::string(ADAPTUNE_CONFIG_DIR) + "/../tests/golden/trajectories_v1.csv");
+std::map<std::string, std::map<std::string, GoldenColumn>> ReadGolden(
+    const std::string& file = "trajectories_v1.csv") {
+  std::ifstream in(std::string(ADAPTUNE_CONFIG_DIR) + "/../tests/golden/" + file);
   EXPECT_TRUE(in.good());
   std::map<std::string, std::map<std::string, GoldenColumn>> g;
   for (std::string line; std::getline(in, line);) {
@@ -83,11 +85,9 @@ Trajectory RunCase(const CaseConfig& cfg, const std::string& name) {
   return Simulate(loop, cfg, cfg.command, cfg.sim.horizon, Record::kAll).traj;
 }
 
-TEST(GoldenTrajectories, VersionOneSigmaReproducesVersionOneBitForBit) {
-  const auto golden = ReadGolden();
+void ExpectGolden(const std::string& file, const CaseConfig& cfg) {
+  const auto golden = ReadGolden(file);
   ASSERT_EQ(golden.size(), 4u);
-  const CaseConfig cfg = testing::PaperCase({"mrac.sigma_theta=0.01", "mrac.sigma_lambda=0.01",
-                                             "l1.sigma_theta=0.01", "l1.sigma_lambda=0.01"});
   for (const char* name : {"desired", "baseline", "mrac", "l1"}) {
     SCOPED_TRACE(name);
     const Trajectory t = RunCase(cfg, name);
@@ -101,6 +101,16 @@ TEST(GoldenTrajectories, VersionOneSigmaReproducesVersionOneBitForBit) {
         ASSERT_EQ(v[500 * i], g.every500[i]) << column << " sample " << 500 * i;
     }
   }
+}
+
+TEST(GoldenTrajectories, VersionOneSigmaReproducesVersionOneBitForBit) {
+  ExpectGolden("trajectories_v1.csv",
+               testing::PaperCase({"mrac.sigma_theta=0.01", "mrac.sigma_lambda=0.01",
+                                   "l1.sigma_theta=0.01", "l1.sigma_lambda=0.01"}));
+}
+
+TEST(GoldenTrajectories, DefaultConfigReproducesTheVersionTwoRecordingBitForBit) {
+  ExpectGolden("trajectories_v2.csv", testing::PaperCase());
 }
 
 // The version-2 sigma_theta = 1e6 changes the adaptive runs (theta leaks at Gamma sigma_theta

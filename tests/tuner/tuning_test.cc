@@ -42,14 +42,14 @@ TEST(TunerOptions, PaperDefaults) {
   EXPECT_EQ(o.algorithm, Algorithm::kGa);
   EXPECT_EQ(o.ga.population, 50);
   EXPECT_EQ(o.ga.max_generations, 60);
-  ASSERT_EQ(o.genes_mrac.size(), 4u);
-  ASSERT_EQ(o.genes_l1.size(), 5u);
-  EXPECT_EQ(o.genes_l1[4].path, "l1.k");
-  EXPECT_TRUE(o.genes_l1[4].log);
-  EXPECT_EQ(o.genes_l1[4].lower, 1.0);
-  EXPECT_EQ(o.genes_l1[4].upper, 300.0);
-  EXPECT_EQ(o.genes_mrac[0].lower, 1e-9);
-  EXPECT_EQ(o.genes_mrac[3].upper, 1e1);
+  ASSERT_EQ(o.genes(ControllerKind::kMrac).size(), 4u);
+  ASSERT_EQ(o.genes(ControllerKind::kL1).size(), 5u);
+  EXPECT_EQ(o.genes(ControllerKind::kL1)[4].path, "l1.k");
+  EXPECT_TRUE(o.genes(ControllerKind::kL1)[4].log);
+  EXPECT_EQ(o.genes(ControllerKind::kL1)[4].lower, 1.0);
+  EXPECT_EQ(o.genes(ControllerKind::kL1)[4].upper, 300.0);
+  EXPECT_EQ(o.genes(ControllerKind::kMrac)[0].lower, 1e-9);
+  EXPECT_EQ(o.genes(ControllerKind::kMrac)[3].upper, 1e1);
 }
 
 TEST(TunerOptions, BadValuesNameTheField) {
@@ -95,13 +95,13 @@ TEST(TunerOptions, BadValuesNameTheField) {
       "tuner.genes.mrac: gene G_eI: mrac.gamma[2] = 1e-12 lies outside [1e-09, 0.001]; widen "
       "the bounds or set tuner.initial_from_config = false");
   EXPECT_EQ(ErrorOf([] { Tuning(PaperCase(), ControllerKind::kBaseline); }),
-            "--controller: only mrac and l1 can be tuned");
+            "--controller: baseline has no tunable gains");
 }
 
 TEST(TuningProblem, GenesMapToTheConfigFields) {
   const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
-  const TuningProblem p(cfg, ControllerKind::kL1, o.genes_l1);
+  const TuningProblem p(cfg, ControllerKind::kL1, o.genes(ControllerKind::kL1));
   const Bounds b = p.Bounds();
   ASSERT_EQ(b.size(), 5);
   EXPECT_DOUBLE_EQ(b.lower[0], -9.0);
@@ -109,25 +109,25 @@ TEST(TuningProblem, GenesMapToTheConfigFields) {
   EXPECT_DOUBLE_EQ(b.upper[4], std::log10(300.0));
   const Genes g = {-6.0, -5.5, -7.0, -1.0, std::log10(22.6)};
   const CaseConfig c = p.Apply(g);
-  EXPECT_NEAR(c.l1.adapt.gamma[0], 1e-6, 1e-21);
-  EXPECT_NEAR(c.l1.adapt.gamma[1], std::pow(10.0, -5.5), 1e-21);
-  EXPECT_NEAR(c.l1.adapt.gamma_lambda, 0.1, 1e-16);
-  EXPECT_NEAR(c.l1.k, 22.6, 1e-12);
-  EXPECT_EQ(c.mrac.gamma, cfg.mrac.gamma);  // MRAC untouched
+  EXPECT_NEAR(testing::L1Of(c).adapt.gamma[0], 1e-6, 1e-21);
+  EXPECT_NEAR(testing::L1Of(c).adapt.gamma[1], std::pow(10.0, -5.5), 1e-21);
+  EXPECT_NEAR(testing::L1Of(c).adapt.gamma_lambda, 0.1, 1e-16);
+  EXPECT_NEAR(testing::L1Of(c).k, 22.6, 1e-12);
+  EXPECT_EQ(testing::MracOf(c).gamma, testing::MracOf(cfg).gamma);  // MRAC untouched
   // Genes at their bounds decode to the bounds exactly (10^log10(300) is 300.0000000000001).
   EXPECT_EQ(p.Decode(b.upper)[4], 300.0);
   EXPECT_EQ(p.Decode(b.lower)[0], 1e-9);
   EXPECT_EQ(p.Decode(p.ConfigGenes())[4], 20.0);
   // tuned.json: the full config with the gains written in parses and reads them back.
   const CaseConfig back = ParseConfig(p.TunedConfig(cfg.resolved, g));
-  EXPECT_EQ(back.l1.adapt.gamma, c.l1.adapt.gamma);
-  EXPECT_EQ(back.l1.k, c.l1.k);
+  EXPECT_EQ(testing::L1Of(back).adapt.gamma, testing::L1Of(c).adapt.gamma);
+  EXPECT_EQ(testing::L1Of(back).k, testing::L1Of(c).k);
   // A gene with tune = false keeps the config value and leaves the search space.
   TunerOptions fixed = o;
-  fixed.genes_l1[4].tune = false;
-  const TuningProblem q(cfg, ControllerKind::kL1, fixed.genes_l1);
+  fixed.genes_by_id[ControllerKind::kL1.id()][4].tune = false;
+  const TuningProblem q(cfg, ControllerKind::kL1, fixed.genes_by_id[ControllerKind::kL1.id()]);
   EXPECT_EQ(q.Bounds().size(), 4);
-  EXPECT_EQ(q.Apply({-6, -6, -6, -2}).l1.k, cfg.l1.k);
+  EXPECT_EQ(testing::L1Of(q.Apply({-6, -6, -6, -2})).k, testing::L1Of(cfg).k);
 }
 
 TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
@@ -138,7 +138,8 @@ TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
   EXPECT_EQ(o.screen_scan_step, 0.05);
   EXPECT_EQ(o.verification_grid, 0.002);
-  const TuningProblem l1(cfg, ControllerKind::kL1, o.genes_l1, o.screen_scan_step);
+  const TuningProblem l1(cfg, ControllerKind::kL1, o.genes(ControllerKind::kL1),
+                         o.screen_scan_step);
   const FitnessValue f = l1.Fitness(l1.ConfigGenes());
   EXPECT_TRUE(f.error.empty());
   EXPECT_TRUE(f.feasible());
@@ -149,7 +150,8 @@ TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
   EXPECT_EQ(f.J, TuningCost(l1.Apply(l1.ConfigGenes()), ControllerKind::kL1).J);
   // Better than the baseline with the pitch break (0.447 + 0.178 + 0.194).
   EXPECT_LT(f.J, 0.819);
-  const TuningProblem mrac(cfg, ControllerKind::kMrac, o.genes_mrac, o.screen_scan_step);
+  const TuningProblem mrac(cfg, ControllerKind::kMrac, o.genes(ControllerKind::kMrac),
+                           o.screen_scan_step);
   const FitnessValue m = mrac.Fitness(mrac.ConfigGenes());
   EXPECT_FALSE(m.feasible());
   EXPECT_NEAR(m.extras[TuningProblem::kMargin], 0.264, 0.003);
@@ -157,13 +159,15 @@ TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
   EXPECT_EQ(m.extras[TuningProblem::kMarginRuns], 7.0 + 5.0);  // scan to 0.3, 5 bisections
   EXPECT_EQ(mrac.screen_scan_step(), 0.05);
   // Without a screening step the case's own 0.01 s scan is used.
-  EXPECT_EQ(TuningProblem(cfg, ControllerKind::kL1, o.genes_l1).screen_scan_step(), 0.01);
+  EXPECT_EQ(
+      TuningProblem(cfg, ControllerKind::kL1, o.genes(ControllerKind::kL1)).screen_scan_step(),
+      0.01);
 }
 
 TEST(TuningProblem, GainsOnTheirBoundsAreNamed) {
   const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
-  const TuningProblem p(cfg, ControllerKind::kL1, o.genes_l1);
+  const TuningProblem p(cfg, ControllerKind::kL1, o.genes(ControllerKind::kL1));
   const Bounds b = p.Bounds();
   EXPECT_EQ(p.AtBound({-6.0, -6.0, -6.0, -2.0, 1.3}), std::vector<std::string>{});
   EXPECT_EQ(p.AtBound({b.lower[0], -6.0, b.upper[2], -2.0, b.upper[4]}),
@@ -180,7 +184,7 @@ TEST(TuningProblem, DivergingIndividualIsRankedNotFatal) {
   // violation, so the GA ranks it below the default gains, and nothing throws.
   const CaseConfig cfg = PaperCase({"sim.divergence_nz=20", "mrac.sigma_theta=0.01"});
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
-  const TuningProblem p(cfg, ControllerKind::kMrac, o.genes_mrac);
+  const TuningProblem p(cfg, ControllerKind::kMrac, o.genes(ControllerKind::kMrac));
   const FitnessValue f = SafeFitness(p, {-3.0, -3.0, -3.0, -2.0});
   EXPECT_TRUE(f.error.empty());
   EXPECT_EQ(f.extras[TuningProblem::kDiverged], 1.0);
@@ -380,8 +384,8 @@ TEST_F(TuneCli, OneAndTwoThreadsGiveIdenticalFiles) {
   EXPECT_EQ(std::count(h.begin(), h.end(), '\n'), 4);
   // tuned.json is a config every subcommand accepts, with the best gains in it.
   const CaseConfig tuned = LoadConfig((a / "tuned.json").string());
-  EXPECT_EQ(tuned.l1.k, ra["best"]["parameters"]["k"].get<double>());
-  EXPECT_EQ(tuned.l1.adapt.gamma[0], ra["best"]["parameters"]["G_nz"].get<double>());
+  EXPECT_EQ(testing::L1Of(tuned).k, ra["best"]["parameters"]["k"].get<double>());
+  EXPECT_EQ(testing::L1Of(tuned).adapt.gamma[0], ra["best"]["parameters"]["G_nz"].get<double>());
 }
 
 TEST_F(TuneCli, ResumeAfterGenerationKEqualsUninterrupted) {

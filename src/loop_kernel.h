@@ -1,0 +1,173 @@
+#pragma once
+// The closed loop of one controller type C and its RK4 kernel, templated on C and on the input
+// channel's order O so that every (C, O) pair is one straight-line kernel with a fixed-size
+// state, as Drake's systems are templated on their scalar type. Include this only in a
+// controller's own .cc file, which instantiates MakeLoop<C> (registry.h) once.
+#include <array>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include "src/controllers/registry.h"
+#include "src/input_channel.h"
+#include "src/simulator.h"
+
+namespace adaptune {
+namespace kernel {
+
+inline void Reserve(Trajectory* tr, size_t n, Record rec) {
+  tr->nz.reserve(n);
+  if (rec == Record::kNz) return;
+  tr->u_cmd.reserve(n);
+  if (rec == Record::kCost) return;
+  for (auto* v :
+       {&tr->t, &tr->r, &tr->q, &tr->alpha, &tr->eta, &tr->eta_rate, &tr->eta_hat, &tr->u_c,
+        &tr->nz_m, &tr->q_m, &tr->lambda_hat, &tr->theta_nz, &tr->theta_q, &tr->theta_eI})
+    v->reserve(n);
+}
+
+inline void Append(Trajectory* tr, double t, double r, const LoopSignals& s, Record rec) {
+  tr->nz.push_back(s.nz);
+  if (rec == Record::kNz) return;
+  tr->u_cmd.push_back(s.u_cmd);
+  if (rec == Record::kCost) return;
+  tr->t.push_back(t);
+  tr->r.push_back(r);
+  tr->q.push_back(s.q);
+  tr->alpha.push_back(s.alpha);
+  tr->eta.push_back(s.eta);
+  tr->eta_rate.push_back(s.eta_rate);
+  tr->eta_hat.push_back(s.eta_hat);
+  tr->u_c.push_back(s.u_c);
+  tr->nz_m.push_back(s.nz_m);
+  tr->q_m.push_back(s.q_m);
+  tr->lambda_hat.push_back(s.lambda_hat);
+  tr->theta_nz.push_back(s.theta[0]);
+  tr->theta_q.push_back(s.theta[1]);
+  tr->theta_eI.push_back(s.theta[2]);
+}
+
+}  // namespace kernel
+
+template <LoopController C>
+class Loop final : public LoopBase {
+ public:
+  Loop(const CaseConfig& cfg, const PlantParams& truth, double tau)
+      : core_(cfg, truth, tau), ctrl_(cfg, core_) {}
+
+  const LoopCore& core() const override { return core_; }
+  int num_states() const override {
+    return 3 + core_.channel.order() + C::States(core_.channel.order());
+  }
+
+  SimulationResult Run(const std::vector<double>& r, const SimOptions& opt) const override {
+    // The orders a short-period input channel has in practice (the paper's is 5); others run
+    // through the general kernel.
+    switch (core_.channel.order()) {
+      case 3:
+        return Kernel<3>(r, opt);
+      case 4:
+        return Kernel<4>(r, opt);
+      case 5:
+        return Kernel<5>(r, opt);
+      case 6:
+        return Kernel<6>(r, opt);
+      case 7:
+        return Kernel<7>(r, opt);
+      default:
+        return Kernel<0>(r, opt);
+    }
+  }
+
+ private:
+  // The largest stacked state the general kernel (O = 0) holds.
+  static constexpr int kMaxStates = 3 + kMaxChannelOrder + C::States(kMaxChannelOrder);
+
+  template <int O>
+  [[gnu::always_inline]] inline void Eval(const double* x, double r, LoopSignals* s) const {
+    core_.Evaluate<O>(x, r, s);
+    ctrl_.template Evaluate<O>(core_, x, r, s);
+  }
+  template <int O>
+  [[gnu::always_inline]] inline void Deriv(const double* x, double r, double u_real, LoopSignals* s,
+                                           double* dx) const {
+    core_.Derivatives<O>(x, r, u_real, s, dx);
+    ctrl_.template Derivatives<O>(core_, x, r, s, dx);
+  }
+
+  // Fixed-step classical RK4; u_cmd is evaluated from each stage's state, the pure delay reads
+  // the record of u_cmd at step boundaries, and the controller's after-step hook runs after
+  // each step. A non-finite state or |nz| > divergence_nz ends the run as diverged.
+  template <int O>
+  SimulationResult Kernel(const std::vector<double>& r, const SimOptions& opt) const {
+    constexpr int kCapacity = O > 0 ? 3 + O + C::States(O) : kMaxStates;
+    const int ns = O > 0 ? kCapacity : num_states();
+    using Vec = std::array<double, kCapacity>;
+
+    SimulationResult res;
+    res.dt = opt.dt;
+    const int N = static_cast<int>(r.size()) - 1;
+    const double h = opt.dt;
+    const double h2 = 0.5 * h;
+    const double h6 = h / 6.0;
+    kernel::Reserve(&res.traj, N + 1, opt.record);
+    DelayLine delay(core_.tau, h, N + 1);
+    const bool delayed = delay.active();
+
+    Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{};
+    ctrl_.Initial(x.data() + core_.ControllerOffset<O>());
+    LoopSignals s0, s;
+    for (int n = 0;; ++n) {
+      const double t = n * h;
+      const double rn = r[n];
+      Eval<O>(x.data(), rn, &s0);
+      double sum = 0.0;  // one sum tells whether any state is non-finite
+      for (int i = 0; i < ns; ++i) sum += x[i];
+      const bool finite = std::isfinite(sum) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
+      if (!finite || std::abs(s0.nz) > opt.divergence_nz) {
+        res.status = SimStatus::kDiverged;
+        std::ostringstream os;
+        if (!finite) {
+          os << "non-finite state at t = " << t << " s";
+        } else {
+          os << "|nz| = " << std::abs(s0.nz) << " g exceeded " << opt.divergence_nz
+             << " g at t = " << t << " s";
+        }
+        res.message = os.str();
+        break;
+      }
+      if (delayed) delay.Push(s0.u_cmd);
+      // Stage 1 at t_n; its eta_rate belongs to the sample.
+      Deriv<O>(x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0, k1.data());
+      kernel::Append(&res.traj, t, rn, s0, opt.record);
+      res.t_end = t;
+      res.final_signals = s0;
+      if (n == N) break;
+
+      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
+      Eval<O>(xs.data(), rn, &s);
+      Deriv<O>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k2.data());
+      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
+      Eval<O>(xs.data(), rn, &s);
+      Deriv<O>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k3.data());
+      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h * k3[i];
+      Eval<O>(xs.data(), rn, &s);
+      Deriv<O>(xs.data(), rn, delayed ? delay.At(n, 1.0) : s.u_cmd, &s, k4.data());
+      for (int i = 0; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+      ctrl_.template AfterStep<O>(core_, x.data(), n + 1, h);
+      res.steps = n + 1;
+    }
+    return res;
+  }
+
+  LoopCore core_;
+  C ctrl_;
+};
+
+template <LoopController C>
+std::shared_ptr<const LoopBase> MakeLoop(const CaseConfig& cfg, const PlantParams& truth,
+                                         double tau) {
+  return std::make_shared<const Loop<C>>(cfg, truth, tau);
+}
+
+}  // namespace adaptune
