@@ -25,6 +25,9 @@ PlantParams ReadPlant(JsonReader r) {
   p.pitch_break = r.Bool("pitch_break");
   p.alpha_break_deg = r.Number("alpha_break_deg");
   p.pitch_break_Ma0 = r.Number("pitch_break_Ma0");
+  p.eta_bias = r.Number("eta_bias");
+  Require(std::abs(p.eta_bias) <= 0.5, r.PathOf("eta_bias"), p.eta_bias,
+          "|" + r.PathOf("eta_bias") + "| <= 0.5 rad");
   r.Finish();
   return p;
 }
@@ -41,7 +44,8 @@ Json ToJson(const PlantParams& p) {
               {"lambda", p.lambda},
               {"pitch_break", p.pitch_break},
               {"alpha_break_deg", p.alpha_break_deg},
-              {"pitch_break_Ma0", p.pitch_break_Ma0}};
+              {"pitch_break_Ma0", p.pitch_break_Ma0},
+              {"eta_bias", p.eta_bias}};
 }
 
 ShortPeriodPlant::ShortPeriodPlant(const PlantParams& p)
@@ -51,6 +55,7 @@ ShortPeriodPlant::ShortPeriodPlant(const PlantParams& p)
       pitch_break_(p.pitch_break),
       alpha_b_(p.alpha_break_deg * M_PI / 180.0),
       Ma0_(p.pitch_break_Ma0),
+      bias_(p.eta_bias),
       ze_lambda_(p.coef.Ze * p.lambda),
       me_lambda_(p.coef.Me * p.lambda),
       nz_alpha_(-v_over_g_ * p.coef.Za),

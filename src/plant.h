@@ -25,6 +25,7 @@ struct PlantParams {
   bool pitch_break = true;          // f(alpha) on or off
   double alpha_break_deg = 1.5;     // deg
   double pitch_break_Ma0 = -0.484;  // 1/s^2, nominal Ma that scales f (does not move on grids)
+  double eta_bias = 0.0;            // rad, constant elevator bias: a matched input disturbance
 };
 
 PlantParams ReadPlant(JsonReader r);
@@ -32,10 +33,12 @@ ShortPeriodCoefficients ReadCoefficients(JsonReader& r);
 Json ToJson(const PlantParams& p);
 
 /// Short-period dynamics with pitch break (eq. 29-31), states x = [alpha (rad), q (rad/s)]:
-///   alpha' = Za alpha + (1 + Zq) q + Ze lambda eta
-///   q'     = Ma alpha + Mq q + Me lambda eta + f(alpha)
-///   nz     = -(V/g) (Za alpha + Ze lambda eta)            (g)
-/// with f(alpha) = -2 Ma0 (alpha - alpha_b) for alpha >= alpha_b, else 0.
+///   alpha' = Za alpha + (1 + Zq) q + Ze lambda (eta + d)
+///   q'     = Ma alpha + Mq q + Me lambda (eta + d) + f(alpha)
+///   nz     = -(V/g) (Za alpha + Ze lambda (eta + d))      (g)
+/// with f(alpha) = -2 Ma0 (alpha - alpha_b) for alpha >= alpha_b, else 0, and d = eta_bias, a
+/// constant matched input disturbance (0 in the paper case; with d = 0, eta is used as it is,
+/// so that not even the sign of a zero changes).
 class ShortPeriodPlant {
  public:
   explicit ShortPeriodPlant(const PlantParams& p);
@@ -49,13 +52,17 @@ class ShortPeriodPlant {
     return alpha >= alpha_b_ ? -2.0 * Ma0_ * (alpha - alpha_b_) : 0.0;
   }
   double AlphaRate(double alpha, double q, double eta) const {
-    return (c_.Za * alpha + (1.0 + c_.Zq) * q) + ze_lambda_ * eta;
+    return (c_.Za * alpha + (1.0 + c_.Zq) * q) + ze_lambda_ * Biased(eta);
   }
   double PitchRate(double alpha, double q, double eta) const {
-    return (c_.Ma * alpha + c_.Mq * q + PitchBreak(alpha)) + me_lambda_ * eta;
+    return (c_.Ma * alpha + c_.Mq * q + PitchBreak(alpha)) + me_lambda_ * Biased(eta);
   }
   /// Load factor in g. The eta term comes last: it is the end of the simulator's critical path.
-  double LoadFactor(double alpha, double eta) const { return nz_alpha_ * alpha + nz_eta_ * eta; }
+  double LoadFactor(double alpha, double eta) const {
+    return nz_alpha_ * alpha + nz_eta_ * Biased(eta);
+  }
+  /// The elevator the aircraft sees: eta + eta_bias.
+  double Biased(double eta) const { return bias_ == 0.0 ? eta : eta + bias_; }
   const ShortPeriodCoefficients& coefficients() const { return c_; }
   double v_over_g() const { return v_over_g_; }
   double lambda() const { return lambda_; }
@@ -67,6 +74,7 @@ class ShortPeriodPlant {
   bool pitch_break_;
   double alpha_b_;
   double Ma0_;
+  double bias_;
   // Products that every evaluation needs, formed once.
   double ze_lambda_, me_lambda_, nz_alpha_, nz_eta_;
 };

@@ -361,3 +361,26 @@ TEST(ConfigV2, BadNewKeysAndFlagsExitTwoAndWriteNothing) {
 
 }  // namespace
 }  // namespace adaptune
+
+namespace adaptune {
+namespace {
+
+// plant.eta_bias: a constant matched input disturbance, the elevator the aircraft sees is
+// eta + d in all three equations; 0 leaves eta as it is; refused beyond 0.5 rad.
+TEST(Plant, EtaBiasIsAMatchedInputDisturbance) {
+  PlantParams p = testing::PaperCase().plant;
+  const ShortPeriodPlant nominal(p);
+  p.eta_bias = 0.01;
+  const ShortPeriodPlant biased(p);
+  for (const double eta : {0.0, -0.02, 0.005}) {
+    EXPECT_EQ(biased.AlphaRate(0.01, 0.02, eta), nominal.AlphaRate(0.01, 0.02, eta + 0.01));
+    EXPECT_EQ(biased.PitchRate(0.03, 0.02, eta), nominal.PitchRate(0.03, 0.02, eta + 0.01));
+    EXPECT_EQ(biased.LoadFactor(0.01, eta), nominal.LoadFactor(0.01, eta + 0.01));
+  }
+  EXPECT_NE(biased.LoadFactor(0.0, 0.0), 0.0);
+  EXPECT_EQ(ErrorOf(With("plant.eta_bias", 0.6)),
+            "plant.eta_bias = 0.6 violates |plant.eta_bias| <= 0.5 rad");
+}
+
+}  // namespace
+}  // namespace adaptune
