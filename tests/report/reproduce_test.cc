@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "src/controllers/registry.h"
 #include "tests/test_util.h"
 
 namespace adaptune {
@@ -62,13 +63,21 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   const std::string out = tmp / "run";
   const auto run = RunCli(ReproduceArgs(out));
   ASSERT_EQ(run.exit_code, 0) << run.output;
+  // Every tunable registered controller is tuned (2 seeds each in the quick profile); stages:
+  // the tunings, merge, the baseline's and each tuned controller's margins and history, MRAC
+  // at L1's gains, analytic margins, two maps, frf, l1cond, equivalence and the report.
+  std::vector<std::string> tuned;
+  for (ControllerKind k : TunableControllers()) tuned.push_back(Name(k));
+  const size_t stages = 4 * tuned.size() + 11;
   // Progress on stderr: every stage announced as k/n.
-  EXPECT_NE(run.output.find("[reproduce 1/19"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("[reproduce 19/19"), std::string::npos) << run.output;
+  const std::string n = std::to_string(stages);
+  EXPECT_NE(run.output.find("[reproduce 1/" + n), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("[reproduce " + n + "/" + n), std::string::npos) << run.output;
 
   // pipeline.json: every stage with its command line, exit code 0 and a wall time.
   const Json pipeline = ReadJsonFile(out + "/pipeline.json");
-  ASSERT_EQ(pipeline["stages"].size(), 19u);
+  ASSERT_EQ(pipeline["stages"].size(), stages);
+  EXPECT_EQ(pipeline["tuned"], Json(tuned));
   std::set<std::string> names;
   for (const auto& s : pipeline["stages"]) {
     names.insert(s["name"].get<std::string>());
@@ -76,11 +85,15 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     EXPECT_GE(s["wall_s"].get<double>(), 0.0);
     EXPECT_FALSE(s["command"].get<std::string>().empty());
   }
-  for (const char* n : {"tune_mrac_seed1", "tune_mrac_seed2", "tune_l1_seed1", "tune_l1_seed2",
-                        "merge", "tdm_baseline", "tdm_mrac", "tdm_l1", "cost_mrac_at_l1_gains",
-                        "margins", "sim_baseline", "sim_mrac", "sim_l1", "map_malpha_mq",
-                        "map_lambda", "frf", "l1cond", "equivalence", "report"})
-    EXPECT_TRUE(names.count(n)) << n;
+  std::vector<std::string> expected{"merge",       "tdm_baseline", "cost_mrac_at_l1_gains",
+                                    "margins",     "sim_baseline", "map_malpha_mq",
+                                    "map_lambda",  "frf",          "l1cond",
+                                    "equivalence", "report"};
+  for (const auto& k : tuned)
+    for (const std::string stage :
+         {"tune_" + k + "_seed1", "tune_" + k + "_seed2", "tdm_" + k, "sim_" + k})
+      expected.push_back(stage);
+  for (const auto& e : expected) EXPECT_TRUE(names.count(e)) << e;
   EXPECT_EQ(pipeline["seed"], "1");
   EXPECT_EQ(pipeline["seeds"], Json({"1", "2"}));
 
@@ -93,7 +106,7 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     EXPECT_EQ(tm["seed"].get<long>(), std::stol(s));
     EXPECT_EQ(tm["options"]["population"], tl["options"]["population"]);
     EXPECT_EQ(tm["options"]["max_generations"], tl["options"]["max_generations"]);
-    for (const Json* r : {&tm, &tl}) {
+    for (const Json* r : {&tm, &tl}) {  // the paper's pair: a feasible, verified best
       EXPECT_EQ((*r)["verification"]["grid_s"], 0.002);
       EXPECT_TRUE((*r)["verification"]["passed"].get<bool>()) << (*r)["verification"].dump();
       EXPECT_GE((*r)["verification"]["runs"].get<int>(), 151);
@@ -109,9 +122,12 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   EXPECT_EQ(merged["mrac"]["gamma"][0].get<double>(),
             tm["best"]["parameters"]["G_nz"].get<double>());
   EXPECT_EQ(merged["l1"]["k"].get<double>(), tl["best"]["parameters"]["k"].get<double>());
-  for (const char* k : {"mrac", "l1"}) {
+  for (const auto& k : tuned) {
     const Json& c = seeds["controllers"][k];
     ASSERT_EQ(c["runs"].size(), 2u);
+    // Verified implies feasible by the screen.
+    for (const auto& r : c["runs"])
+      if (r["verified"].get<bool>()) EXPECT_TRUE(r["feasible"].get<bool>()) << k;
     double lowest = 1e300;
     for (const auto& r : c["runs"]) lowest = std::min(lowest, r["J"].get<double>());
     EXPECT_EQ(c["statistics"]["J"]["min"].get<double>(), lowest);
@@ -123,8 +139,10 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   EXPECT_GE(rt["p_value"].get<double>(), 1.0 / 3.0 - 1e-12);
   EXPECT_EQ(rt["verdict"], "no significant difference at the 5 % level");
 
-  // The tuned controllers' strips: every delay of the 2 ms grid up to the requirement stable.
-  for (const char* k : {"mrac", "l1"}) {
+  EXPECT_EQ(seeds["rank_tests"].size(), tuned.size() * (tuned.size() - 1) / 2);
+  // The tuned controllers' strips: every delay of the 2 ms grid up to the requirement stable
+  // (for MRAC and L1, whose bests are verified; the others' strips exist).
+  for (const auto& k : tuned) {
     const Json t = ReadJsonFile(out + "/tdm_" + k + "/tdm.json");
     const std::string csv = ReadText(out + "/tdm_" + k + "/strip.csv");
     EXPECT_EQ(csv.substr(0, csv.find('\n')), "tau_s,stable,diverged,peak_first_g,peak_last_g");
@@ -134,7 +152,7 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     for (std::string line; std::getline(ss, line); ++rows) {
       const double tau = std::stod(line.substr(0, line.find(',')));
       const bool stable = line[line.find(',') + 1] == '1';
-      if (tau <= 0.3 + 1e-12) {
+      if (tau <= 0.3 + 1e-12 && (k == "mrac" || k == "l1")) {
         EXPECT_TRUE(stable) << k << " unstable at " << tau;
       }
     }
@@ -166,9 +184,15 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   for (auto it = std::sregex_iterator(html.begin(), html.end(), data_file);
        it != std::sregex_iterator(); ++it, ++embedded)
     EXPECT_TRUE(fs::is_regular_file(out + "/" + (*it)[1].str())) << (*it)[1].str();
-  // Bode, 2 convergence, 2 strips, 4 histories, 3 level maps, lambda metrics, 2
-  // frequency-response figures.
-  EXPECT_EQ(embedded, 15u);
+  // Bode, a convergence figure and a strip per tuned controller, 4 histories, the maps' SVG
+  // figures (a level map per mapped controller, the lambda metrics), 2 frequency-response
+  // figures.
+  size_t map_figures = 0;
+  for (const char* m : {"map_malpha_mq", "map_lambda"}) {
+    const Json map = ReadJsonFile(out + "/" + m + "/map.json");
+    for (const auto& f : map["figures"]) map_figures += f.get<std::string>().ends_with(".svg");
+  }
+  EXPECT_EQ(embedded, 1 + 2 * tuned.size() + 4 + map_figures + 2);
   EXPECT_EQ(md_links, embedded);
   // Self-contained: no resource fetched from anywhere.
   EXPECT_EQ(Count(html, "src=\"http"), 0u);
