@@ -493,7 +493,10 @@ TEST(RobustMap, TwoDimensionalMapIsIndependentOfThreads) {
                     }};
   const MapResult m1 = EvaluateMap(cfg, p, axes, p.controllers, serial);
   const MapResult m2 = EvaluateMap(cfg, p, axes, p.controllers, {2, {}});
-  const size_t runs = static_cast<size_t>(n * n) * 3 + 3 + 1;
+  // Every cell and the nominal cell per mapped controller (default: every registered one), and
+  // the desired loop once.
+  const size_t nc = p.controllers.size();
+  const size_t runs = static_cast<size_t>(n * n) * nc + nc + 1;
   EXPECT_EQ(calls.load(), runs);
   EXPECT_EQ(last.load(), runs);
   ASSERT_EQ(m1.num_cells(), static_cast<size_t>(n * n));
@@ -631,7 +634,7 @@ TEST_F(MapCli, HeatMapsForATwoDimensionalGrid) {
       << ReadText(P("log"));
   for (const char* f : {"levels_baseline.png", "levels_mrac.svg", "levels_l1.png", "map.csv"})
     EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
-  EXPECT_EQ(ReadCsv(out + "/map.csv").size(), 1u + 3 * 9);
+  EXPECT_EQ(ReadCsv(out + "/map.csv").size(), 1u + AllControllers().size() * 9);
   EXPECT_EQ(ReadText(P("log")).find("runs ("), std::string::npos);  // --quiet
   for (const auto& e : fs::directory_iterator(out))
     EXPECT_NE(e.path().extension(), ".tmp") << "temporary file left: " << e.path();
