@@ -190,9 +190,9 @@ TEST(MapAxis, ControllerLists) {
   EXPECT_EQ(ParseControllerList("baseline,mrac,l1").size(), 3u);
   EXPECT_EQ(ParseControllerList("l1")[0], ControllerKind::kL1);
   EXPECT_EQ(ErrorOf([] { ParseControllerList("baseline,pid"); }),
-            "--controllers = \"pid\" violates --controllers in {desired, baseline, mrac, l1}");
+            "--controllers = \"pid\" violates --controllers in " + ControllerNames());
   EXPECT_EQ(ErrorOf([] { ParseControllerList("desired"); }),
-            "--controllers: \"desired\" ignores the plant; map baseline, mrac or l1");
+            "--controllers: \"desired\" ignores the plant; map registered controllers only");
   EXPECT_EQ(ErrorOf([] { ParseControllerList("mrac,mrac"); }),
             "--controllers: \"mrac\" given twice");
 }
@@ -206,7 +206,7 @@ TEST(MapConfig, PaperDefaultsAreModelSection14) {
   EXPECT_EQ(p.step_amplitude, 1.0);
   EXPECT_EQ(p.horizon(), 31.0);
   EXPECT_FALSE(p.pitch_break);
-  EXPECT_EQ(p.controllers.size(), 3u);
+  EXPECT_EQ(p.controllers, AllControllers());  // every registered controller
   EXPECT_EQ(p.default_grid, "malpha_mq");
   const auto& g = p.grids.at("malpha_mq");
   ASSERT_EQ(g.size(), 2u);
