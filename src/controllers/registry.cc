@@ -7,6 +7,7 @@
 #include "src/controllers/baseline.h"
 #include "src/controllers/l1.h"
 #include "src/controllers/mrac.h"
+#include "src/controllers/mrac_nohedge.h"
 
 namespace adaptune {
 
@@ -17,6 +18,7 @@ const std::vector<ControllerInfo>& Controllers() {
       Register<controllers::Baseline>(),
       Register<controllers::Mrac>(),
       Register<controllers::L1>(),
+      Register<controllers::MracNoHedge>(),
   };
   return registry;
 }
