@@ -34,28 +34,58 @@ if(NOT ADAPTUNE_GIT)
 endif()
 configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/adaptune/version.h @ONLY)
 
-# One library holds the simulation core, the evaluators and the tuner; the executable's main is
-# thin. Each folder's sources are globbed so that adding a block needs no edit here.
+# Layers, each one library target with its declared dependencies:
+#   adaptune_core (src/, src/controllers/) <- adaptune_evaluators (evaluators/)
+#   <- adaptune_tuner (tuner/) <- adaptune_report (report/) <- adaptune (app/).
+# A layer sees only its own folder and the folders of the layers below it: each target's
+# include path is a folder of symbolic links (build/layers/<layer>/) holding just its own
+# source folder, and the lower layers' come with their targets. An upward #include ("tuner/..."
+# from src/) is a compile error. Each folder's sources are globbed, so adding a block (or a
+# controller's file pair) needs no edit here.
+set(ADAPTUNE_LAYERS ${CMAKE_BINARY_DIR}/layers)
+function(adaptune_layer target folder)
+  file(MAKE_DIRECTORY ${ADAPTUNE_LAYERS}/${target})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${folder} ${ADAPTUNE_LAYERS}/${target}/${folder} SYMBOLIC)
+endfunction()
+
 file(GLOB ADAPTUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc
      ${CMAKE_SOURCE_DIR}/src/controllers/*.cc)
-file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
-file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
-add_library(adaptune_lib STATIC ${ADAPTUNE_CORE_SOURCES} ${ADAPTUNE_EVAL_SOURCES}
-                                ${ADAPTUNE_TUNER_SOURCES})
-target_include_directories(adaptune_lib PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(adaptune_lib PUBLIC Eigen3::Eigen NLopt::nlopt TBB::tbb
-                                          nlohmann_json::nlohmann_json)
-target_compile_definitions(adaptune_lib PUBLIC ADAPTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+adaptune_layer(adaptune_core src)
+add_library(adaptune_core STATIC ${ADAPTUNE_CORE_SOURCES})
+target_include_directories(adaptune_core PUBLIC ${ADAPTUNE_LAYERS}/adaptune_core
+                                                ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(adaptune_core PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)
 
-file(GLOB ADAPTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cc)
-add_executable(adaptune ${ADAPTUNE_CLI_SOURCES})
-target_link_libraries(adaptune PRIVATE adaptune_lib CLI11::CLI11)
+file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
+adaptune_layer(adaptune_evaluators evaluators)
+add_library(adaptune_evaluators STATIC ${ADAPTUNE_EVAL_SOURCES})
+target_include_directories(adaptune_evaluators PUBLIC ${ADAPTUNE_LAYERS}/adaptune_evaluators)
+target_link_libraries(adaptune_evaluators PUBLIC adaptune_core)
+
+file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
+adaptune_layer(adaptune_tuner tuner)
+add_library(adaptune_tuner STATIC ${ADAPTUNE_TUNER_SOURCES})
+target_include_directories(adaptune_tuner PUBLIC ${ADAPTUNE_LAYERS}/adaptune_tuner)
+target_link_libraries(adaptune_tuner PUBLIC adaptune_evaluators NLopt::nlopt)
+
+file(GLOB ADAPTUNE_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/report/*.cc)
+adaptune_layer(adaptune_report report)
+add_library(adaptune_report STATIC ${ADAPTUNE_REPORT_SOURCES})
+target_include_directories(adaptune_report PUBLIC ${ADAPTUNE_LAYERS}/adaptune_report)
+target_link_libraries(adaptune_report PUBLIC adaptune_tuner)
+
+# The application: main, one file per subcommand, the pipeline. Its main is thin.
+file(GLOB ADAPTUNE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cc)
+adaptune_layer(adaptune app)
+add_executable(adaptune ${ADAPTUNE_APP_SOURCES})
+target_include_directories(adaptune PRIVATE ${ADAPTUNE_LAYERS}/adaptune)
+target_link_libraries(adaptune PRIVATE adaptune_report CLI11::CLI11)
 
 if(benchmark_FOUND)
   file(GLOB ADAPTUNE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cc)
   if(ADAPTUNE_BENCH_SOURCES)
     add_executable(adaptune_benchmarks ${ADAPTUNE_BENCH_SOURCES})
-    target_link_libraries(adaptune_benchmarks PRIVATE adaptune_lib benchmark::benchmark)
+    target_link_libraries(adaptune_benchmarks PRIVATE adaptune_report benchmark::benchmark)
   endif()
 endif()
 

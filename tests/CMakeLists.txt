@@ -1,12 +1,32 @@
 include(GoogleTest)
+# The tests see every layer (through the library targets) and their own folder.
+adaptune_layer(tests tests)
 # tests/ mirrors the source folders; every *_test.cc becomes one GoogleTest executable.
 file(GLOB_RECURSE ADAPTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 foreach(src ${ADAPTUNE_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE adaptune_lib GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE adaptune_report GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${ADAPTUNE_LAYERS}/tests)
   target_compile_definitions(${name} PRIVATE ADAPTUNE_BINARY="$<TARGET_FILE:adaptune>"
                                              ADAPTUNE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
   add_dependencies(${name} adaptune)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()
+
+# The layers are enforced by the include paths: preprocessing with a layer's include path, its
+# own headers are found and an upper layer's are not (a compile error in a real build).
+foreach(pair "adaptune_core;src/plant.h;evaluators/step_metrics.h"
+             "adaptune_evaluators;evaluators/step_metrics.h;tuner/tune.h"
+             "adaptune_tuner;tuner/tune.h;report/output.h"
+             "adaptune_report;report/output.h;app/common.h")
+  list(GET pair 0 layer)
+  list(GET pair 1 own)
+  list(GET pair 2 upper)
+  add_test(NAME Layers.${layer}.SeesItsOwnHeadersNotTheLayerAbove
+           COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DLAYERS=${ADAPTUNE_LAYERS}
+                   -DLAYER=${layer} -DOWN=${own} -DUPPER=${upper}
+                   "-DSYSTEM=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>"
+                   -DGENERATED=${CMAKE_BINARY_DIR}/generated -P
+                   ${CMAKE_CURRENT_SOURCE_DIR}/check_layer.cmake)
 endforeach()

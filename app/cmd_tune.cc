@@ -11,7 +11,7 @@
 #include <optional>
 #include <sstream>
 
-#include "src/cli/common.h"
+#include "app/common.h"
 #include "tuner/checkpoint.h"
 #include "tuner/tune.h"
 

@@ -2,8 +2,8 @@
 #include <chrono>
 #include <iostream>
 
+#include "app/common.h"
 #include "evaluators/tracking_cost.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

@@ -4,9 +4,9 @@
 #include <chrono>
 #include <iostream>
 
+#include "app/common.h"
 #include "evaluators/time_delay_margin.h"
 #include "evaluators/tracking_cost.h"
-#include "src/cli/common.h"
 #include "src/simulator.h"
 
 namespace adaptune::cli {

@@ -14,11 +14,11 @@
 #include <map>
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/rank_test.h"
 #include "evaluators/robust_map.h"
 #include "evaluators/time_delay_margin.h"
-#include "src/cli/common.h"
-#include "src/cli/report_page.h"
+#include "report/report_page.h"
 #include "src/json_reader.h"
 
 namespace adaptune::cli {

@@ -8,8 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/frequency_response.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

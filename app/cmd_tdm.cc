@@ -6,8 +6,8 @@
 #include <limits>
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/time_delay_margin.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

@@ -6,7 +6,7 @@
 #endif
 
 #include "adaptune/version.h"
-#include "src/cli/common.h"
+#include "app/common.h"
 
 int main(int argc, char** argv) {
   using namespace adaptune::cli;

@@ -1,32 +1,16 @@
 #pragma once
-#include <CLI/CLI.hpp>
-#include <functional>
+// Writing results: output directories created only once the inputs are valid, files written to
+// a temporary name and renamed, number formatting, provenance, and the gnuplot driver. The
+// report layer and the application both write through these.
 #include <string>
 #include <vector>
 
 #include "src/config.h"
 
-namespace adaptune::cli {
-
-/// Exit codes: 0 success, 1 runtime failure, 2 bad input (config, flags, values).
-inline constexpr int kExitRuntime = 1;
-inline constexpr int kExitBadInput = 2;
-
-/// --config and --set, shared by every subcommand that runs the case.
-struct CaseOptions {
-  std::string config = "configs/paper.json";
-  std::vector<std::string> sets;
-};
-void AddCaseOptions(CLI::App* app, CaseOptions* o);
-/// Loads and validates; @throws ConfigError.
-CaseConfig LoadCase(const CaseOptions& o);
+namespace adaptune {
 
 /// The JSON every results file carries: program version, git commit, and the resolved config.
 Json Provenance(const CaseConfig& cfg);
-
-/// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
-/// with one message on stderr, any other exception to exit code 1.
-int Guarded(const std::function<int()>& body);
 
 /// An output directory that is only created once the inputs are validated. Files are written
 /// to a temporary name and renamed, so a reader never sees half a file.
@@ -65,21 +49,4 @@ inline std::string Csv(double v) { return Sig(v, 10); }
 void RunGnuplot(const std::string& script, const std::string& work_dir,
                 const std::vector<std::string>& figures);
 
-/// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file.
-void RegisterSimulate(CLI::App& app);
-void RegisterBench(CLI::App& app);
-void RegisterTdm(CLI::App& app);
-void RegisterCost(CLI::App& app);
-void RegisterMargins(CLI::App& app);
-void RegisterL1Cond(CLI::App& app);
-void RegisterTune(CLI::App& app);
-void RegisterMap(CLI::App& app);
-void RegisterFrf(CLI::App& app);
-void RegisterReproduce(CLI::App& app);
-void RegisterReport(CLI::App& app);
-void RegisterEquivalence(CLI::App& app);
-
-/// Set by a subcommand's callback; main returns it.
-int& ExitCode();
-
-}  // namespace adaptune::cli
+}  // namespace adaptune

@@ -1,8 +1,8 @@
 // adaptune simulate: one closed-loop run with its desired response, as CSV + JSON (+ PNG).
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/tracking_cost.h"
-#include "src/cli/common.h"
 #include "src/simulator.h"
 
 namespace adaptune::cli {

@@ -1,7 +1,7 @@
 // The MRAC-vs-L1 report: reads a reproduce directory, draws the time-history figures with
 // gnuplot and writes one self-contained HTML page and its Markdown twin. Nothing here
 // recomputes a result, and nothing depends on the time of day, so rebuilding gives the same bytes.
-#include "src/cli/report_page.h"
+#include "report/report_page.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,12 +13,12 @@
 #include <sstream>
 #include <tuple>
 
-#include "src/cli/common.h"
+#include "report/output.h"
 #include "src/config.h"
 #include "src/config_error.h"
 #include "src/controllers/registry.h"
 
-namespace adaptune::cli {
+namespace adaptune {
 namespace fs = std::filesystem;
 namespace {
 
@@ -517,6 +517,9 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const std::string chosen[2] = {tm.seed, tl.seed};
   const Json tune[2] = {tm.result, tl.result};
   const Json mrac_at_l1 = J("cost_mrac_at_l1_gains/cost.json");
+  const auto tdm_str0 = [](const Json& t) {
+    return (t.value("at_least", false) ? ">= " : "") + Num(t["time_delay_margin_s"]) + " s";
+  };
   const Json tdm_b = J("tdm_baseline/tdm.json");
   const Json& tdm_m = tm.tdm;
   const Json& tdm_l = tl.tdm;
@@ -825,7 +828,57 @@ void WriteReport(const std::string& dir, bool draw_figures) {
         "MRAC scores J = " +
         Fmt(jx) + " (cost_mrac_at_l1_gains/cost.json) against L1's " + Fmt(jl) +
         " and its own tuned " + Fmt(jm) +
-        ": the part of the difference that remains at equal adaptation gains is the filter's.");
+        ": the part of the difference that remains at equal adaptation gains is the filter's. "
+        "What hedging itself buys is measured against MRAC without hedging (section 2c).");
+  }
+
+  // 2c. What hedging buys: MRAC with hedging against the same law with the reference model not
+  // hedged, both tuned alike over the same seeds.
+  if (std::find(tuned_names.begin(), tuned_names.end(), "mrac_nohedge") != tuned_names.end()) {
+    d.Heading(2, "2c. What hedging buys: MRAC with and without hedging", "hedging");
+    const Tuned& tn = find("mrac_nohedge");
+    const Json& sm = seeds["controllers"]["mrac"]["statistics"];
+    const Json& sn = seeds["controllers"]["mrac_nohedge"]["statistics"];
+    const auto med = [](const Json& st, const char* what) {
+      return Num(st[what]["median"]) + " [" + Num(st[what]["min"]) + ", " + Num(st[what]["max"]) +
+             "]";
+    };
+    const auto level1_cells = [&](const Json& map, const std::string& k) {
+      return map["controllers"].contains(k) ? Num(map["controllers"][k]["level_counts"][0])
+                                            : std::string("n/a");
+    };
+    rows.clear();
+    rows.push_back({"tuned J, median [min, max] over the seeds", med(sm, "J"), med(sn, "J")});
+    rows.push_back({"time-delay margin (s), median [min, max]", med(sm, "time_delay_margin_s"),
+                    med(sn, "time_delay_margin_s")});
+    for (const char* L : {"hq_level_1", "hq_level_2", "hq_level_3"})
+      rows.push_back({std::string("HQ delay margin level ") + (L + 9) + " (s), median [min, max]",
+                      med(sm, L), med(sn, L)});
+    rows.push_back({"seeds whose best passed verification",
+                    Num(seeds["controllers"]["mrac"]["verified_seeds"]),
+                    Num(seeds["controllers"]["mrac_nohedge"]["verified_seeds"])});
+    rows.push_back({"carried seed: J, margin",
+                    Num(tm.result["best"]["J"]) + ", " + tdm_str0(tm.tdm),
+                    Num(tn.result["best"]["J"]) + ", " + tdm_str0(tn.tdm)});
+    rows.push_back({"Ma x Mq map: cells at level 1", level1_cells(map_m, "mrac"),
+                    level1_cells(map_m, "mrac_nohedge")});
+    rows.push_back({"lambda map: cells at level 1", level1_cells(map_l, "mrac"),
+                    level1_cells(map_l, "mrac_nohedge")});
+    d.Table(
+        "MRAC with hedging against MRAC without hedging (seeds.json, tdm_*/tdm.json, "
+        "map_*/map.json)",
+        {"quantity", "MRAC with hedging", "MRAC without hedging"}, rows);
+    for (const auto& t : seeds["rank_tests"])
+      if ((t["a"] == "mrac" && t["b"] == "mrac_nohedge") ||
+          (t["a"] == "mrac_nohedge" && t["b"] == "mrac"))
+        d.Para("Mann-Whitney U of J over the seeds, " + Label(t["a"]) + " vs " + Label(t["b"]) +
+               ": p = " + Num(t["p_value"]) + ", " + t["verdict"].get<std::string>() + ".");
+    d.Para(
+        "Without hedging the reference model does not see the control deficiency of the "
+        "input channel (actuator, computer delay, structural filter), so the adaptive law "
+        "treats the channel's lag as a tracking error to cancel. The numbers above are what "
+        "that costs on this case, each controller tuned alike; docs/model.md section 17 has "
+        "the untuned comparison (the default gains diverge without hedging).");
   }
 
   // 3. Table 4.
@@ -1087,4 +1140,4 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   WriteFileAtomic((fs::path(dir) / "report.md").string(), d.Markdown());
 }
 
-}  // namespace adaptune::cli
+}  // namespace adaptune

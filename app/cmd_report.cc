@@ -2,8 +2,8 @@
 // left in DIR, without recomputing any of them.
 #include <iostream>
 
-#include "src/cli/common.h"
-#include "src/cli/report_page.h"
+#include "app/common.h"
+#include "report/report_page.h"
 
 namespace adaptune::cli {
 namespace {

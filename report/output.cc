@@ -1,51 +1,23 @@
-#include "src/cli/common.h"
+#include "report/output.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <sstream>
 
 #include "adaptune/version.h"
 
-namespace adaptune::cli {
+namespace adaptune {
 
 namespace fs = std::filesystem;
-
-int& ExitCode() {
-  static int code = 0;
-  return code;
-}
-
-void AddCaseOptions(CLI::App* app, CaseOptions* o) {
-  app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
-  app->add_option("--set", o->sets,
-                  "override a config value by dotted path: --set plant.Ma=-0.3 "
-                  "--set mrac.gamma=[2e-6,1e-6,1e-6] (repeatable)")
-      ->allow_extra_args(false);
-}
-
-CaseConfig LoadCase(const CaseOptions& o) { return LoadConfig(o.config, o.sets); }
 
 Json Provenance(const CaseConfig& cfg) {
   return Json{{"program", "adaptune"},
               {"version", kVersion},
               {"git_commit", kGitCommit},
               {"config", cfg.resolved}};
-}
-
-int Guarded(const std::function<int()>& body) {
-  try {
-    return body();
-  } catch (const ConfigError& e) {
-    std::cerr << "adaptune: error: " << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::cerr << "adaptune: failed: " << e.what() << "\n";
-    return kExitRuntime;
-  }
 }
 
 OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
@@ -130,4 +102,4 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   for (const auto& f : figures) fs::rename(f + ".tmp", f);
 }
 
-}  // namespace adaptune::cli
+}  // namespace adaptune

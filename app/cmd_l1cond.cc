@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "app/common.h"
 #include "evaluators/l1_condition.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

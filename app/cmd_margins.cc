@@ -6,9 +6,9 @@
 #include <iostream>
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/analytic_margins.h"
 #include "evaluators/time_delay_margin.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

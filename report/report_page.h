@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-namespace adaptune::cli {
+namespace adaptune {
 
 /// The files a complete reproduce directory holds, relative to it (checked before anything is
 /// written). @throws ConfigError naming --in and the first missing file.
@@ -18,4 +18,4 @@ std::vector<std::string> ReportFigures();
 /// from the same time series), DIR/report.html and DIR/report.md. @throws std::runtime_error.
 void WriteReport(const std::string& dir, bool draw_figures = true);
 
-}  // namespace adaptune::cli
+}  // namespace adaptune

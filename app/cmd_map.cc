@@ -11,8 +11,8 @@
 #include <mutex>
 #include <sstream>
 
+#include "app/common.h"
 #include "evaluators/robust_map.h"
-#include "src/cli/common.h"
 
 namespace adaptune::cli {
 namespace {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <iostream>
 
-#include "src/cli/common.h"
+#include "app/common.h"
 #include "src/closed_loop.h"
 #include "src/controllers/l1.h"
 #include "src/controllers/mrac.h"
