@@ -1,5 +1,9 @@
 #include "report/output.h"
 
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,6 +12,8 @@
 #include <sstream>
 
 #include "adaptune/version.h"
+
+extern char** environ;  // for posix_spawnp: gnuplot inherits the environment
 
 namespace adaptune {
 
@@ -82,23 +88,60 @@ std::string Sig(double v, int digits) {
 
 void RunGnuplot(const std::string& script, const std::string& work_dir,
                 const std::vector<std::string>& figures) {
-  const std::string path = (fs::path(work_dir) / ".plot.gp.tmp").string();
-  {
-    std::ofstream out(path);
-    out << script;
+  // The script goes to a temporary file of a unique name (two plots may share a directory),
+  // and gnuplot is started without a shell, the file's path as its one argument.
+  std::string path = (fs::path(work_dir) / ".plot-XXXXXX.gp").string();
+  const int fd = mkstemps(path.data(), 3);
+  if (fd < 0) throw std::runtime_error("cannot create a gnuplot script in " + work_dir);
+  const bool written =
+      write(fd, script.data(), script.size()) == static_cast<ssize_t>(script.size());
+  close(fd);
+  const auto cleanup = [&] {
+    std::error_code ec;
+    fs::remove(path, ec);
+    for (const auto& f : figures) fs::remove(f + ".tmp", ec);
+  };
+  if (!written) {
+    cleanup();
+    throw std::runtime_error("cannot write the gnuplot script " + path);
   }
-  const std::string cmd = "gnuplot " + path + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) throw std::runtime_error("cannot start gnuplot");
+  int out[2];
+  if (pipe(out) != 0) {
+    cleanup();
+    throw std::runtime_error("cannot create a pipe for gnuplot");
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, out[1], STDERR_FILENO);
+  posix_spawn_file_actions_addclose(&actions, out[0]);
+  std::string program = "gnuplot";
+  char* argv[] = {program.data(), path.data(), nullptr};
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(out[1]);
   std::string output;
   char buf[512];
-  while (fgets(buf, sizeof buf, pipe)) output += buf;
-  const int rc = pclose(pipe);
+  for (ssize_t n; (n = read(out[0], buf, sizeof buf)) > 0;) output.append(buf, n);
+  close(out[0]);
+  int status = 0;
+  if (spawned == 0) waitpid(pid, &status, 0);
+  const bool ok = spawned == 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (!ok) {
+    cleanup();
+    throw std::runtime_error(spawned != 0
+                                 ? "cannot start gnuplot (is it installed? scripts/install-deps.sh)"
+                                 : "gnuplot failed: " + output);
+  }
   std::error_code ec;
   fs::remove(path, ec);
-  if (rc != 0)
-    throw std::runtime_error("gnuplot failed (is gnuplot installed? scripts/install-deps.sh): " +
-                             output);
+  // A figure is renamed into place only if gnuplot wrote it.
+  for (const auto& f : figures)
+    if (!fs::exists(f + ".tmp") || fs::file_size(f + ".tmp") == 0) {
+      cleanup();
+      throw std::runtime_error("gnuplot did not write " + f);
+    }
   for (const auto& f : figures) fs::rename(f + ".tmp", f);
 }
 
