@@ -1,6 +1,6 @@
 // adaptune frf: the chirp runs, their frequency responses nz/r by Welch periodogram, the
 // deviation from the desired loop's exact response against the MUAD envelopes (Figs. 10-11).
-#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <filesystem>
 #include <memory>
@@ -185,9 +185,9 @@ int Run(const FrfOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 
-  std::optional<tbb::global_control> limit;
-  if (o.threads > 0) limit.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-  const FrfResult res = FrequencyResponseStudy(cfg, p, kinds);
+  // A task arena of the requested size, not a process-wide limit.
+  tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+  const FrfResult res = arena.execute([&] { return FrequencyResponseStudy(cfg, p, kinds); });
 
   out.Create();
   out.WriteText("frf.csv", FrfCsv(res));

@@ -1,6 +1,6 @@
 // adaptune tune: GA (or NLopt ISRES / GA + COBYLA) tuning of the adaptive gains under the
 // time-delay-margin constraint, parallel, deterministic and resumable.
-#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -171,13 +171,10 @@ int Run(const TuneOptions& o) {
               "--controller = \"" + controller + "\" violates --controller in {" + tunable + "}");
   OutputDir out(resuming ? o.resume : o.out);
 
-  std::unique_ptr<oneapi::tbb::global_control> limit;
-  if (o.threads > 0)
-    limit = std::make_unique<oneapi::tbb::global_control>(
-        oneapi::tbb::global_control::max_allowed_parallelism, o.threads);
-  const int threads = o.threads > 0 ? o.threads
-                                    : static_cast<int>(oneapi::tbb::global_control::active_value(
-                                          oneapi::tbb::global_control::max_allowed_parallelism));
+  // The evaluator's own arena bounds the search; the summary (verification, margins) runs in
+  // an arena of the same size. No process-wide limit.
+  const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
+  oneapi::tbb::task_arena arena(threads);
   const Tuning tuning(cfg, kind, threads);
   if (resume) {
     RequireThat(static_cast<int>(resume->population.size()) == tuning.ga_options().population,
@@ -210,7 +207,7 @@ int Run(const TuneOptions& o) {
   };
   const tuner::TuneOutcome result = tuning.Run(resume, progress);
   const double search_s = now_s() - t_run;
-  const tuner::TuneSummary summary = tuning.Summarise(result);
+  const tuner::TuneSummary summary = arena.execute([&] { return tuning.Summarise(result); });
 
   Json res = tuning.Result(result, summary);
   res["provenance"] = Provenance(cfg);

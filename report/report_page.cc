@@ -599,9 +599,11 @@ void WriteReport(const std::string& dir, bool draw_figures) {
        "Baseline gains: the paper gives none; ky = " + bl["ky"].dump() +
            " was chosen so that the nominal loop has the paper's baseline time-delay margin "
            "(analytic " +
-           Num(margins["time_delay_margin_s"]) +
-           " s here, paper 1.19 s) and HQ "
-           "level 1 on a 1 g step.",
+           Num(margins["time_delay_margin_s"]) + " s here, paper " +
+           (paper.contains("table4") && paper["table4"].contains("baseline")
+                ? Num(paper["table4"]["baseline"]) + " s"
+                : std::string("n/a")) +
+           ") and HQ level 1 on a 1 g step.",
        "Tuning command: " + sum_m["command"].value("description", std::string("?")) + " over " +
            Num(sum_m["horizon_s"]) + " s (not given in the paper).",
        "Tuning cost J = w_inf max|e| + w_2 rms(e) + w_u rms(u_cmd - u_des)/max|u_des| with "
