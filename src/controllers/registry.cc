@@ -6,6 +6,7 @@
 
 #include "src/controllers/baseline.h"
 #include "src/controllers/l1.h"
+#include "src/controllers/l1_pwc.h"
 #include "src/controllers/mrac.h"
 #include "src/controllers/mrac_nohedge.h"
 
@@ -19,6 +20,7 @@ const std::vector<ControllerInfo>& Controllers() {
       Register<controllers::Mrac>(),
       Register<controllers::L1>(),
       Register<controllers::MracNoHedge>(),
+      Register<controllers::L1Pwc>(),
   };
   return registry;
 }
