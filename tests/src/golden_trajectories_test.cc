@@ -6,12 +6,15 @@
 // count, an FNV-1a 64 digest of every sample's bits and every 500th sample (%.17g).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <sstream>
 
 #include "src/closed_loop.h"
+#include "src/command.h"
 #include "src/simulator.h"
 #include "tests/test_util.h"
 
@@ -127,6 +130,35 @@ TEST(GoldenTrajectories, VersionTwoSigmaChangesOnlyTheAdaptiveLoops) {
     const double v1_end = golden.at(name).at("theta_eI").every500.back();
     EXPECT_LT(std::abs(t.theta_eI.back()), std::abs(v1_end)) << name;
   }
+}
+
+}  // namespace
+}  // namespace adaptune
+
+namespace adaptune {
+namespace {
+
+// Case version 2, done-when: the default MRAC on a 1 g step held for 120 s without the pitch
+// break no longer bursts (version 1: a 3.4 rad/s oscillation reaching 17 % of the step near
+// 80 s): max |nz - 1| over 60-120 s below 1e-3 g (measured: 6.5e-7 g). With the version-1 sigma
+// the same run leaves the band, so the check is not trivially met.
+TEST(LongRun, DefaultMracDoesNotBurstOverTwoMinutes) {
+  const auto late_error = [](const CaseConfig& cfg) {
+    const SimulationResult run = Simulate(ClosedLoop(cfg, ControllerKind::kMrac), cfg,
+                                          StepCommand(1.0, 1.0), 120.0, Record::kNz);
+    EXPECT_TRUE(run.ok()) << run.Brief();
+    double worst = 0.0;
+    for (size_t i = 60000; i < run.traj.nz.size(); ++i)
+      worst = std::max(worst, std::abs(run.traj.nz[i] - 1.0));
+    return worst;
+  };
+  const double v2 = late_error(testing::PaperCase({"plant.pitch_break=false"}));
+  EXPECT_LT(v2, 1e-3);
+  const double v1 =
+      late_error(testing::PaperCase({"plant.pitch_break=false", "mrac.sigma_theta=0.01"}));
+  EXPECT_GT(v1, 1e-2) << "version-1 sigma: the burst";
+  std::cout << "max |nz - 1| over 60-120 s: version 2 " << v2 << " g, version-1 sigma " << v1
+            << " g\n";
 }
 
 }  // namespace
