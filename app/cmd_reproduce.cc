@@ -276,7 +276,10 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
       const std::string rel = TuneDir(k, s) + "/result.json";
       const Json r = ReadJsonFile((fs::path(dir) / rel).string());
       const Json& b = r.at("best");
-      const double j = b.at("J").get<double>();
+      // J is written exactly: a number, or "inf"/"nan" as text.
+      const Json& jj = b.at("J");
+      const double j =
+          jj.is_number() ? jj.get<double>() : std::strtod(jj.get<std::string>().c_str(), nullptr);
       const bool passed = r.at("verification").at("passed").get<bool>();
       verified += passed;
       values["J"].push_back(j);
@@ -351,6 +354,31 @@ int RunReproduce(const ReproduceOptions& o) {
   const MapParams map = ReadMapParams(cfg);
   const auto malpha_axes = GridAxes(map, "malpha_mq", prof.malpha_mq_points);
   const auto lambda_axes = GridAxes(map, "lambda", {prof.lambda_points});
+  // The controllers to tune and compare: report.controllers, else every tunable one.
+  std::vector<std::string> tuned_names;
+  if (cfg.report.contains("controllers")) {
+    const Json& c = cfg.report["controllers"];
+    RequireThat(c.is_array() && !c.empty(), "report.controllers",
+                "expected a non-empty array of controller names");
+    const auto tunable = TunableControllers();
+    for (size_t i = 0; i < c.size(); ++i) {
+      const std::string field = "report.controllers[" + std::to_string(i) + "]";
+      RequireThat(c[i].is_string(), field, "expected a string");
+      const ControllerKind k = ParseController(c[i].get<std::string>(), field);
+      RequireThat(std::find(tunable.begin(), tunable.end(), k) != tunable.end(), field,
+                  c[i].get<std::string>() + " has no tunable gains");
+      RequireThat(std::find(tuned_names.begin(), tuned_names.end(), Name(k)) == tuned_names.end(),
+                  field, "given twice");
+      tuned_names.push_back(Name(k));
+    }
+  } else {
+    for (ControllerKind k : TunableControllers()) tuned_names.push_back(Name(k));
+  }
+  const bool paper_pair =
+      std::find(tuned_names.begin(), tuned_names.end(), "mrac") != tuned_names.end() &&
+      std::find(tuned_names.begin(), tuned_names.end(), "l1") != tuned_names.end();
+  RequireThat(paper_pair, "report.controllers",
+              "must include mrac and l1: the report compares the paper's two controllers");
   OutputDir out(o.out);
 
   out.Create();
@@ -376,29 +404,6 @@ int RunReproduce(const ReproduceOptions& o) {
     return Stage{"sim_" + k,
                  {"simulate", "--config", tuned, "--controller", k, "--out", "sim_" + k}};
   };
-  // The controllers to tune and compare: report.controllers, else every tunable one.
-  std::vector<std::string> tuned_names;
-  if (cfg.report.contains("controllers")) {
-    const Json& c = cfg.report["controllers"];
-    RequireThat(c.is_array() && !c.empty(), "report.controllers",
-                "expected a non-empty array of controller names");
-    const auto tunable = TunableControllers();
-    for (size_t i = 0; i < c.size(); ++i) {
-      const std::string field = "report.controllers[" + std::to_string(i) + "]";
-      RequireThat(c[i].is_string(), field, "expected a string");
-      const ControllerKind k = ParseController(c[i].get<std::string>(), field);
-      RequireThat(std::find(tunable.begin(), tunable.end(), k) != tunable.end(), field,
-                  c[i].get<std::string>() + " has no tunable gains");
-      RequireThat(std::find(tuned_names.begin(), tuned_names.end(), Name(k)) == tuned_names.end(),
-                  field, "given twice");
-      tuned_names.push_back(Name(k));
-    }
-  } else {
-    for (ControllerKind k : TunableControllers()) tuned_names.push_back(Name(k));
-  }
-  const bool paper_pair =
-      std::find(tuned_names.begin(), tuned_names.end(), "mrac") != tuned_names.end() &&
-      std::find(tuned_names.begin(), tuned_names.end(), "l1") != tuned_names.end();
   std::vector<std::string> map_m{"map", "--config", tuned};
   map_m.insert(map_m.end(), malpha_axes.begin(), malpha_axes.end());
   map_m.insert(map_m.end(), {"--threads", threads, "--quiet", "--out", "map_malpha_mq"});

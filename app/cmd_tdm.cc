@@ -75,7 +75,11 @@ std::string StripCsv(const std::vector<DelayVerdict>& strip) {
 // Two panels against the delay: the verdict, and peak_last / peak_first on a log axis (a
 // diverged run has no peaks and is drawn at the top of the verdict panel only).
 std::string StripScript(const std::string& csv, const std::string& png, const std::string& svg,
-                        const std::string& title, double margin, double quiet_g) {
+                        const std::string& title, double margin, const TdmParams& tdm) {
+  const double quiet_g = tdm.quiet_g;
+  const auto window = [](const TimeWindow& w) {
+    return "[" + FormatNumber(w.begin) + "," + FormatNumber(w.end) + "] s";
+  };
   std::ostringstream body;
   body << "set datafile separator ','\nset grid\nset key top left font 'Sans,9'\n"
        << "set multiplot layout 2,1 title '" << title << "'\n"
@@ -86,7 +90,8 @@ std::string StripScript(const std::string& csv, const std::string& png, const st
        << "title 'verdict', '' using 'tau_s':(column('diverged') > 0 ? 0 : 1/0) with points pt 2 "
        << "lc 'red' title 'diverged'\n"
        << "unset ytics\nset ytics\nset autoscale y\nset logscale y\nset format y '%g'\n"
-       << "set ylabel 'peak |n_z| [50,60] s / peak [20,30] s'\n"
+       << "set ylabel 'peak |n_z| " << window(tdm.last_window) << " / peak "
+       << window(tdm.first_window) << "'\n"
        << "plot '" << csv << "' using 'tau_s':(column('diverged') > 0 || column('peak_first_g') "
        << "<= 0 ? 1/0 : column('peak_last_g')/column('peak_first_g')) with linespoints pt 7 ps 0.3 "
        << "lw 1 lc 'blue' title 'peak ratio (> 1: growing)', 1 with lines dt 2 lc 'red' title "
@@ -171,7 +176,7 @@ int Run(const TdmOptions& o) {
       RunGnuplot(StripScript(out.Path("strip.csv"), png, svg,
                              std::string(Name(kind)) + ": stability strip " + o.strip +
                                  " (dashed: margin found by the search)",
-                             margin_for_plot, cfg.tdm.quiet_g),
+                             margin_for_plot, cfg.tdm),
                  out.dir(), {png, svg});
       result["strip"]["figures"] = {"strip.png", "strip.svg"};
     }

@@ -205,7 +205,7 @@ int Run(const TuneOptions& o) {
     const double eta = done > 0 ? run / done * std::max(0L, planned_evals - g.evaluations) : -1.0;
     std::cerr << ProgressLine(what.c_str(), g, planned, elapsed_before + now_s(), eta) << "\n";
   };
-  const tuner::TuneOutcome result = tuning.Run(resume, progress);
+  const tuner::TuneOutcome result = arena.execute([&] { return tuning.Run(resume, progress); });
   const double search_s = now_s() - t_run;
   const tuner::TuneSummary summary = arena.execute([&] { return tuning.Summarise(result); });
 

@@ -1,10 +1,12 @@
 #include "report/output.h"
 
+#include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -93,8 +95,16 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   std::string path = (fs::path(work_dir) / ".plot-XXXXXX.gp").string();
   const int fd = mkstemps(path.data(), 3);
   if (fd < 0) throw std::runtime_error("cannot create a gnuplot script in " + work_dir);
-  const bool written =
-      write(fd, script.data(), script.size()) == static_cast<ssize_t>(script.size());
+  bool written = true;
+  for (size_t done = 0; done < script.size();) {
+    const ssize_t n = write(fd, script.data() + done, script.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      written = false;
+      break;
+    }
+    done += static_cast<size_t>(n);
+  }
   close(fd);
   const auto cleanup = [&] {
     std::error_code ec;
@@ -106,7 +116,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
     throw std::runtime_error("cannot write the gnuplot script " + path);
   }
   int out[2];
-  if (pipe(out) != 0) {
+  if (pipe2(out, O_CLOEXEC) != 0) {
     cleanup();
     throw std::runtime_error("cannot create a pipe for gnuplot");
   }
@@ -115,6 +125,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, out[1], STDERR_FILENO);
   posix_spawn_file_actions_addclose(&actions, out[0]);
+  posix_spawn_file_actions_addclose(&actions, out[1]);
   std::string program = "gnuplot";
   char* argv[] = {program.data(), path.data(), nullptr};
   pid_t pid = 0;
@@ -123,11 +134,22 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   close(out[1]);
   std::string output;
   char buf[512];
-  for (ssize_t n; (n = read(out[0], buf, sizeof buf)) > 0;) output.append(buf, n);
+  for (;;) {
+    const ssize_t n = read(out[0], buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    output.append(buf, static_cast<size_t>(n));
+  }
   close(out[0]);
   int status = 0;
-  if (spawned == 0) waitpid(pid, &status, 0);
-  const bool ok = spawned == 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  bool waited = false;
+  if (spawned == 0) {
+    pid_t w;
+    while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
+    }
+    waited = w == pid;
+  }
+  const bool ok = waited && WIFEXITED(status) && WEXITSTATUS(status) == 0;
   if (!ok) {
     cleanup();
     throw std::runtime_error(spawned != 0

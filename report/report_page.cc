@@ -631,8 +631,9 @@ void WriteReport(const std::string& dir, bool draw_figures) {
            "better at every grid delay.",
        "sigma-modification: one sigma per law keeping the paper's leakage rates; sigma_theta "
        "= " +
-           Num(tuned["mrac"]["sigma_theta"]) +
-           " (Gamma sigma_theta = 2.5 1/s at Gamma = 2.5e-6), "
+           Num(tuned["mrac"]["sigma_theta"]) + " (Gamma sigma_theta = 2.5 1/s at Gamma = " +
+           Fmt(2.5 / tuned["mrac"]["sigma_theta"].get<double>()) +
+           "), "
            "sigma_lambda = " +
            Num(tuned["mrac"]["sigma_lambda"]) +
            " (the paper's 0.01 with gamma_lambda at the paper's scale).",
@@ -937,8 +938,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   // 4. Time histories.
   d.Heading(2, "4. Time histories on the tuning command (Figs. 5-9)", "histories");
   d.Para(
-      "The tuning command on the true plant with the pitch break, tuned gains; MRAC left, L1 "
-      "right, the baseline in grey for comparison (sim_*/timeseries.csv).");
+      "The tuning command on the true plant with the pitch break, tuned gains; one column per "
+      "tuned controller, the baseline in grey for comparison (sim_*/timeseries.csv).");
   const auto track_row = [&](const std::string& name, const Json& s,
                              const std::map<std::string, std::vector<double>>& ts) {
     const Json& c = s["tracking_cost"];

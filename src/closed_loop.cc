@@ -7,6 +7,7 @@ PlantParams DesiredPlant(const CaseConfig& cfg) {
   p.coef = cfg.design;
   p.pitch_break = false;
   p.lambda = 1.0;
+  p.eta_bias = 0.0;  // the desired response is the nominal loop: no disturbance
   return p;
 }
 

@@ -63,11 +63,16 @@ TdmParams ReadTdm(JsonReader r) {
   t.max_delay = r.Positive("max_delay");
   Require(t.scan_step <= t.max_delay, r.PathOf("scan_step"), t.scan_step,
           r.PathOf("scan_step") + " <= " + r.PathOf("max_delay"));
+  Require(t.max_delay / t.scan_step <= 1e6, r.PathOf("scan_step"), t.scan_step,
+          r.PathOf("max_delay") + " / " + r.PathOf("scan_step") +
+              " <= 1e6 (delays of the scan; raise scan_step or lower max_delay)");
   t.required = r.NonNegative("required");
   t.pitch_break = r.Bool("pitch_break");
   t.hq_grid = r.Positive("hq_grid");
   Require(t.hq_grid <= t.max_delay, r.PathOf("hq_grid"), t.hq_grid,
           r.PathOf("hq_grid") + " <= " + r.PathOf("max_delay"));
+  Require(t.max_delay / t.hq_grid <= 1e6, r.PathOf("hq_grid"), t.hq_grid,
+          r.PathOf("max_delay") + " / " + r.PathOf("hq_grid") + " <= 1e6 (delays of the grid)");
   r.Finish();
   return t;
 }

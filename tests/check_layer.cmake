@@ -22,7 +22,10 @@ foreach(header OWN UPPER)
     if(rc EQUAL 0)
       message(FATAL_ERROR "${LAYER}: the upper layer's ${UPPER} is visible")
     endif()
-    string(FIND "${err}" "${UPPER}: No such file" found)
+    string(FIND "${err}" "${UPPER}: No such file" found)  # GCC
+    if(found EQUAL -1)
+      string(FIND "${err}" "'${UPPER}' file not found" found)  # Clang
+    endif()
     if(found EQUAL -1)
       message(FATAL_ERROR "${LAYER}: ${UPPER} failed for another reason:\n${err}")
     endif()

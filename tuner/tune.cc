@@ -1,8 +1,10 @@
 #include "tuner/tune.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
+#include "evaluators/robust_map.h"
 #include "tuner/checkpoint.h"
 #include "tuner/nlopt_algorithms.h"
 
@@ -108,6 +110,9 @@ Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads)
   Require(cfg.tdm.required / options_.verification_grid <= 1e6, "tuner.verification_grid",
           options_.verification_grid,
           "tdm.required / tuner.verification_grid <= 1e6 (delayed runs of the verification)");
+  // The summary's HQ delay margin runs the map's step: its section is checked now, not after
+  // the search.
+  ReadMapParams(cfg);
   if (options_.initial_from_config) {
     const Bounds b = problem_.Bounds();
     const Genes g = problem_.ConfigGenes();
@@ -221,9 +226,13 @@ TuneSummary Tuning::Summarise(const TuneOutcome& out) const {
   v.grid_s = options_.verification_grid;
   const double required = cfg_.tdm.required;
   s.best = out.best;
+  std::vector<Genes> tried;
   for (size_t rank = 0; rank < candidates.size(); ++rank) {
     const Individual& c = candidates[rank];
     if (!c.f.feasible()) break;  // ranked: the rest are infeasible too
+    // A converged population holds copies: each point is checked once.
+    if (std::find(tried.begin(), tried.end(), c.x) != tried.end()) continue;
+    tried.push_back(c.x);
     const GridCheck g = CheckDelayGrid(problem_.Apply(c.x), kind_, required, v.grid_s);
     ++v.candidates_tried;
     v.runs += g.runs;

@@ -286,6 +286,22 @@ TEST(Reproduce, BadProfileOrSeedIsRefusedByNameBeforeWriting) {
       << r.output;
   r = RunCli(base + " --seed 99999999999999999");
   EXPECT_EQ(r.exit_code, 2) << r.output;
+  {
+    Json j = testing::PaperJson();
+    j["report"]["controllers"] = {"mrac", "baseline"};
+    const std::string cfg = testing::WriteJson(tmp, "no-gains.json", j);
+    r = RunCli("reproduce --config " + cfg + " --out " + tmp / "out");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("report.controllers[1]: baseline has no tunable gains"),
+              std::string::npos)
+        << r.output;
+    j["report"]["controllers"] = {"mrac", "mrac_nohedge"};
+    r = RunCli("reproduce --config " + testing::WriteJson(tmp, "no-l1.json", j) + " --out " +
+               tmp / "out");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("report.controllers: must include mrac and l1"), std::string::npos)
+        << r.output;
+  }
   r = RunCli(base + " --seed abc");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--seed"), std::string::npos) << r.output;
