@@ -41,11 +41,17 @@ Json Diffs(const Trajectory& a, const Trajectory& b) {
               {"u_c", MaxAbsDiff(a.u_c, b.u_c)}};
 }
 
-// The adaptation gains every check uses: clearly active, as in the core tests.
+// The adaptation gains every check uses (the config's `equivalence` section): clearly active.
 void Activate(CaseConfig* cfg, double gamma_lambda) {
   AdaptiveParams& a = ParamsOf<controllers::L1>(cfg).adapt;
-  a.gamma = Eigen::Vector3d(2e-6, 1e-6, 1e-6);
+  a.gamma = cfg->equivalence.gamma;
   a.gamma_lambda = gamma_lambda;
+}
+
+std::string GammaText(const CaseConfig& cfg) {
+  const Eigen::Vector3d& g = cfg.equivalence.gamma;
+  return "Gamma = diag(" + FormatNumber(g[0]) + ", " + FormatNumber(g[1]) + ", " +
+         FormatNumber(g[2]) + ")";
 }
 
 int RunEquivalence(const EquivalenceOptions& o) {
@@ -57,7 +63,7 @@ int RunEquivalence(const EquivalenceOptions& o) {
 
   {  // 8.1: predictor form vs hedged reference form.
     CaseConfig cfg = base;
-    Activate(&cfg, 0.5);
+    Activate(&cfg, cfg.equivalence.gamma_lambda_forms);
     ParamsOf<controllers::L1>(&cfg).form = PredictorForm::kHedged;
     const auto hedged = Run(cfg, ControllerKind::kL1, horizon);
     ParamsOf<controllers::L1>(&cfg).form = PredictorForm::kPredictor;
@@ -71,7 +77,8 @@ int RunEquivalence(const EquivalenceOptions& o) {
          {"claim",
           "L1 predictor form (eq. 22) and hedged reference form (eq. 21) give the same "
           "trajectories to round-off"},
-         {"setup", "L1, Gamma = diag(2e-6, 1e-6, 1e-6), gamma_lambda = 0.5, tuning command"},
+         {"setup", "L1, " + GammaText(cfg) + ", gamma_lambda = " +
+                       FormatNumber(cfg.equivalence.gamma_lambda_forms) + ", tuning command"},
          {"max_abs_difference", d},
          {"activity", {{"max_abs_theta_nz", MaxAbs(hedged.traj.theta_nz)}}},
          {"criterion", "max |nz difference| and max |nz_m difference| < 1e-10 g"},
@@ -91,9 +98,9 @@ int RunEquivalence(const EquivalenceOptions& o) {
          {"claim",
           "known control effectiveness (gamma_lambda = 0): L1 with gain k equals MRAC "
           "with hedging behind the fixed filter k/(s+k)"},
-         {"setup",
-          "Gamma = diag(2e-6, 1e-6, 1e-6), gamma_lambda = 0, k = l1.k; MRAC's real and "
-          "modelled channel preceded by k/(s+k)"},
+         {"setup", GammaText(cfg) +
+                       ", gamma_lambda = 0, k = l1.k; MRAC's real and modelled channel "
+                       "preceded by k/(s+k)"},
          {"max_abs_difference", d},
          {"activity",
           {{"max_abs_theta_nz", MaxAbs(l1.traj.theta_nz)},
@@ -103,8 +110,8 @@ int RunEquivalence(const EquivalenceOptions& o) {
   }
   {  // 8.3: unknown effectiveness, they differ; L1 bandwidth lambda_hat k.
     CaseConfig cfg = base;
-    cfg.plant.lambda = 0.5;
-    Activate(&cfg, 50.0);
+    cfg.plant.lambda = cfg.equivalence.plant_lambda;
+    Activate(&cfg, cfg.equivalence.gamma_lambda_unknown);
     const auto l1 = Run(cfg, ControllerKind::kL1, horizon);
     const auto mrac = Run(MracBehindFilter(cfg, ParamsOf<controllers::L1>(cfg).k),
                           ControllerKind::kMrac, horizon);
@@ -130,7 +137,9 @@ int RunEquivalence(const EquivalenceOptions& o) {
          {"claim",
           "unknown control effectiveness: L1 and MRAC behind k/(s+k) differ, and the L1 "
           "filter bandwidth is lambda_hat k, moving with the estimate"},
-         {"setup", "plant.lambda = 0.5, Gamma = diag(2e-6, 1e-6, 1e-6), gamma_lambda = 50"},
+         {"setup", "plant.lambda = " + FormatNumber(cfg.equivalence.plant_lambda) + ", " +
+                       GammaText(cfg) +
+                       ", gamma_lambda = " + FormatNumber(cfg.equivalence.gamma_lambda_unknown)},
          {"max_abs_difference", d},
          {"activity",
           {{"lambda_hat_min", *lo},

@@ -194,6 +194,19 @@ CaseConfig ParseConfig(const Json& j) {
   }
   c.levels = ReadLevels(r.Object("levels"));
   c.tdm = ReadTdm(r.Object("tdm"));
+  {
+    JsonReader e = r.Object("equivalence");
+    c.equivalence.gamma = e.Vector3("gamma");
+    for (int i = 0; i < 3; ++i)
+      Require(c.equivalence.gamma[i] > 0, e.PathOf("gamma") + "[" + std::to_string(i) + "]",
+              c.equivalence.gamma[i], e.PathOf("gamma") + "[" + std::to_string(i) + "] > 0");
+    c.equivalence.gamma_lambda_forms = e.Positive("gamma_lambda_forms");
+    c.equivalence.gamma_lambda_unknown = e.Positive("gamma_lambda_unknown");
+    c.equivalence.plant_lambda = e.Positive("plant_lambda");
+    Require(c.equivalence.plant_lambda != 1.0, e.PathOf("plant_lambda"), c.equivalence.plant_lambda,
+            e.PathOf("plant_lambda") + " != 1 (check 8.3 needs an unknown effectiveness)");
+    e.Finish();
+  }
   for (const char* section : {"tuner", "map", "frf", "report"}) {
     const Json& s = r.Raw(section);
     RequireThat(s.is_object(), section, "expected an object");

@@ -60,6 +60,15 @@ struct TdmParams {
   double hq_grid = 0.01;                // s, delay grid of the handling-qualities margin
 };
 
+/// The settings of the paper's three equivalence checks (docs/model.md section 8): adaptation
+/// gains that make the laws clearly active, as the checks need.
+struct EquivalenceParams {
+  Eigen::Vector3d gamma{2e-6, 1e-6, 1e-6};  // diag(Gamma) of L1 (and of MRAC behind the filter)
+  double gamma_lambda_forms = 0.5;          // 8.1: predictor vs hedged form
+  double gamma_lambda_unknown = 50.0;       // 8.3: unknown control effectiveness
+  double plant_lambda = 0.5;                // 8.3: the true control effectiveness
+};
+
 /// The whole resolved case. Every number of the paper case lives in configs/paper.json; this
 /// struct is its validated image. Sections owned by other subcommands (tuner, map, frf,
 /// report) are kept as JSON and validated where they are used.
@@ -80,6 +89,7 @@ struct CaseConfig {
   CostParams cost;
   std::array<LevelBound, 3> levels{{{0.10, 4, 6, 10}, {0.20, 6, 8, 12}, {0.30, 8, 10, 14}}};
   TdmParams tdm;
+  EquivalenceParams equivalence;
   Json tuner = Json::object();
   Json map = Json::object();
   Json frf = Json::object();

@@ -330,6 +330,26 @@ TEST(Equivalence, ThreeChecksOfModelSection8HoldWithMeasuredDifferences) {
   EXPECT_LT(c3["bandwidth_check"]["max_relative_error"].get<double>(), 2e-3);
   EXPECT_TRUE(j["all_hold"].get<bool>());
   EXPECT_TRUE(j.contains("provenance"));
+  // The checks' gains come from the config's equivalence section.
+  const auto own = RunCli("equivalence --config " + PaperConfigPath() +
+                          " --set equivalence.gamma=[3e-6,1e-6,1e-6] --set "
+                          "equivalence.plant_lambda=0.4 --out " +
+                          tmp / "own");
+  ASSERT_EQ(own.exit_code, 0) << own.output;
+  const Json o = ReadJsonFile(tmp / "own/equivalence.json");
+  EXPECT_NE(o["checks"][0]["setup"].get<std::string>().find("Gamma = diag(3e-06, 1e-06, 1e-06)"),
+            std::string::npos)
+      << o["checks"][0]["setup"];
+  EXPECT_NE(o["checks"][2]["setup"].get<std::string>().find("plant.lambda = 0.4"),
+            std::string::npos);
+  EXPECT_NE(o["checks"][0]["max_abs_difference"]["theta_nz"],
+            j["checks"][0]["max_abs_difference"]["theta_nz"]);
+  const auto one = RunCli("equivalence --config " + PaperConfigPath() +
+                          " --set equivalence.plant_lambda=1 --out " + tmp / "one");
+  EXPECT_EQ(one.exit_code, 2) << one.output;
+  EXPECT_NE(one.output.find("equivalence.plant_lambda = 1 violates"), std::string::npos)
+      << one.output;
+  EXPECT_FALSE(fs::exists(tmp / "one"));
   // A bad horizon is refused by name and writes nothing.
   const auto bad =
       RunCli("equivalence --config " + PaperConfigPath() + " --horizon 0 --out " + tmp / "bad");
