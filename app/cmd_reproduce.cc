@@ -20,6 +20,7 @@
 #include "evaluators/time_delay_margin.h"
 #include "report/report_page.h"
 #include "src/json_reader.h"
+#include "tuner/checkpoint.h"
 
 namespace adaptune::cli {
 namespace fs = std::filesystem;
@@ -226,10 +227,6 @@ std::string ArrayArg(const std::vector<double>& v) {
   return s + "]";
 }
 
-std::string TuneDir(const std::string& controller, const std::string& seed) {
-  return "tune_" + controller + "_seed" + seed;
-}
-
 // A margin of result.json as a number for statistics: a number as it is, ">= x" as x (a lower
 // bound), null (the level is not held even without delay) as 0.
 double MarginValue(const Json& m) {
@@ -276,10 +273,7 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
       const std::string rel = TuneDir(k, s) + "/result.json";
       const Json r = ReadJsonFile((fs::path(dir) / rel).string());
       const Json& b = r.at("best");
-      // J is written exactly: a number, or "inf"/"nan" as text.
-      const Json& jj = b.at("J");
-      const double j =
-          jj.is_number() ? jj.get<double>() : std::strtod(jj.get<std::string>().c_str(), nullptr);
+      const double j = tuner::ReadExactNumber(b.at("J"), rel + ": best.J");
       const bool passed = r.at("verification").at("passed").get<bool>();
       verified += passed;
       values["J"].push_back(j);

@@ -32,6 +32,14 @@ std::vector<double> DelayGrid(double step, int n) {
 
 namespace {
 
+// The delays k * step, k = 0..ceil(required / step), the last one cut to `required`.
+std::vector<double> GridUpTo(double required, double step) {
+  const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
+  std::vector<double> taus = DelayGrid(step, kmax + 1);
+  for (double& t : taus) t = std::min(t, required);
+  return taus;
+}
+
 // Sample indices [begin, end) of window `w` in a run of `n` + 1 samples; a window that ends at
 // the horizon takes the last sample too.
 std::pair<int, int> WindowSamples(const TimeWindow& w, double dt, int n) {
@@ -169,9 +177,7 @@ TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double req
   if (!(required >= 0.0))
     throw std::invalid_argument("CheckDelayMargin: required = " + FormatNumber(required) +
                                 " must be >= 0");
-  const int kmax = static_cast<int>(std::ceil(required / step - 1e-9));
-  std::vector<double> taus = DelayGrid(step, kmax + 1);
-  for (double& t : taus) t = std::min(t, required);
+  const std::vector<double> taus = GridUpTo(required, step);
   if (const auto margin = ScanThenBisect(cfg, kind, taus, &res.tried)) {
     res.margin_s = *margin;
     res.satisfied = false;
@@ -232,10 +238,7 @@ GridCheck CheckDelayGrid(const CaseConfig& cfg, ControllerKind kind, double requ
   GridCheck g;
   g.grid_s = grid;
   g.required_s = required;
-  const int kmax = static_cast<int>(std::ceil(required / grid - 1e-9));
-  std::vector<double> taus = DelayGrid(grid, kmax + 1);
-  for (double& t : taus) t = std::min(t, required);
-  const std::vector<DelayVerdict> v = Scan(cfg, kind, taus);
+  const std::vector<DelayVerdict> v = Scan(cfg, kind, GridUpTo(required, grid));
   g.runs = static_cast<int>(v.size());
   g.passed = v.back().stable;
   if (!g.passed) g.first_unstable_s = v.back().tau;

@@ -22,11 +22,6 @@ namespace adaptune {
 namespace fs = std::filesystem;
 namespace {
 
-// The tuning directory of one controller and seed, as reproduce names it.
-std::string TuneDir(const std::string& controller, const std::string& seed) {
-  return "tune_" + controller + "_seed" + seed;
-}
-
 // How the report names a controller: its registry description ("MRAC with hedging", ...).
 std::string Label(const std::string& name) {
   return Info(ParseController(name, "seeds.json: tuned")).description;
@@ -1141,6 +1136,10 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   WriteFileAtomic((fs::path(dir) / "report.html").string(), d.Html(title));
   WriteFileAtomic((fs::path(dir) / "report.md").string(), d.Markdown());
+}
+
+std::string TuneDir(const std::string& controller, const std::string& seed) {
+  return "tune_" + controller + "_seed" + seed;
 }
 
 }  // namespace adaptune

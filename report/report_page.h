@@ -7,6 +7,9 @@
 
 namespace adaptune {
 
+/// The tuning directory of one controller and seed in a reproduce directory: "tune_K_seedS".
+std::string TuneDir(const std::string& controller, const std::string& seed);
+
 /// The files a complete reproduce directory holds, relative to it (checked before anything is
 /// written). @throws ConfigError naming --in and the first missing file.
 void CheckReportInputs(const std::string& dir);
