@@ -13,10 +13,12 @@
 #include <sstream>
 #include <tuple>
 
+#include "report/json_view.h"
 #include "report/output.h"
 #include "src/config.h"
 #include "src/config_error.h"
 #include "src/controllers/registry.h"
+#include "src/simulator.h"
 
 namespace adaptune {
 namespace fs = std::filesystem;
@@ -67,6 +69,8 @@ std::string Num(const Json& j, int digits = 4) {
   return j.dump();
 }
 
+std::string Num(const JsonView& v, int digits = 4) { return Num(v.json(), digits); }
+
 std::string Esc(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -84,7 +88,12 @@ std::string Esc(const std::string& s) {
         o += "&quot;";
         break;
       default:
-        o += c;
+        // C0 controls other than tab and line ends are not allowed in HTML text (and \x01
+        // marks the page's figures): the replacement character.
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n' && c != '\r')
+          o += "&#xFFFD;";
+        else
+          o += c;
     }
   }
   return o;
@@ -185,15 +194,12 @@ class Doc {
     }
     md_ << "\n";
   }
-  /// `rel`: a figure file relative to the directory (SVG or PNG).
+  /// `rel`: a figure file relative to the directory (SVG or PNG). The file is read and embedded
+  /// when the page is rendered (Html), so that every result file is read and checked before any
+  /// figure is drawn.
   void Figure(const std::string& rel, const std::string& caption) {
-    const std::string data = ReadFile((fs::path(dir_) / rel).string());
-    const bool svg = rel.size() > 4 && rel.substr(rel.size() - 4) == ".svg";
-    const std::string uri = svg ? "data:image/svg+xml;base64," + Base64(SizedSvg(data))
-                                : "data:image/png;base64," + Base64(data);
-    html_ << "<figure><img src=\"" << uri << "\" alt=\"" << Esc(caption) << "\" data-file=\""
-          << Esc(rel) << "\"><figcaption>" << Esc(caption) << " (" << Esc(rel)
-          << ")</figcaption></figure>\n";
+    html_ << kFigureMark << figures_.size() << kFigureMark;
+    figures_.push_back({rel, caption});
     md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "* (`" << rel << "`)\n\n";
     linked_.push_back(rel);
   }
@@ -220,7 +226,7 @@ class Doc {
       << "pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.8em}"
          "h2{border-bottom:2px solid #446;padding-top:.6em}\n"
       << "</style>\n</head>\n<body>\n"
-      << html_.str()
+      << WithFigures(html_.str())
       << "<script>\n"
          "// Marks every figure that decoded with a non-zero size and every table with rows, so\n"
          "// that a headless browser's DOM dump shows whether the page rendered.\n"
@@ -247,35 +253,87 @@ class Doc {
   const std::vector<std::string>& linked() const { return linked_; }
 
  private:
+  static constexpr char kFigureMark = '\x01';  // never in escaped text
+  std::string FigureHtml(const std::string& rel, const std::string& caption) const {
+    const std::string data = ReadFile((fs::path(dir_) / rel).string());
+    const bool svg = rel.size() > 4 && rel.substr(rel.size() - 4) == ".svg";
+    const std::string uri = svg ? "data:image/svg+xml;base64," + Base64(SizedSvg(data))
+                                : "data:image/png;base64," + Base64(data);
+    return "<figure><img src=\"" + uri + "\" alt=\"" + Esc(caption) + "\" data-file=\"" + Esc(rel) +
+           "\"><figcaption>" + Esc(caption) + " (" + Esc(rel) + ")</figcaption></figure>\n";
+  }
+  std::string WithFigures(const std::string& html) const {
+    std::string out;
+    size_t p = 0;
+    for (size_t a = html.find(kFigureMark); a != std::string::npos; a = html.find(kFigureMark, p)) {
+      const size_t b = html.find(kFigureMark, a + 1);
+      out += html.substr(p, a - p);
+      const auto& [rel, caption] = figures_.at(std::stoul(html.substr(a + 1, b - a - 1)));
+      out += FigureHtml(rel, caption);
+      p = b + 1;
+    }
+    return out + html.substr(p);
+  }
   std::string dir_;
   std::ostringstream html_, md_;
+  std::vector<std::pair<std::string, std::string>> figures_;  // rel, caption
   std::vector<std::string> linked_;
 };
 
-/// A CSV with a header, as columns.
-std::map<std::string, std::vector<double>> ReadCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> names;
-  {
-    std::stringstream ss(line);
-    std::string n;
-    while (std::getline(ss, n, ',')) names.push_back(n);
+/// A CSV with a header, as columns; a missing column, a ragged row or a cell that is not a
+/// number is a ConfigError naming the file (relative to --in), the line and the column.
+class CsvColumns {
+ public:
+  CsvColumns() = default;
+  CsvColumns(const std::string& dir, const std::string& rel) : rel_(rel) {
+    std::ifstream in((fs::path(dir) / rel).string());
+    if (!in) Fail("cannot be read");
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> names;
+    {
+      std::stringstream ss(line);
+      std::string n;
+      while (std::getline(ss, n, ',')) names.push_back(n);
+    }
+    if (names.empty()) Fail("has no header line");
+    for (size_t row = 2; std::getline(in, line); ++row) {
+      std::stringstream ss(line);
+      std::string v;
+      size_t i = 0;
+      for (; std::getline(ss, v, ','); ++i) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (i >= names.size())
+          Fail("line " + std::to_string(row) + " has more cells than the header's " +
+               std::to_string(names.size()));
+        if (v.empty() || *end != '\0')
+          Fail("line " + std::to_string(row) + ", column " + names[i] + ": '" + v +
+               "' is not a number");
+        cols_[names[i]].push_back(x);
+      }
+      if (i != names.size())
+        Fail("line " + std::to_string(row) + " has " + std::to_string(i) + " cells, the header " +
+             std::to_string(names.size()));
+    }
   }
-  std::map<std::string, std::vector<double>> cols;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::string v;
-    for (size_t i = 0; i < names.size() && std::getline(ss, v, ','); ++i)
-      cols[names[i]].push_back(std::strtod(v.c_str(), nullptr));
+  /// The column `name`, non-empty.
+  const std::vector<double>& at(const std::string& name) const {
+    const auto it = cols_.find(name);
+    if (it == cols_.end() || it->second.empty()) Fail("has no column " + name + " with data");
+    return it->second;
   }
-  return cols;
-}
 
-std::string TfString(const Json& tf) {
-  const auto poly = [](const Json& c) {
+ private:
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw ConfigError("--in", "--in: " + rel_ + " " + what);
+  }
+  std::string rel_;
+  std::map<std::string, std::vector<double>> cols_;
+};
+
+std::string TfString(const JsonView& tf) {
+  const auto poly = [](const JsonView& c) {
     std::string s;
     const int n = static_cast<int>(c.size()) - 1;
     for (int i = 0; i <= n; ++i) {
@@ -419,10 +477,10 @@ std::string Compare(const std::string& what, double mrac, double l1, const std::
   return s;
 }
 
-const Json& Controller(const Json& list, const std::string& name) {
-  for (const auto& c : list)
+JsonView Controller(const JsonView& list, const std::string& name) {
+  for (const auto& c : list.elements())
     if (c.value("controller", "") == name || c.value("name", "") == name) return c;
-  throw std::runtime_error("no entry for controller " + name);
+  list.Fail("has no entry for controller " + name);
 }
 
 }  // namespace
@@ -439,17 +497,10 @@ void CheckReportInputs(const std::string& dir) {
   std::vector<std::string> files = RequiredInputs();
   // Every seed's tuning that seeds.json lists (read only once it is known to exist).
   if (fs::is_regular_file(fs::path(dir) / "seeds.json")) {
-    const Json seeds = ReadJsonFile((fs::path(dir) / "seeds.json").string());
-    if (!seeds.contains("seeds") || !seeds["seeds"].is_array() || seeds["seeds"].empty())
-      throw ConfigError("--in", "--in: " + dir + "/seeds.json has no list of seeds");
-    if (!seeds.contains("tuned") || !seeds["tuned"].is_array())
-      throw ConfigError("--in", "--in: " + dir + "/seeds.json has no list of tuned controllers");
+    const JsonView seeds(ReadJsonFile((fs::path(dir) / "seeds.json").string()), "seeds.json");
+    if (seeds["seeds"].empty()) seeds["seeds"].Fail("is empty");
     std::vector<std::string> names;
-    for (const auto& k : seeds["tuned"]) {
-      if (!k.is_string())
-        throw ConfigError("--in", "--in: seeds.json: a tuned controller is not a string");
-      names.push_back(k.get<std::string>());
-    }
+    for (const auto& k : seeds["tuned"].elements()) names.push_back(k.get<std::string>());
     for (const char* k : {"mrac", "l1"})
       if (std::find(names.begin(), names.end(), k) == names.end())
         throw ConfigError("--in", std::string("--in: seeds.json: the report compares MRAC and L1, "
@@ -458,8 +509,7 @@ void CheckReportInputs(const std::string& dir) {
     for (const auto& k : names) {
       for (const char* f : {"/strip.svg", "/tdm.json"}) files.push_back("tdm_" + k + f);
       for (const char* f : {"/timeseries.csv", "/summary.json"}) files.push_back("sim_" + k + f);
-      for (const auto& s : seeds["seeds"]) {
-        if (!s.is_string()) throw ConfigError("--in", "--in: seeds.json: a seed is not a string");
+      for (const auto& s : seeds["seeds"].elements()) {
         files.push_back(TuneDir(k, s.get<std::string>()) + "/result.json");
         files.push_back(TuneDir(k, s.get<std::string>()) + "/convergence.png");
       }
@@ -474,22 +524,22 @@ void CheckReportInputs(const std::string& dir) {
 void WriteReport(const std::string& dir, bool draw_figures) {
   CheckReportInputs(dir);
   const auto J = [&](const std::string& rel) {
-    return ReadJsonFile((fs::path(dir) / rel).string());
+    return JsonView(ReadJsonFile((fs::path(dir) / rel).string()), rel);
   };
-  const Json pipeline = J("pipeline.json");
-  const Json tuned = J("tuned_config.json");
-  const Json report_cfg = tuned.value("report", Json::object());
-  const Json paper = report_cfg.value("paper", Json::object());
-  const Json seeds = J("seeds.json");
+  const JsonView pipeline = J("pipeline.json");
+  const JsonView tuned = J("tuned_config.json");
+  const JsonView report_cfg = tuned.object_or_empty("report");
+  const JsonView paper = report_cfg.object_or_empty("paper");
+  const JsonView seeds = J("seeds.json");
   // Every tuned controller (registry order), each with its best verified seed's results.
   struct Tuned {
     std::string name, label, seed;
-    Json result, tdm, summary;
-    std::map<std::string, std::vector<double>> ts;
+    JsonView result, tdm, summary;
+    CsvColumns ts;
   };
   std::vector<Tuned> tc;
   std::vector<std::string> tuned_names;
-  for (const auto& k : seeds["tuned"]) {
+  for (const auto& k : seeds["tuned"].elements()) {
     Tuned t;
     t.name = k.get<std::string>();
     t.label = Label(t.name);
@@ -497,7 +547,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
     t.result = J(TuneDir(t.name, t.seed) + "/result.json");
     t.tdm = J("tdm_" + t.name + "/tdm.json");
     t.summary = J("sim_" + t.name + "/summary.json");
-    t.ts = ReadCsv((fs::path(dir) / ("sim_" + t.name) / "timeseries.csv").string());
+    t.ts = CsvColumns(dir, "sim_" + t.name + "/timeseries.csv");
     tuned_names.push_back(t.name);
     tc.push_back(std::move(t));
   }
@@ -510,33 +560,31 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const Tuned& tm = find("mrac");
   const Tuned& tl = find("l1");
   const std::string chosen[2] = {tm.seed, tl.seed};
-  const Json tune[2] = {tm.result, tl.result};
-  const Json mrac_at_l1 = J("cost_mrac_at_l1_gains/cost.json");
-  const auto tdm_str0 = [](const Json& t) {
+  const JsonView tune[2] = {tm.result, tl.result};
+  const JsonView mrac_at_l1 = J("cost_mrac_at_l1_gains/cost.json");
+  const auto tdm_str0 = [](const JsonView& t) {
     return (t.value("at_least", false) ? ">= " : "") + Num(t["time_delay_margin_s"]) + " s";
   };
-  const Json tdm_b = J("tdm_baseline/tdm.json");
-  const Json& tdm_m = tm.tdm;
-  const Json& tdm_l = tl.tdm;
-  const Json margins = J("margins/margins.json");
-  const Json sum_b = J("sim_baseline/summary.json");
-  const Json& sum_m = tm.summary;
-  const Json map_m = J("map_malpha_mq/map.json"), map_l = J("map_lambda/map.json");
-  const Json frf = J("frf/frf.json");
-  const Json l1c = J("l1cond/l1cond.json");
-  const Json eq = J("equivalence/equivalence.json");
-  const auto ts_b = ReadCsv((fs::path(dir) / "sim_baseline/timeseries.csv").string());
+  const JsonView tdm_b = J("tdm_baseline/tdm.json");
+  const JsonView tdm_m = tm.tdm;
+  const JsonView tdm_l = tl.tdm;
+  const JsonView margins = J("margins/margins.json");
+  const JsonView sum_b = J("sim_baseline/summary.json");
+  const JsonView sum_m = tm.summary;
+  const JsonView map_m = J("map_malpha_mq/map.json"), map_l = J("map_lambda/map.json");
+  const JsonView frf = J("frf/frf.json");
+  const JsonView l1c = J("l1cond/l1cond.json");
+  const JsonView eq = J("equivalence/equivalence.json");
+  const CsvColumns ts_b(dir, "sim_baseline/timeseries.csv");
   const auto& ts_m = tm.ts;
   const auto& ts_l = tl.ts;
-
-  if (draw_figures) DrawTimeHistories(dir, tuned_names);
 
   Doc d(dir);
   const std::string title =
       "MRAC with hedging vs L1 adaptive control: reproduction of Bierling "
       "et al., \"Similarities of Hedging and L1 Adaptive Control\"";
   d.Heading(1, title);
-  const Json& prov = pipeline["provenance"];
+  const JsonView prov = pipeline["provenance"];
   d.Para("Profile " + pipeline.value("profile", std::string("?")) + ", tuning seeds " +
          seeds["seeds"].front().get<std::string>() + " to " +
          seeds["seeds"].back().get<std::string>() + " for each controller, adaptune " +
@@ -549,8 +597,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   // 1. The case.
   d.Heading(2, "1. The case", "case");
-  const Json& pl = tuned["plant"];
-  const Json& de = tuned["design"];
+  const JsonView pl = tuned["plant"];
+  const JsonView de = tuned["design"];
   std::vector<std::vector<std::string>> rows;
   for (const char* k : {"Za", "Zq", "Ma", "Mq", "Ze", "Me"})
     rows.push_back({k, Num(pl[k], 6), Num(de[k], 6)});
@@ -563,7 +611,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                   "not modelled"});
   d.Table("Short-period plant (tuned_config.json: plant = truth, design = the controllers' model)",
           {"coefficient", "plant (truth)", "design (controllers)"}, rows);
-  const Json& in = tuned["input"];
+  const JsonView in = tuned["input"];
   d.Table(
       "Input channel u_cmd -> [tau] -> structural filter -> computer delay -> actuator -> eta "
       "(tuned_config.json: input)",
@@ -572,7 +620,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
        {"computer delay (2nd-order Pade)", TfString(in["computer_delay"])},
        {"actuator", TfString(in["actuator"])},
        {"pure delay tau (only for the margin)", Num(in["tau"]) + " s"}});
-  const Json& bl = tuned["baseline"];
+  const JsonView bl = tuned["baseline"];
   d.Table(
       "Baseline controller u_BL = ky' [nz, q, eI] + kr r (eq. 32) and its analytic margins "
       "(margins/margins.json)",
@@ -585,7 +633,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                            Num(margins["phase_crossover_rad_s"]) + " rad/s"},
        {"analytic time-delay margin", Num(margins["time_delay_margin_s"]) + " s"}});
   d.Figure("margins/bode.png", "Baseline loop broken at u_cmd: Bode plot");
-  const Json& cost = tuned["cost"];
+  const JsonView cost = tuned["cost"];
   d.Para("Where the paper leaves gaps, docs/model.md fixes them; the choices and why:");
   d.List(
       {"Structural filter: its transfer function is lost in the paper (Table 2 shows \"0\"); "
@@ -640,14 +688,14 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   // 2. Table 3.
   d.Heading(2, "2. Tuned parameters (Table 3 analogue)", "table3");
-  const Json p3 = paper.value("table3", Json::object());
+  const JsonView p3 = paper.object_or_empty("table3");
   const auto paper_val = [&](const char* k, const std::string& key) {
     if (!p3.contains(k) || !p3[k].contains(key)) return std::string("n/a");
     return Num(p3[k][key]);
   };
-  const Json& bm = tune[0]["best"];
-  const Json& bl1 = tune[1]["best"];
-  const auto par = [](const Json& best, const std::string& k) {
+  const JsonView bm = tune[0]["best"];
+  const JsonView bl1 = tune[1]["best"];
+  const auto par = [](const JsonView& best, const std::string& k) {
     return best["parameters"].contains(k) ? Num(best["parameters"][k]) : std::string("-");
   };
   // One column per tuned controller, then the paper's two.
@@ -704,17 +752,18 @@ void WriteReport(const std::string& dir, bool draw_figures) {
       [](const Tuned& t) { return Num(t.result["config_gains"]["J"]); }, "n/a", "n/a");
   row("feasible (margin >= required)",
       [](const Tuned& t) { return Num(t.result["best"]["feasible"]); });
-  const auto verif = [](const Json& r) {
-    const Json& v = r["verification"];
+  const auto verif = [](const JsonView& r) {
+    const JsonView v = r["verification"];
     return std::string(v["passed"].get<bool>() ? "passed" : "FAILED") + " (" + Num(v["runs"]) +
            " runs on a " + Num(v["grid_s"]) + " s grid, " + Num(v["candidates_tried"]) +
            " candidate(s) tried)";
   };
   row("verification: stable at every grid delay up to the requirement",
       [&](const Tuned& t) { return verif(t.result); });
-  const auto bound = [](const Json& best) {
+  const auto bound = [](const JsonView& best) {
     std::string s;
-    for (const auto& a : best["at_bound"]) s += (s.empty() ? "" : ", ") + a.get<std::string>();
+    for (const auto& a : best["at_bound"].elements())
+      s += (s.empty() ? "" : ", ") + a.get<std::string>();
     return s.empty() ? std::string("none") : s;
   };
   row("gains on a bound of the search", [&](const Tuned& t) { return bound(t.result["best"]); });
@@ -745,11 +794,11 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   // 2b. Over the seeds.
   d.Heading(2, "2b. Over the GA seeds: the verdict MRAC vs L1", "seeds");
-  const Json& rt = seeds["rank_test"];
+  const JsonView rt = seeds["rank_test"];
   {
     rows.clear();
     const auto stat = [&](const char* k, const char* what) {
-      const Json& st = seeds["controllers"][k]["statistics"][what];
+      const JsonView st = seeds["controllers"][k]["statistics"][what];
       return Num(st["median"]) + " [" + Num(st["min"]) + ", " + Num(st["max"]) + "]";
     };
     for (const auto& [what, label] : std::vector<std::pair<const char*, std::string>>{
@@ -777,12 +826,13 @@ void WriteReport(const std::string& dir, bool draw_figures) {
             head, rows);
     rows.clear();
     for (const auto& t : tc)
-      for (const auto& r : seeds["controllers"][t.name]["runs"]) {
+      for (const auto& r : seeds["controllers"][t.name]["runs"].elements()) {
         const std::string k = t.name;
         std::string b;
-        for (const auto& a : r["at_bound"]) b += (b.empty() ? "" : ", ") + a.get<std::string>();
+        for (const auto& a : r["at_bound"].elements())
+          b += (b.empty() ? "" : ", ") + a.get<std::string>();
         const auto hq_cell = [&](const char* L) {
-          const Json& m = r["hq_delay_margin_s"][L];
+          const JsonView m = r["hq_delay_margin_s"][L];
           return m.is_null() ? std::string("none") : Num(m);
         };
         rows.push_back({k, Num(r["seed"]), Num(r["J"], 6), Num(r["time_delay_margin_s"]),
@@ -807,9 +857,10 @@ void WriteReport(const std::string& dir, bool draw_figures) {
               : std::string()));
   if (seeds["rank_tests"].size() > 1) {
     rows.clear();
-    for (const auto& t : seeds["rank_tests"])
-      rows.push_back({Label(t["a"]) + " vs " + Label(t["b"]), Num(t["u_a"]), Num(t["u_b"]),
-                      Num(t["p_value"]), Num(t["method"]), t["verdict"].get<std::string>()});
+    for (const auto& t : seeds["rank_tests"].elements())
+      rows.push_back({Label(t["a"].get<std::string>()) + " vs " + Label(t["b"].get<std::string>()),
+                      Num(t["u_a"]), Num(t["u_b"]), Num(t["p_value"]), Num(t["method"]),
+                      t["verdict"].get<std::string>()});
     d.Table(
         "Every pair of tuned controllers: two-sided Mann-Whitney U of J over the seeds "
         "(seeds.json rank_tests)",
@@ -835,13 +886,13 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   if (std::find(tuned_names.begin(), tuned_names.end(), "mrac_nohedge") != tuned_names.end()) {
     d.Heading(2, "2c. What hedging buys: MRAC with and without hedging", "hedging");
     const Tuned& tn = find("mrac_nohedge");
-    const Json& sm = seeds["controllers"]["mrac"]["statistics"];
-    const Json& sn = seeds["controllers"]["mrac_nohedge"]["statistics"];
-    const auto med = [](const Json& st, const char* what) {
+    const JsonView sm = seeds["controllers"]["mrac"]["statistics"];
+    const JsonView sn = seeds["controllers"]["mrac_nohedge"]["statistics"];
+    const auto med = [](const JsonView& st, const char* what) {
       return Num(st[what]["median"]) + " [" + Num(st[what]["min"]) + ", " + Num(st[what]["max"]) +
              "]";
     };
-    const auto level1_cells = [&](const Json& map, const std::string& k) {
+    const auto level1_cells = [&](const JsonView& map, const std::string& k) {
       return map["controllers"].contains(k) ? Num(map["controllers"][k]["level_counts"][0])
                                             : std::string("n/a");
     };
@@ -866,11 +917,12 @@ void WriteReport(const std::string& dir, bool draw_figures) {
         "MRAC with hedging against MRAC without hedging (seeds.json, tdm_*/tdm.json, "
         "map_*/map.json)",
         {"quantity", "MRAC with hedging", "MRAC without hedging"}, rows);
-    for (const auto& t : seeds["rank_tests"])
-      if ((t["a"] == "mrac" && t["b"] == "mrac_nohedge") ||
-          (t["a"] == "mrac_nohedge" && t["b"] == "mrac"))
-        d.Para("Mann-Whitney U of J over the seeds, " + Label(t["a"]) + " vs " + Label(t["b"]) +
-               ": p = " + Num(t["p_value"]) + ", " + t["verdict"].get<std::string>() + ".");
+    for (const auto& t : seeds["rank_tests"].elements())
+      if ((t["a"].json() == "mrac" && t["b"].json() == "mrac_nohedge") ||
+          (t["a"].json() == "mrac_nohedge" && t["b"].json() == "mrac"))
+        d.Para("Mann-Whitney U of J over the seeds, " + Label(t["a"].get<std::string>()) + " vs " +
+               Label(t["b"].get<std::string>()) + ": p = " + Num(t["p_value"]) + ", " +
+               t["verdict"].get<std::string>() + ".");
     d.Para(
         "Without hedging the reference model does not see the control deficiency of the "
         "input channel (actuator, computer delay, structural filter), so the adaptive law "
@@ -881,18 +933,18 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   // 3. Table 4.
   d.Heading(2, "3. Time-delay margins (Table 4 analogue)", "table4");
-  const Json p4 = paper.value("table4", Json::object());
-  const auto tdm_str = [](const Json& t) {
+  const JsonView p4 = paper.object_or_empty("table4");
+  const auto tdm_str = [](const JsonView& t) {
     return (t.value("at_least", false) ? ">= " : "") + Num(t["time_delay_margin_s"]) + " s";
   };
   const auto p4v = [&](const char* k) {
     return p4.contains(k) ? Num(p4[k]) + " s" : std::string("n/a");
   };
-  const auto hq = [](const Json& t, const char* L) {
-    const Json& m = t["hq_delay_margin_s"][L];
+  const auto hq = [](const JsonView& t, const char* L) {
+    const JsonView m = t["hq_delay_margin_s"][L];
     return m.is_null() ? std::string("not even at 0 s") : Num(m) + " s";
   };
-  const auto row4 = [&](const std::string& name, const Json& t, const std::string& extra,
+  const auto row4 = [&](const std::string& name, const JsonView& t, const std::string& extra,
                         const char* key) {
     return std::vector<std::string>{
         name,
@@ -914,12 +966,12 @@ void WriteReport(const std::string& dir, bool draw_figures) {
             return r;
           }());
   for (const auto& tt : tc) {
-    const Json* t = &tt.tdm;
+    const JsonView* t = &tt.tdm;
     const std::string name = tt.label;
     const std::string rel = "tdm_" + tt.name;
-    const Json& st = (*t)["strip"];
+    const JsonView st = (*t)["strip"];
     std::string pockets;
-    for (const auto& iv : st["unstable_intervals_s"])
+    for (const auto& iv : st["unstable_intervals_s"].elements())
       pockets +=
           (pockets.empty() ? "" : ", ") + std::string("[") + Num(iv[0]) + ", " + Num(iv[1]) + "]";
     d.Para(std::string(name) + " stability strip " + Num(st["spec"]) + " (" + Num(st["points"]) +
@@ -935,9 +987,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   d.Para(
       "The tuning command on the true plant with the pitch break, tuned gains; one column per "
       "tuned controller, the baseline in grey for comparison (sim_*/timeseries.csv).");
-  const auto track_row = [&](const std::string& name, const Json& s,
-                             const std::map<std::string, std::vector<double>>& ts) {
-    const Json& c = s["tracking_cost"];
+  const auto track_row = [&](const std::string& name, const JsonView& s, const CsvColumns& ts) {
+    const JsonView c = s["tracking_cost"];
     return std::vector<std::string>{name,
                                     Num(s["status"]),
                                     Num(c["J"]),
@@ -964,9 +1015,9 @@ void WriteReport(const std::string& dir, bool draw_figures) {
 
   // 5. Maps.
   d.Heading(2, "5. Robust-performance maps (Figs. 12-13)", "maps");
-  const auto map_section = [&](const Json& m, const std::string& rel, const std::string& name) {
+  const auto map_section = [&](const JsonView& m, const std::string& rel, const std::string& name) {
     std::string axes;
-    for (const auto& a : m["axes"])
+    for (const auto& a : m["axes"].elements())
       axes += (axes.empty() ? "" : " x ") + a["path"].get<std::string>() + " in [" +
               Num(a["values"].front()) + ", " + Num(a["values"].back()) + "], " +
               std::to_string(a["values"].size()) + " points";
@@ -978,8 +1029,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
     for (const auto& info : Controllers()) {
       const std::string k = info.name;
       if (!m["controllers"].contains(k)) continue;
-      const Json& c = m["controllers"][k];
-      const Json& n = c["level_counts"];
+      const JsonView c = m["controllers"][k];
+      const JsonView n = c["level_counts"];
       std::string vs = "-";
       if (k != "baseline") {
         int better = 0, same = 0, worse = 0;
@@ -996,7 +1047,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
             {"controller", "level 1", "level 2", "level 3", "worse than 3", "diverged",
              "nominal cell level", "vs baseline: better / same / worse"},
             r);
-    for (const auto& f : m["figures"]) {
+    for (const auto& f : m["figures"].elements()) {
       const std::string fn = f.get<std::string>();
       if (fn.size() > 4 && fn.substr(fn.size() - 4) == ".svg")
         d.Figure(rel + "/" + fn, name + ": " + fn.substr(0, fn.size() - 4));
@@ -1008,8 +1059,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   // 6. Frequency response.
   d.Heading(2, "6. Frequency-response deviation against MUAD bounds (Figs. 10-11)", "frf");
   rows.clear();
-  for (const auto& c : frf["controllers"]) {
-    const Json& s = c["summary"];
+  for (const auto& c : frf["controllers"].elements()) {
+    const JsonView s = c["summary"];
     rows.push_back({c["controller"].get<std::string>(), Num(c["status"]), Num(s["reliable_points"]),
                     Num(s["mean_coherence"], 3), Num(s["max_abs_deviation_db"], 3),
                     Num(s["max_abs_deviation_deg"], 3), Num(s["min_deviation_db"], 3),
@@ -1027,7 +1078,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   // 7. L1 condition.
   d.Heading(2, "7. The L1 stability condition (eq. 16, 17, 24, 25)", "l1cond");
   rows.clear();
-  for (const auto& c : l1c["cases"])
+  for (const auto& c : l1c["cases"].elements())
     rows.push_back({c["name"].get<std::string>(), c["description"].get<std::string>(),
                     Num(c["G_l1"]["norm"]), Num(c["known_lambda"]["value"]),
                     Num(c["known_lambda"]["satisfied"]), Num(c["C_minus_1_l1"]["norm"]),
@@ -1041,8 +1092,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   // 8. Equivalence.
   d.Heading(2, "8. The equivalence checks of docs/model.md section 8", "equivalence");
   rows.clear();
-  for (const auto& c : eq["checks"]) {
-    const Json& df = c["max_abs_difference"];
+  for (const auto& c : eq["checks"].elements()) {
+    const JsonView df = c["max_abs_difference"];
     std::string extra;
     if (c.contains("bandwidth_check"))
       extra = "; bandwidth vs lambda_hat k: max error " +
@@ -1087,7 +1138,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   diffs.push_back(Compare("Final lambda_hat", ts_m.at("lambda_hat").back(),
                           ts_l.at("lambda_hat").back(), "", 0));
   for (const auto& [m, name] : {std::pair{&map_m, "Ma x Mq map"}, {&map_l, "lambda map"}}) {
-    const Json& c = (*m)["controllers"];
+    const JsonView c = (*m)["controllers"];
     if (!c.contains("mrac") || !c.contains("l1")) continue;
     diffs.push_back(Compare(std::string(name) + ": cells at level 1",
                             c["mrac"]["level_counts"][0].get<double>(),
@@ -1097,15 +1148,15 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                             c["l1"]["level_counts"][3].get<double>(), "", -1));
   }
   {
-    const Json& fm = Controller(frf["controllers"], "mrac")["summary"];
-    const Json& fl = Controller(frf["controllers"], "l1")["summary"];
+    const JsonView fm = Controller(frf["controllers"], "mrac")["summary"];
+    const JsonView fl = Controller(frf["controllers"], "l1")["summary"];
     diffs.push_back(Compare("Max |frequency-response deviation|",
                             fm["max_abs_deviation_db"].get<double>(),
                             fl["max_abs_deviation_db"].get<double>(), " dB", -1));
     diffs.push_back("Inside the MUAD bounds: MRAC " + Num(fm["inside_muad"]) + ", L1 " +
                     Num(fl["inside_muad"]));
-    const Json& cm = Controller(l1c["cases"], "mrac");
-    const Json& cl = Controller(l1c["cases"], "l1");
+    const JsonView cm = Controller(l1c["cases"], "mrac");
+    const JsonView cl = Controller(l1c["cases"], "l1");
     diffs.push_back(Compare("L1 condition eq. 16 value (C = channel vs C = k/(s+k) channel)",
                             cm["known_lambda"]["value"].get<double>(),
                             cl["known_lambda"]["value"].get<double>(), "", -1));
@@ -1116,7 +1167,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   // 10. Provenance.
   d.Heading(2, "10. Provenance", "provenance");
   rows.clear();
-  for (const auto& s : pipeline["stages"])
+  for (const auto& s : pipeline["stages"].elements())
     rows.push_back({Num(s["stage"]), s["name"].get<std::string>(), s["command"].get<std::string>(),
                     Num(s["exit_code"]), Fmt(s["wall_s"].get<double>(), 3)});
   d.Table("Stages run by adaptune reproduce, from " + dir.substr(0, 0) +
@@ -1134,6 +1185,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
            {"total wall time (s)", Fmt(pipeline.value("wall_s", 0.0), 4)}});
   d.Pre("Resolved config with the tuned gains (tuned_config.json)", tuned.dump(2));
 
+  // Every result file has been read and checked: now the figures, then the page.
+  if (draw_figures) DrawTimeHistories(dir, tuned_names);
   WriteFileAtomic((fs::path(dir) / "report.html").string(), d.Html(title));
   WriteFileAtomic((fs::path(dir) / "report.md").string(), d.Markdown());
 }

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -219,6 +221,65 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   ASSERT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(ReadText(out + "/report.html") == html) << "report.html differs after report --in";
   EXPECT_TRUE(ReadText(out + "/report.md") == md) << "report.md differs after report --in";
+  // Result files are read through typed readers: a key missing or of the wrong type, a CSV
+  // column missing or a cell that is not a number is exit 2 naming the file and the key, and
+  // nothing is drawn or written (every file is checked before the first figure).
+  {
+    struct Damage {
+      std::string file, expect;
+      std::function<void(const std::string&)> edit;
+    };
+    const auto json_edit = [](std::function<void(Json&)> f) {
+      return [f](const std::string& path) {
+        Json j = ReadJsonFile(path);
+        f(j);
+        std::ofstream(path) << j.dump(1);
+      };
+    };
+    const std::vector<Damage> cases{
+        {"tdm_l1/tdm.json", "--in: tdm_l1/tdm.json: strip.unstable_intervals_s is missing",
+         json_edit([](Json& j) { j["strip"].erase("unstable_intervals_s"); })},
+        {"seeds.json", "--in: seeds.json: rank_test.verdict is not a string",
+         json_edit([](Json& j) { j["rank_test"]["verdict"] = 3; })},
+        {"seeds.json", "--in: seeds.json: controllers.l1 is missing",
+         json_edit([](Json& j) { j["controllers"].erase("l1"); })},
+        {"frf/frf.json", "--in: frf/frf.json: controllers has no entry for controller mrac",
+         json_edit([](Json& j) {
+           Json keep = Json::array();
+           for (const auto& c : j["controllers"])
+             if (c["controller"] != "mrac") keep.push_back(c);
+           j["controllers"] = keep;
+         })},
+        {"equivalence/equivalence.json", "--in: equivalence/equivalence.json: checks[0].holds",
+         json_edit([](Json& j) { j["checks"][0].erase("holds"); })},
+        {"sim_l1/timeseries.csv", "--in: sim_l1/timeseries.csv has no column eta_rate",
+         [](const std::string& path) {
+           std::string t = ReadText(path);
+           t.replace(t.find("eta_rate"), 8, "eta_rat_");
+           std::ofstream(path) << t;
+         }},
+        {"sim_mrac/timeseries.csv", "--in: sim_mrac/timeseries.csv line 3, column t: 'x' is not",
+         [](const std::string& path) {
+           std::string t = ReadText(path);
+           const size_t line3 = t.find('\n', t.find('\n') + 1) + 1;
+           t.replace(line3, t.find(',', line3) - line3, "x");
+           std::ofstream(path) << t;
+         }}};
+    for (const auto& c : cases) {
+      const std::string bad = tmp / "damaged";
+      fs::remove_all(bad);
+      fs::copy(out, bad, fs::copy_options::recursive);
+      fs::remove_all(fs::path(bad) / "figures");
+      fs::remove(fs::path(bad) / "report.html");
+      fs::remove(fs::path(bad) / "report.md");
+      c.edit(bad + "/" + c.file);
+      const auto r = RunCli("report --in " + bad);
+      EXPECT_EQ(r.exit_code, 2) << c.file << ": " << r.output;
+      EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.expect << "\n" << r.output;
+      EXPECT_FALSE(fs::exists(fs::path(bad) / "report.html")) << c.expect;
+      EXPECT_FALSE(fs::exists(fs::path(bad) / "figures")) << c.expect;
+    }
+  }
   // Headless Chromium: the page's own script marks every image and table.
   const std::string chromium = Chromium();
   if (chromium.empty())
