@@ -78,7 +78,7 @@ int Run(const BenchOptions& o) {
 
 }  // namespace
 
-void RegisterBench(CLI::App& app) {
+void RegisterBench(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<BenchOptions>();
   CLI::App* sub = app.add_subcommand(
       "bench", "time the 25 s tuning scenario (or the margin search) in one process");
@@ -90,7 +90,7 @@ void RegisterBench(CLI::App& app) {
   sub->add_option("--threads", o->threads,
                   "threads for the margin searches' delayed runs (sim and cost use one)")
       ->capture_default_str();
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

@@ -44,7 +44,7 @@ int Run(const CostOptions& o) {
 
 }  // namespace
 
-void RegisterCost(CLI::App& app) {
+void RegisterCost(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<CostOptions>();
   CLI::App* sub = app.add_subcommand(
       "cost", "tuning cost J = w_inf max|e| + w_2 rms(e) + w_u rms(u - u_ideal)/max|u_ideal|");
@@ -52,7 +52,7 @@ void RegisterCost(CLI::App& app) {
   sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

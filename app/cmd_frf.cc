@@ -204,7 +204,7 @@ int Run(const FrfOptions& o) {
 
 }  // namespace
 
-void RegisterFrf(CLI::App& app) {
+void RegisterFrf(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<FrfOptions>();
   CLI::App* sub = app.add_subcommand(
       "frf", "chirp frequency responses nz/r, deviation from the desired loop, MUAD (Figs. 10-11)");
@@ -214,7 +214,7 @@ void RegisterFrf(CLI::App& app) {
                   "comma-separated list of desired and registered controllers (default: all)");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores)")->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

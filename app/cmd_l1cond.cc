@@ -63,7 +63,7 @@ int Run(const L1CondOptions& o) {
 
 }  // namespace
 
-void RegisterL1Cond(CLI::App& app) {
+void RegisterL1Cond(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<L1CondOptions>();
   CLI::App* sub = app.add_subcommand(
       "l1cond", "L1 stability condition (eq. 16, 24) for MRAC's and L1's input dynamics");
@@ -75,7 +75,7 @@ void RegisterL1Cond(CLI::App& app) {
   sub->add_option("--max-rotation", o->norm.max_rotation,
                   "grid step as the phase (rad) the fastest mode turns per step")
       ->capture_default_str();
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

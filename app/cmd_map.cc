@@ -549,7 +549,7 @@ int Run(const MapCliOptions& o) {
 
 }  // namespace
 
-void RegisterMap(CLI::App& app) {
+void RegisterMap(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MapCliOptions>();
   CLI::App* sub = app.add_subcommand(
       "map", "robust-performance maps: HQ levels of a step over a grid of plant parameters");
@@ -568,7 +568,7 @@ void RegisterMap(CLI::App& app) {
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

@@ -125,7 +125,7 @@ int Run(const MarginsOptions& o) {
 
 }  // namespace
 
-void RegisterMargins(CLI::App& app) {
+void RegisterMargins(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MarginsOptions>();
   CLI::App* sub = app.add_subcommand(
       "margins", "analytic gain/phase/time-delay margins of the LTI loop broken at u_cmd");
@@ -142,7 +142,7 @@ void RegisterMargins(CLI::App& app) {
   sub->add_flag("--plot", o->plot, "also write bode.png and loop_frequency_response.csv");
   sub->add_flag("--simulate", o->simulate,
                 "also run the simulated margin search (adaptune tdm) and report the difference");
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

@@ -20,12 +20,12 @@ int RunReport(const ReportOptions& o) {
 
 }  // namespace
 
-void RegisterReport(CLI::App& app) {
+void RegisterReport(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<ReportOptions>();
   CLI::App* sub = app.add_subcommand(
       "report", "rebuild report.html and report.md of a reproduce directory from its results");
   sub->add_option("--in", o->in, "a directory written by adaptune reproduce")->required();
-  sub->callback([o] { ExitCode() = Guarded([o] { return RunReport(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReport(*o); }); });
 }
 
 }  // namespace adaptune::cli

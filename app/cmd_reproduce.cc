@@ -491,7 +491,7 @@ int RunReproduce(const ReproduceOptions& o) {
 
 }  // namespace
 
-void RegisterReproduce(CLI::App& app) {
+void RegisterReproduce(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<ReproduceOptions>();
   CLI::App* sub =
       app.add_subcommand("reproduce",
@@ -506,7 +506,7 @@ void RegisterReproduce(CLI::App& app) {
                   "seeds are this, this + 1, ...");
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
       ->capture_default_str();
-  sub->callback([o] { ExitCode() = Guarded([o] { return RunReproduce(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReproduce(*o); }); });
 }
 
 }  // namespace adaptune::cli

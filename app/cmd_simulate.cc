@@ -113,7 +113,7 @@ int Run(const SimulateOptions& o) {
 
 }  // namespace
 
-void RegisterSimulate(CLI::App& app) {
+void RegisterSimulate(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<SimulateOptions>();
   CLI::App* sub = app.add_subcommand("simulate", "one closed-loop run against the desired loop");
   AddCaseOptions(sub, &o->c);
@@ -126,7 +126,7 @@ void RegisterSimulate(CLI::App& app) {
   sub->add_option("--every", o->every, "write every N-th sample")->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--plot", o->plot, "also write timeseries.png (gnuplot)");
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

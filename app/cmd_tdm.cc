@@ -189,7 +189,7 @@ int Run(const TdmOptions& o) {
 
 }  // namespace
 
-void RegisterTdm(CLI::App& app) {
+void RegisterTdm(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<TdmOptions>();
   CLI::App* sub = app.add_subcommand(
       "tdm", "time-delay margin by simulation: scan in tdm.scan_step, bisect to tdm.resolution");
@@ -206,7 +206,7 @@ void RegisterTdm(CLI::App& app) {
                   "MIN:MAX:N: also run every one of N delays from MIN to MAX s and write "
                   "strip.csv and strip.png/.svg (the verdict and peak ratio against the delay)");
   sub->add_flag("--plot,!--no-plot", o->plot, "draw the strip figures (default on)");
-  sub->callback([o] { ExitCode() = Guarded([o] { return Run(*o); }); });
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 
 }  // namespace adaptune::cli

@@ -270,7 +270,7 @@ int Run(const TuneOptions& o) {
 
 }  // namespace
 
-void RegisterTune(CLI::App& app) {
+void RegisterTune(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<TuneOptions>();
   CLI::App* sub = app.add_subcommand(
       "tune",
@@ -292,8 +292,8 @@ void RegisterTune(CLI::App& app) {
   for (int i = 0; i < kNumTunerFlags; ++i)
     sub->add_option(kTunerFlags[i].flag, o->values[i],
                     std::string(kTunerFlags[i].help) + " (tuner." + kTunerFlags[i].key + ")");
-  sub->callback([o] {
-    ExitCode() = Guarded([o] {
+  sub->callback([o, exit_code] {
+    *exit_code = Guarded([o] {
       RequireThat(!o->out.empty() || !o->resume.empty(), "--out",
                   "an output directory is required (--out DIR, or --resume DIR)");
       return Run(*o);

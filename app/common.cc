@@ -12,11 +12,6 @@ namespace adaptune::cli {
 
 namespace fs = std::filesystem;
 
-int& ExitCode() {
-  static int code = 0;
-  return code;
-}
-
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {
   app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
   app->add_option("--set", o->sets,

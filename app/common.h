@@ -26,21 +26,19 @@ CaseConfig LoadCase(const CaseOptions& o);
 /// with one message on stderr, any other exception to exit code 1.
 int Guarded(const std::function<int()>& body);
 
-/// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file.
-void RegisterSimulate(CLI::App& app);
-void RegisterBench(CLI::App& app);
-void RegisterTdm(CLI::App& app);
-void RegisterCost(CLI::App& app);
-void RegisterMargins(CLI::App& app);
-void RegisterL1Cond(CLI::App& app);
-void RegisterTune(CLI::App& app);
-void RegisterMap(CLI::App& app);
-void RegisterFrf(CLI::App& app);
-void RegisterReproduce(CLI::App& app);
-void RegisterReport(CLI::App& app);
-void RegisterEquivalence(CLI::App& app);
-
-/// Set by a subcommand's callback; main returns it.
-int& ExitCode();
+/// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file. The
+/// subcommand's callback stores its exit code in `*exit_code` (main's, no process-wide state).
+void RegisterSimulate(CLI::App& app, int* exit_code);
+void RegisterBench(CLI::App& app, int* exit_code);
+void RegisterTdm(CLI::App& app, int* exit_code);
+void RegisterCost(CLI::App& app, int* exit_code);
+void RegisterMargins(CLI::App& app, int* exit_code);
+void RegisterL1Cond(CLI::App& app, int* exit_code);
+void RegisterTune(CLI::App& app, int* exit_code);
+void RegisterMap(CLI::App& app, int* exit_code);
+void RegisterFrf(CLI::App& app, int* exit_code);
+void RegisterReproduce(CLI::App& app, int* exit_code);
+void RegisterReport(CLI::App& app, int* exit_code);
+void RegisterEquivalence(CLI::App& app, int* exit_code);
 
 }  // namespace adaptune::cli

@@ -25,18 +25,19 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version",
                        std::string(adaptune::kVersion) + " (" + adaptune::kGitCommit + ")");
   app.require_subcommand(1);
-  RegisterSimulate(app);
-  RegisterBench(app);
-  RegisterTdm(app);
-  RegisterCost(app);
-  RegisterMargins(app);
-  RegisterL1Cond(app);
-  RegisterTune(app);
-  RegisterMap(app);
-  RegisterFrf(app);
-  RegisterReproduce(app);
-  RegisterReport(app);
-  RegisterEquivalence(app);
+  int exit_code = 0;
+  RegisterSimulate(app, &exit_code);
+  RegisterBench(app, &exit_code);
+  RegisterTdm(app, &exit_code);
+  RegisterCost(app, &exit_code);
+  RegisterMargins(app, &exit_code);
+  RegisterL1Cond(app, &exit_code);
+  RegisterTune(app, &exit_code);
+  RegisterMap(app, &exit_code);
+  RegisterFrf(app, &exit_code);
+  RegisterReproduce(app, &exit_code);
+  RegisterReport(app, &exit_code);
+  RegisterEquivalence(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -49,5 +50,5 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
-  return ExitCode();
+  return exit_code;
 }
