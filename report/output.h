@@ -32,11 +32,6 @@ class OutputDir {
 /// Writes `content` to `path` via `path.tmp` + rename. @throws std::runtime_error.
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
-/// max |v_i| (0 for an empty vector).
-double MaxAbs(const std::vector<double>& v);
-/// max |a_i - b_i|; infinity when the lengths differ.
-double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b);
-
 /// v as %.{digits}g, "inf"/"nan" spelled out.
 std::string Sig(double v, int digits);
 /// Formats v for CSV: Sig(v, 10).

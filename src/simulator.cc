@@ -1,10 +1,24 @@
 #include "src/simulator.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <sstream>
 
 namespace adaptune {
+
+double MaxAbs(const std::vector<double>& v) {
+  double m = 0.0;
+  for (double x : v) m = std::max(m, std::abs(x));
+  return m;
+}
+
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return INFINITY;
+  double m = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  return m;
+}
 
 const char* Name(SimStatus s) { return s == SimStatus::kOk ? "ok" : "diverged"; }
 

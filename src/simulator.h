@@ -11,6 +11,11 @@ enum class SimStatus { kOk, kDiverged };
 /// How much of a run to keep: everything, what the tracking cost needs, or only nz.
 enum class Record { kAll, kCost, kNz };
 
+/// max |v_i| (0 for an empty vector).
+double MaxAbs(const std::vector<double>& v);
+/// max |a_i - b_i|; infinity when the lengths differ.
+double MaxAbsDiff(const std::vector<double>& a, const std::vector<double>& b);
+
 /// Sampled signals at every step boundary t_n = n dt (n = 0..N inclusive, or up to the last
 /// finite sample of a diverged run).
 struct Trajectory {
