@@ -257,17 +257,13 @@ MapParams ReadMapParams(const CaseConfig& cfg) {
   MapParams p;
   JsonReader r(cfg.map, "map");
   if (r.Has("$comment")) r.Raw("$comment");
-  if (r.Has("step_time")) p.step_time = r.NonNegative("step_time");
-  if (r.Has("step_amplitude")) {
-    p.step_amplitude = r.Number("step_amplitude");
-    RequireThat(p.step_amplitude != 0.0, "map.step_amplitude", "must be non-zero");
-  }
-  if (r.Has("after_step")) {
-    p.after_step = r.Positive("after_step");
-    Require(p.after_step >= 10 * cfg.sim.dt, "map.after_step", p.after_step,
-            "map.after_step >= 10 sim.dt");
-  }
-  if (r.Has("pitch_break")) p.pitch_break = r.Bool("pitch_break");
+  p.step_time = r.NonNegative("step_time");
+  p.step_amplitude = r.Number("step_amplitude");
+  RequireThat(p.step_amplitude != 0.0, "map.step_amplitude", "must be non-zero");
+  p.after_step = r.Positive("after_step");
+  Require(p.after_step >= 10 * cfg.sim.dt, "map.after_step", p.after_step,
+          "map.after_step >= 10 sim.dt");
+  p.pitch_break = r.Bool("pitch_break");
   if (r.Has("max_cells")) {
     p.max_cells = r.Integer("max_cells");
     Require(p.max_cells >= 1, "map.max_cells", static_cast<double>(p.max_cells),
@@ -288,9 +284,10 @@ MapParams ReadMapParams(const CaseConfig& cfg) {
     }
     p.controllers = ParseControllerList(list, "map.controllers");
   }
-  if (r.Has("grids")) {
+  {
     JsonReader g = r.Object("grids");
     const Json& grids = r.Raw("grids");
+    RequireThat(!grids.empty(), "map.grids", "expected at least one named grid");
     for (auto it = grids.begin(); it != grids.end(); ++it) {
       const std::string gpath = g.PathOf(it.key());
       const Json& axes = g.Raw(it.key());
@@ -301,12 +298,8 @@ MapParams ReadMapParams(const CaseConfig& cfg) {
       p.grids[it.key()] = grid;
     }
     g.Finish();
-  } else {
-    p.grids["malpha_mq"] = {RangeAxis("plant.Ma", -1.0, 0.5, 21, "map.grids.malpha_mq[0]"),
-                            RangeAxis("plant.Mq", -1.5, 0.0, 21, "map.grids.malpha_mq[1]")};
-    p.grids["lambda"] = {RangeAxis("plant.lambda", 0.2, 3.0, 29, "map.grids.lambda[0]")};
   }
-  if (r.Has("default_grid")) p.default_grid = r.String("default_grid");
+  p.default_grid = r.String("default_grid");
   RequireThat(p.grids.count(p.default_grid) == 1, "map.default_grid",
               "\"" + p.default_grid + "\" is not a key of map.grids");
   r.Finish();

@@ -52,26 +52,25 @@ MapAxis ParseAxisSpec(const std::string& spec);
 MapAxis ReadAxis(JsonReader r);
 Json ToJson(const MapAxis& a);
 
-/// The `map` section of the config (configs/README.md). Every key is optional; the defaults
-/// below are docs/model.md section 14 and equal configs/paper.json, so that a config written before
-/// the section existed (e.g. an early tuned.json) still maps the paper's scenario.
+/// The `map` section of the config (configs/README.md): the scenario and the grids are the
+/// case's (docs/model.md section 14, configs/paper.json) and must all be given; only the resource
+/// cap `max_cells` and `controllers` (every registered controller) have defaults.
 struct MapParams {
-  double step_time = 1.0;       // s, time of the step
-  double step_amplitude = 1.0;  // g
-  double after_step = 30.0;     // s, the run lasts step_time + after_step
+  double step_time = 0.0;       // s, time of the step
+  double step_amplitude = 0.0;  // g
+  double after_step = 0.0;      // s, the run lasts step_time + after_step
   bool pitch_break = false;     // applied to the truth plant of every cell
   /// Default: every registered controller, in registry order.
   std::vector<ControllerKind> controllers = AllControllers();
-  std::map<std::string, std::vector<MapAxis>> grids;  // named default grids
-  std::string default_grid = "malpha_mq";
+  std::map<std::string, std::vector<MapAxis>> grids;  // named grids
+  std::string default_grid;
   long max_cells = 100000;  // guard against an accidental huge N-D grid
 
   double horizon() const { return step_time + after_step; }
 };
 
-/// Reads and validates `cfg.map` (path "map"); missing grids default to docs/model.md section 14:
-/// malpha_mq = plant.Ma in [-1, 0.5] x plant.Mq in [-1.5, 0], 21 x 21; lambda = plant.lambda in
-/// [0.2, 3.0], 29 points. @throws ConfigError naming the field.
+/// Reads and validates `cfg.map` (path "map"). @throws ConfigError naming the field (a missing
+/// key included).
 MapParams ReadMapParams(const CaseConfig& cfg);
 Json ToJson(const MapParams& p);
 

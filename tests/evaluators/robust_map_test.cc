@@ -223,11 +223,19 @@ TEST(MapConfig, PaperDefaultsAreModelSection14) {
   EXPECT_EQ(l[0].values.front(), 0.2);
   EXPECT_EQ(l[0].values.back(), 3.0);
 
-  // An empty section (a config written before it existed) maps the same scenario.
+  // The scenario and the grids are the case's: no default in the code, a missing key is named.
+  for (const char* key :
+       {"step_time", "step_amplitude", "after_step", "pitch_break", "grids", "default_grid"}) {
+    Json j = ReadJsonFile(kPaper);
+    j["map"].erase(key);
+    EXPECT_NE(ErrorOf([&] { ReadMapParams(ParseConfig(j)); }).find(std::string("map.") + key),
+              std::string::npos)
+        << key;
+  }
   Json j = ReadJsonFile(kPaper);
-  j["map"] = Json::object();
-  const MapParams d = ReadMapParams(ParseConfig(j));
-  EXPECT_EQ(ToJson(d), ToJson(p));
+  j["map"]["grids"] = Json::object();
+  EXPECT_EQ(ErrorOf([&] { ReadMapParams(ParseConfig(j)); }),
+            "map.grids: expected at least one named grid");
 }
 
 TEST(MapConfig, BadSectionNamesTheField) {
