@@ -191,9 +191,9 @@ CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chir
     CheckSwitches(c.switches, path);
     return c;
   }
-  std::ifstream in(arg);
-  RequireThat(in.good(), path,
+  RequireThat(std::ifstream(arg).good(), path,
               "\"" + arg + "\" is neither steps:T=V,... nor chirp nor a readable CSV file");
+  std::istringstream in(ReadInputFile(arg, path));
   c.kind = CommandSpec::Kind::kTable;
   std::string line;
   int lineno = 0;

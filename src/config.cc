@@ -1,6 +1,8 @@
 #include "src/config.h"
 
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -77,21 +79,43 @@ TdmParams ReadTdm(JsonReader r) {
   return t;
 }
 
+// A path is key(.key|[index])*: keys of letters, digits, '_', '-' or '$', indices of digits.
+// Anything else (an empty key, a leading or trailing dot, "[1x]", "[ 1]") is refused.
 std::vector<std::string> SplitPath(const std::string& dotted) {
+  const auto bad = [&](const std::string& why) {
+    throw ConfigError("--set", "--set: \"" + dotted + "\" is not a path of the form " +
+                                   "key(.key|[index])* (" + why + ")");
+  };
+  const auto key_char = [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '$';
+  };
   std::vector<std::string> parts;
-  std::string cur;
-  for (char ch : dotted) {
-    if (ch == '.' || ch == '[') {
-      if (!cur.empty()) parts.push_back(cur);
-      cur.clear();
-    } else if (ch == ']') {
-      parts.push_back("[" + cur);
-      cur.clear();
+  size_t i = 0;
+  const size_t n = dotted.size();
+  if (n == 0) bad("empty");
+  bool need_key = true;
+  while (i < n) {
+    if (need_key) {
+      const size_t b = i;
+      while (i < n && key_char(dotted[i])) ++i;
+      if (i == b) bad("empty key at character " + std::to_string(b + 1));
+      parts.push_back(dotted.substr(b, i - b));
+      need_key = false;
+    } else if (dotted[i] == '.') {
+      ++i;
+      need_key = true;
+      if (i == n) bad("trailing '.'");
+    } else if (dotted[i] == '[') {
+      const size_t b = ++i;
+      while (i < n && std::isdigit(static_cast<unsigned char>(dotted[i]))) ++i;
+      if (i == b || i >= n || dotted[i] != ']' || i - b > 9)
+        bad("an index is [digits], at most 9 of them");
+      parts.push_back("[" + dotted.substr(b, i - b));
+      ++i;
     } else {
-      cur += ch;
+      bad("unexpected '" + std::string(1, dotted[i]) + "' at character " + std::to_string(i + 1));
     }
   }
-  if (!cur.empty()) parts.push_back(cur);
   return parts;
 }
 
@@ -100,12 +124,7 @@ Json* Resolve(Json* j, const std::string& dotted) {
   std::string walked;
   for (const auto& part : SplitPath(dotted)) {
     if (part[0] == '[') {
-      size_t idx = 0;
-      try {
-        idx = std::stoul(part.substr(1));
-      } catch (const std::logic_error&) {
-        throw ConfigError(dotted, dotted + ": bad array index");
-      }
+      const size_t idx = std::stoul(part.substr(1));  // 1 to 9 digits (SplitPath)
       walked += "[" + part.substr(1) + "]";
       RequireThat(node->is_array() && idx < node->size(), walked, "no such array element");
       node = &(*node)[idx];
@@ -135,21 +154,39 @@ void ApplyOverride(Json* j, const std::string& assignment) {
               "\"" + assignment + "\" is not of the form PATH=JSON");
   const std::string path = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
-  Json value = Json::parse(text, nullptr, false);
-  if (value.is_discarded()) value = text;
+  const std::string where = "--set " + path;
+  RequireThat(IsValidUtf8(text), where, "the value is not valid UTF-8");
+  // An array, object, quoted string, keyword or number is JSON and must parse (strictly: 1e400,
+  // a duplicate key and malformed text are errors); anything else is a string
+  // (--set l1.form=predictor, --set report.profiles.quick.strip=0:0.6:301).
+  const size_t first = text.find_first_not_of(" \t");
+  const char c0 = first == std::string::npos ? '\0' : text[first];
+  char* end = nullptr;
+  std::strtod(text.c_str(), &end);
+  const bool number = !text.empty() && end == text.c_str() + text.size() &&
+                      text.find_first_of("iInN") == std::string::npos;
+  const bool json = c0 == '[' || c0 == '{' || c0 == '"' || number || text == "true" ||
+                    text == "false" || text == "null";
+  const Json value = json ? ParseJsonStrict(text, where, where) : Json(text);
   SetPath(j, path, value);
 }
 
 Json ReadJsonFile(const std::string& path) {
-  std::ifstream in(path);
-  RequireThat(in.good(), path, "cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return Json::parse(ss.str());
-  } catch (const Json::parse_error& e) {
-    throw ConfigError(path, path + ": malformed JSON: " + e.what());
-  }
+  return ParseJsonStrict(ReadInputFile(path, path), path, path);
+}
+
+void SimParams::CheckHorizon(double horizon, const std::string& field) const {
+  Require(std::isfinite(horizon) && horizon > 0, field, horizon, field + " > 0 and finite");
+  Require(horizon >= 10 * dt, field, horizon,
+          field + " >= 10 sim.dt (= " + FormatNumber(10 * dt) + " s)");
+  const double steps = horizon / dt;
+  if (!(steps <= static_cast<double>(max_steps)))
+    throw ConfigError(field, field + " = " + FormatNumber(horizon) + " s is " +
+                                 FormatNumber(std::round(steps)) +
+                                 " steps of sim.dt = " + FormatNumber(dt) +
+                                 " s, above the cap sim.max_steps = " + std::to_string(max_steps) +
+                                 " (raise it with --set sim.max_steps=N if the memory allows: "
+                                 "about 150 bytes per recorded step)");
 }
 
 CaseConfig ParseConfig(const Json& j) {
@@ -176,9 +213,13 @@ CaseConfig ParseConfig(const Json& j) {
   {
     JsonReader s = r.Object("sim");
     c.sim.dt = s.Positive("dt");
+    if (s.Has("max_steps")) {
+      c.sim.max_steps = s.Integer("max_steps");
+      Require(c.sim.max_steps >= 10, s.PathOf("max_steps"), c.sim.max_steps,
+              s.PathOf("max_steps") + " >= 10");
+    }
     c.sim.horizon = s.Positive("horizon");
-    Require(c.sim.horizon >= 10 * c.sim.dt, s.PathOf("horizon"), c.sim.horizon,
-            s.PathOf("horizon") + " >= 10 dt");
+    c.sim.CheckHorizon(c.sim.horizon, s.PathOf("horizon"));
     c.sim.divergence_nz = s.Positive("divergence_nz");
     s.Finish();
   }
@@ -194,6 +235,7 @@ CaseConfig ParseConfig(const Json& j) {
   }
   c.levels = ReadLevels(r.Object("levels"));
   c.tdm = ReadTdm(r.Object("tdm"));
+  c.sim.CheckHorizon(c.tdm.horizon, "tdm.horizon");
   {
     JsonReader e = r.Object("equivalence");
     c.equivalence.gamma = e.Vector3("gamma");

@@ -18,6 +18,12 @@ struct SimParams {
   double dt = 1e-3;             // s
   double horizon = 25.0;        // s, the tuning scenario's length
   double divergence_nz = 50.0;  // g; |nz| above this ends a run as diverged
+  /// Resource cap: the most integration steps of one run (optional key sim.max_steps).
+  long max_steps = 10'000'000;
+
+  /// @throws ConfigError(field) unless `horizon` (s) is finite, positive, at least 10 dt and at
+  /// most max_steps steps of dt; the message names the cap and how to raise it.
+  void CheckHorizon(double horizon, const std::string& field) const;
 };
 
 /// Tracking-cost weights (docs/model.md section 11).

@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace adaptune {
@@ -19,6 +21,126 @@ std::string TypeName(const Json& j) {
 }
 
 }  // namespace
+
+std::string ReadInputFile(const std::string& path, const std::string& field) {
+  std::ifstream in(path, std::ios::binary);
+  RequireThat(in.good(), field, path + ": cannot open file");
+  std::string text;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof buf);
+    text.append(buf, static_cast<size_t>(in.gcount()));
+    if (text.size() > kMaxInputFileBytes)
+      throw ConfigError(field, field + ": " + path + " is larger than " +
+                                   std::to_string(kMaxInputFileBytes >> 20) +
+                                   " MiB, the largest input file adaptune reads");
+  }
+  RequireThat(in.eof(), field, path + ": read error");
+  return text;
+}
+
+bool IsValidUtf8(const std::string& s) {
+  const auto* p = reinterpret_cast<const unsigned char*>(s.data());
+  const size_t n = s.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned c = p[i];
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    int len = 0;
+    unsigned cp = 0, min = 0;
+    if ((c & 0xE0) == 0xC0) {
+      len = 2, cp = c & 0x1F, min = 0x80;
+    } else if ((c & 0xF0) == 0xE0) {
+      len = 3, cp = c & 0x0F, min = 0x800;
+    } else if ((c & 0xF8) == 0xF0) {
+      len = 4, cp = c & 0x07, min = 0x10000;
+    } else {
+      return false;
+    }
+    if (i + len > n) return false;
+    for (int k = 1; k < len; ++k) {
+      if ((p[i + k] & 0xC0) != 0x80) return false;
+      cp = cp << 6 | (p[i + k] & 0x3F);
+    }
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += len;
+  }
+  return true;
+}
+
+Json ParseJsonStrict(const std::string& text, const std::string& field, const std::string& where) {
+  // The parser's callback sees every key; a frame per open object or array gives the key's
+  // dotted path and the keys already seen in that object.
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;   // the object's current key
+    size_t index = 0;  // the array's next element
+  };
+  std::vector<Frame> frames;
+  const auto path = [&] {
+    std::string out;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const Frame& f = frames[i];
+      const bool last = i + 1 == frames.size();
+      if (f.object) {
+        if (!f.key.empty()) out += (out.empty() ? "" : ".") + f.key;
+      } else if (!last) {
+        out += "[" + std::to_string(f.index) + "]";
+      }
+    }
+    return out;
+  };
+  const auto element_done = [&] {
+    if (!frames.empty() && !frames.back().object) ++frames.back().index;
+  };
+  const Json::parser_callback_t cb = [&](int, Json::parse_event_t event, Json& parsed) {
+    switch (event) {
+      case Json::parse_event_t::object_start:
+        frames.push_back({true, {}, {}, 0});
+        break;
+      case Json::parse_event_t::array_start:
+        frames.push_back({false, {}, {}, 0});
+        break;
+      case Json::parse_event_t::key: {
+        Frame& f = frames.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second)
+          throw ConfigError(field, where + ": duplicate key " + path() +
+                                       " (each key may appear once in an object)");
+        break;
+      }
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        frames.pop_back();
+        element_done();
+        break;
+      case Json::parse_event_t::value:
+        element_done();
+        break;
+    }
+    return true;
+  };
+  try {
+    return Json::parse(text, cb);
+  } catch (const Json::out_of_range& e) {
+    // nlohmann reports a number beyond the range of a double (1e400) as out_of_range.406.
+    std::string m = e.what();
+    const size_t at = m.find("number overflow");
+    const std::string at_path = frames.empty() ? std::string() : path();
+    throw ConfigError(field, where + (at_path.empty() ? "" : " at " + at_path) + ": " +
+                                 (at == std::string::npos ? m : m.substr(at)) +
+                                 " (numbers must be finite doubles, |x| < 1.8e308)");
+  } catch (const Json::parse_error& e) {
+    std::string m = e.what();
+    const size_t at = m.find("parse error");
+    throw ConfigError(field, where + ": malformed JSON" +
+                                 (frames.empty() || path().empty() ? "" : " in " + path()) + ": " +
+                                 (at == std::string::npos ? m : m.substr(at)));
+  }
+}
 
 std::string FormatNumber(double v) {
   if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
@@ -93,7 +215,11 @@ int JsonReader::Integer(const std::string& key) {
   RequireThat(
       v.is_number_integer() || (v.is_number() && std::floor(v.get<double>()) == v.get<double>()),
       PathOf(key), "expected an integer, got " + TypeName(v));
-  return static_cast<int>(v.get<double>());
+  // Range before the cast: 3e9 must not be read (and echoed) as -2147483648.
+  const double d = v.get<double>();
+  Require(d >= std::numeric_limits<int>::min() && d <= std::numeric_limits<int>::max(), PathOf(key),
+          d, "|" + PathOf(key) + "| <= 2147483647 (an int)");
+  return static_cast<int>(d);
 }
 
 bool JsonReader::Bool(const std::string& key) {

@@ -56,6 +56,22 @@ void Require(bool ok, const std::string& path, double value, const std::string& 
 /// Throws `ConfigError(path, "<path>: <message>")` unless `ok`.
 void RequireThat(bool ok, const std::string& path, const std::string& message);
 
+/// The largest input file (config, command table, result file) the program reads: 64 MiB.
+inline constexpr size_t kMaxInputFileBytes = size_t{64} << 20;
+
+/// The whole file `path`, at most kMaxInputFileBytes (a larger file, or one that never ends
+/// such as /dev/zero, is refused after reading one byte past the cap).
+/// @throws ConfigError(field, ...) naming the file when it cannot be read or is too large.
+std::string ReadInputFile(const std::string& path, const std::string& field);
+
+/// Parses JSON strictly: a duplicate key in an object, a number out of the range of a double,
+/// invalid UTF-8 or malformed text throw ConfigError(field, "<where>: ...") naming the key or
+/// the parser's position. `where` names the text in messages (a file name or "--set PATH").
+Json ParseJsonStrict(const std::string& text, const std::string& field, const std::string& where);
+
+/// Whether `s` is well-formed UTF-8 (no overlong forms, surrogates or code points > U+10FFFF).
+bool IsValidUtf8(const std::string& s);
+
 /// Formats a double with enough digits to read back the same value.
 std::string FormatNumber(double v);
 

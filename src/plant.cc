@@ -24,6 +24,8 @@ PlantParams ReadPlant(JsonReader r) {
   p.lambda = r.Positive("lambda");
   p.pitch_break = r.Bool("pitch_break");
   p.alpha_break_deg = r.Number("alpha_break_deg");
+  Require(p.alpha_break_deg > 0 && p.alpha_break_deg < 90, r.PathOf("alpha_break_deg"),
+          p.alpha_break_deg, "0 < " + r.PathOf("alpha_break_deg") + " < 90 (deg)");
   p.pitch_break_Ma0 = r.Number("pitch_break_Ma0");
   p.eta_bias = r.Number("eta_bias");
   Require(std::abs(p.eta_bias) <= 0.5, r.PathOf("eta_bias"), p.eta_bias,

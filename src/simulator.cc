@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace adaptune {
@@ -29,7 +30,15 @@ std::string SimulationResult::Brief() const {
   return os.str();
 }
 
-int StepsFor(double horizon, double dt) { return static_cast<int>(std::lround(horizon / dt)); }
+int StepsFor(double horizon, double dt) {
+  const double n = std::round(horizon / dt);
+  // The last line of defence (inputs are checked against sim.max_steps where they are read):
+  // never a cast of a value an int cannot hold.
+  if (!(n >= 0 && n <= std::numeric_limits<int>::max()))
+    throw ConfigError("sim.dt", "a run of " + FormatNumber(horizon) + " s at sim.dt = " +
+                                    FormatNumber(dt) + " s has no representable step count");
+  return static_cast<int>(n);
+}
 
 SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
                           const SimOptions& opt) {
@@ -38,6 +47,7 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
 
 SimulationResult Simulate(const ClosedLoop& loop, const CaseConfig& cfg, const CommandSpec& command,
                           double horizon, Record record) {
+  cfg.sim.CheckHorizon(horizon, "horizon");
   const int steps = StepsFor(horizon, cfg.sim.dt);
   const SimOptions opt = OptionsFor(cfg, record);
   return Simulate(loop, command.Sample(cfg.sim.dt, steps), opt);

@@ -1,6 +1,7 @@
 #include "src/transfer_function.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -45,6 +46,8 @@ TransferFunction ReadTransferFunction(JsonReader r) {
   const std::string den_path = r.PathOf("den");
   RequireThat(tf.den.front() != 0.0, den_path, "leading coefficient must be non-zero");
   tf.num = TrimLeadingZeros(tf.num);
+  RequireThat(std::any_of(tf.num.begin(), tf.num.end(), [](double v) { return v != 0.0; }),
+              r.PathOf("num"), "all coefficients are zero (the element would pass nothing)");
   RequireThat(tf.num.size() <= tf.den.size(), r.path(),
               "improper transfer function (numerator degree " + std::to_string(tf.num.size() - 1) +
                   " > denominator degree " + std::to_string(tf.den.size() - 1) + ")");
