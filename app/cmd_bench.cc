@@ -29,7 +29,7 @@ int Run(const BenchOptions& o) {
               "--what", "must be one of sim, cost, tdm_check, tdm");
   const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
   const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
-  const DesiredResponse des = ComputeDesired(cfg, r);
+  const DesiredResponse des = RequireDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
   const SimOptions opt = OptionsFor(cfg, Record::kCost);
 
@@ -86,9 +86,12 @@ void RegisterBench(CLI::App& app, int* exit_code) {
   sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
   sub->add_option("--what", o->what, "sim, cost, tdm_check or tdm")->capture_default_str();
-  sub->add_option("--runs", o->runs, "timed repetitions")->capture_default_str();
+  sub->add_option("--runs", o->runs, "timed repetitions")
+      ->check(IntegerIn(1, 10000000))
+      ->capture_default_str();
   sub->add_option("--threads", o->threads,
                   "threads for the margin searches' delayed runs (sim and cost use one)")
+      ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }

@@ -41,7 +41,8 @@ void RegisterEquivalence(CLI::App& app, int* exit_code) {
   CLI::App* sub = app.add_subcommand(
       "equivalence", "measure the paper's equivalence claims (docs/model.md section 8)");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)");
+  sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)")
+      ->check(FiniteIn(1e-9, 1e9));
   sub->add_option("--out", o->out, "output directory")->required();
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunEquivalence(*o); }); });
 }

@@ -212,7 +212,9 @@ void RegisterFrf(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controllers", o->controllers,
                   "comma-separated list of desired and registered controllers (default: all)");
-  sub->add_option("--threads", o->threads, "worker threads (0: all cores)")->capture_default_str();
+  sub->add_option("--threads", o->threads, "worker threads (0: all cores)")
+      ->check(IntegerIn(0, 4096))
+      ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }

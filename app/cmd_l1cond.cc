@@ -71,9 +71,16 @@ void RegisterL1Cond(CLI::App& app, int* exit_code) {
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_option("--rel-tol", o->norm.rel_tol,
                   "stop each L1-norm integral when its rigorous tail bound is below this fraction")
+      ->check(FiniteIn(1e-15, 0.5))
       ->capture_default_str();
   sub->add_option("--max-rotation", o->norm.max_rotation,
                   "grid step as the phase (rad) the fastest mode turns per step")
+      ->check(FiniteIn(1e-9, 1.0))
+      ->capture_default_str();
+  sub->add_option("--max-steps", o->norm.max_steps,
+                  "resource cap: steps of each L1-norm integral before it gives up (not "
+                  "converged)")
+      ->check(IntegerIn(1, 1000000000))
       ->capture_default_str();
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }

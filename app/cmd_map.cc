@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "app/common.h"
@@ -19,7 +20,7 @@ namespace {
 
 struct MapCliOptions {
   CaseOptions c;
-  std::string controllers;  // empty: map.controllers
+  std::optional<std::string> controllers;  // not given: map.controllers
   std::vector<std::string> axes;
   std::string grid;  // empty: map.default_grid
   int threads = 0;
@@ -351,7 +352,7 @@ int Run(const MapCliOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const MapParams p = ReadMapParams(cfg);
   const std::vector<ControllerKind> controllers =
-      o.controllers.empty() ? p.controllers : ParseControllerList(o.controllers);
+      o.controllers ? ParseControllerList(*o.controllers) : p.controllers;
   RequireThat(o.axes.empty() || o.grid.empty(), "--grid", "cannot be combined with --axis");
   std::vector<MapAxis> axes;
   std::string grid_name;
@@ -564,6 +565,7 @@ void RegisterMap(CLI::App& app, int* exit_code) {
   sub->add_option("--grid", o->grid,
                   "one of the config's map.grids (malpha_mq, lambda); default map.default_grid");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores, 1: serial)")
+      ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");

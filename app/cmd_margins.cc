@@ -134,10 +134,13 @@ void RegisterMargins(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_option("--omega-min", o->grid.omega_min, "rad/s, low end of the search grid")
+      ->check(FiniteIn(1e-9, 1e9))
       ->capture_default_str();
   sub->add_option("--omega-max", o->grid.omega_max, "rad/s, high end of the search grid")
+      ->check(FiniteIn(1e-9, 1e9))
       ->capture_default_str();
   sub->add_option("--points-per-decade", o->grid.points_per_decade, "search grid density")
+      ->check(IntegerIn(10, 100000))
       ->capture_default_str();
   sub->add_flag("--plot", o->plot, "also write bode.png and loop_frequency_response.csv");
   sub->add_flag("--simulate", o->simulate,

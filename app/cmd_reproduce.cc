@@ -15,12 +15,16 @@
 #include <sstream>
 
 #include "app/common.h"
+#include "evaluators/frequency_response.h"
 #include "evaluators/rank_test.h"
 #include "evaluators/robust_map.h"
 #include "evaluators/time_delay_margin.h"
+#include "evaluators/tracking_cost.h"
 #include "report/report_page.h"
 #include "src/json_reader.h"
+#include "src/simulator.h"
 #include "tuner/checkpoint.h"
+#include "tuner/tune.h"
 
 namespace adaptune::cli {
 namespace fs = std::filesystem;
@@ -373,6 +377,24 @@ int RunReproduce(const ReproduceOptions& o) {
       std::find(tuned_names.begin(), tuned_names.end(), "l1") != tuned_names.end();
   RequireThat(paper_pair, "report.controllers",
               "must include mrac and l1: the report compares the paper's two controllers");
+  // Every stage's settings, checked before the first stage runs: the tuner section as the
+  // tune stages will read it (with the profile's budget), the desired response it tracks, the
+  // frf section with the profile's windows (map and strip are checked above).
+  {
+    Json tuner = cfg.tuner;
+    tuner["population"] = prof.population;
+    tuner["max_generations"] = prof.max_generations;
+    tuner["max_stall_generations"] = prof.max_stall_generations;
+    try {
+      tuner::ReadTunerOptions(tuner);
+    } catch (const ConfigError& e) {
+      throw ConfigError(e.path(), std::string(e.what()) + " (with profile " + profile_name + ")");
+    }
+    RequireDesired(cfg, cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt)));
+    CaseConfig frf_cfg = cfg;
+    if (!prof.frf_windows_s.empty()) frf_cfg.frf["windows_s"] = prof.frf_windows_s;
+    ReadFrf(frf_cfg);
+  }
   OutputDir out(o.out);
 
   out.Create();
@@ -505,6 +527,7 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
                   "first GA seed of every controller's tunings (default tuner.seed); the profile's "
                   "seeds are this, this + 1, ...");
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
+      ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReproduce(*o); }); });
 }

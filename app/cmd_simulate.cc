@@ -51,7 +51,7 @@ int Run(const SimulateOptions& o) {
   double horizon = cfg.sim.horizon;
   if (o.horizon >= 0) horizon = o.horizon;
   if (o.command == "chirp" && o.horizon < 0) horizon = cfg.chirp.start + cfg.chirp.duration + 5.0;
-  Require(horizon > 0 && horizon >= 10 * cfg.sim.dt, "--horizon", horizon, "--horizon >= 10 dt");
+  cfg.sim.CheckHorizon(horizon, o.horizon >= 0 ? "--horizon" : "sim.horizon");
   Require(o.every >= 1, "--every", o.every, "--every >= 1");
   OutputDir out(o.out);
 
@@ -60,7 +60,8 @@ int Run(const SimulateOptions& o) {
   const ClosedLoop loop(cfg, kind);
   const SimOptions opt = OptionsFor(cfg, Record::kAll);
   const SimulationResult run = Simulate(loop, r, opt);
-  const CostTerms cost = TrackingCost(run, des, cfg.cost);
+  // A desired loop that diverges leaves nothing to track: the run is reported, the cost not.
+  const CostTerms cost = des.diverged ? CostTerms{} : TrackingCost(run, des, cfg.cost);
 
   out.Create();
   std::ostringstream csv;
@@ -78,25 +79,27 @@ int Run(const SimulateOptions& o) {
   out.WriteText("timeseries.csv", csv.str());
 
   const LoopSignals& f = run.final_signals;
-  Json summary = {{"status", Name(run.status)},
-                  {"message", run.message},
-                  {"controller", Name(kind)},
-                  {"command", ToJson(command)},
-                  {"horizon_s", horizon},
-                  {"dt_s", cfg.sim.dt},
-                  {"steps", run.steps},
-                  {"t_end_s", run.t_end},
-                  {"final",
-                   {{"nz", f.nz},
-                    {"q", f.q},
-                    {"alpha", f.alpha},
-                    {"eta", f.eta},
-                    {"u_cmd", f.u_cmd},
-                    {"nz_m", f.nz_m},
-                    {"lambda_hat", f.lambda_hat},
-                    {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
-                  {"tracking_cost", ToJson(cost)},
-                  {"provenance", Provenance(cfg)}};
+  Json summary = {
+      {"status", Name(run.status)},
+      {"message", run.message},
+      {"controller", Name(kind)},
+      {"command", ToJson(command)},
+      {"horizon_s", horizon},
+      {"dt_s", cfg.sim.dt},
+      {"steps", run.steps},
+      {"t_end_s", run.t_end},
+      {"final",
+       {{"nz", f.nz},
+        {"q", f.q},
+        {"alpha", f.alpha},
+        {"eta", f.eta},
+        {"u_cmd", f.u_cmd},
+        {"nz_m", f.nz_m},
+        {"lambda_hat", f.lambda_hat},
+        {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
+      {"desired", {{"status", des.diverged ? "diverged" : "ok"}, {"message", des.message}}},
+      {"tracking_cost", des.diverged ? Json() : ToJson(cost)},
+      {"provenance", Provenance(cfg)}};
   out.WriteJson("summary.json", summary);
   if (o.plot) {
     const std::string png = out.Path("timeseries.png");
@@ -104,9 +107,13 @@ int Run(const SimulateOptions& o) {
                           std::string(Name(kind)) + ": " + command.Describe()),
                out.dir(), {png});
   }
-  std::cout << Name(kind) << ": " << run.Brief() << "; J = " << cost.J << " (linf " << cost.linf
-            << ", rms " << cost.rms << ", control " << cost.control << ")\n"
-            << "wrote " << out.Path("timeseries.csv") << ", " << out.Path("summary.json")
+  std::cout << Name(kind) << ": " << run.Brief();
+  if (des.diverged)
+    std::cout << "; no tracking cost: the desired loop diverged (" << des.message << ")\n";
+  else
+    std::cout << "; J = " << cost.J << " (linf " << cost.linf << ", rms " << cost.rms
+              << ", control " << cost.control << ")\n";
+  std::cout << "wrote " << out.Path("timeseries.csv") << ", " << out.Path("summary.json")
             << (o.plot ? ", " + out.Path("timeseries.png") : "") << "\n";
   return 0;
 }
@@ -122,8 +129,11 @@ void RegisterSimulate(CLI::App& app, int* exit_code) {
   sub->add_option("--command", o->command,
                   "steps:T=V,... (e.g. steps:1=1,11=0), chirp, or a CSV file of t,r "
                   "(default: the config's tuning command)");
-  sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)");
-  sub->add_option("--every", o->every, "write every N-th sample")->capture_default_str();
+  sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)")
+      ->check(FiniteIn(1e-9, 1e9));
+  sub->add_option("--every", o->every, "write every N-th sample")
+      ->check(IntegerIn(1, 1000000000))
+      ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--plot", o->plot, "also write timeseries.png (gnuplot)");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });

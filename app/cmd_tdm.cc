@@ -201,7 +201,8 @@ void RegisterTdm(CLI::App& app, int* exit_code) {
                 "the tuner's cheaper question: stable for every scanned delay up to "
                 "tdm.required? (bisects only when it is not)");
   sub->add_option("--required", o->required,
-                  "with --check: the required margin in s (default tdm.required)");
+                  "with --check: the required margin in s (default tdm.required)")
+      ->check(FiniteIn(0, 1e6));
   sub->add_option("--strip", o->strip,
                   "MIN:MAX:N: also run every one of N delays from MIN to MAX s and write "
                   "strip.csv and strip.png/.svg (the verdict and peak ratio against the delay)");

@@ -286,6 +286,7 @@ void RegisterTune(CLI::App& app, int* exit_code) {
   sub->add_option("--threads", o->threads,
                   "evaluation threads (0: all cores); results do not "
                   "depend on it")
+      ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
   sub->add_flag("--plot", o->plot, "also write convergence.png (gnuplot) from history.csv");

@@ -1,8 +1,10 @@
 #include "app/common.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -21,6 +23,36 @@ void AddCaseOptions(CLI::App* app, CaseOptions* o) {
 }
 
 CaseConfig LoadCase(const CaseOptions& o) { return LoadConfig(o.config, o.sets); }
+
+CLI::Validator FiniteIn(double lo, double hi) {
+  const std::string range = "[" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size())
+          return "\"" + text + "\" is not a number";
+        if (!std::isfinite(v) || v < lo || v > hi)
+          return text + " is not a finite number in " + range;
+        return "";
+      },
+      "NUMBER in " + range);
+}
+
+CLI::Validator IntegerIn(long long lo, long long hi) {
+  const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        errno = 0;
+        char* end = nullptr;
+        const long long v = std::strtoll(text.c_str(), &end, 10);
+        if (text.empty() || end != text.c_str() + text.size())
+          return "\"" + text + "\" is not an integer";
+        if (errno == ERANGE || v < lo || v > hi) return text + " is not an integer in " + range;
+        return "";
+      },
+      "INTEGER in " + range);
+}
 
 int Guarded(const std::function<int()>& body) {
   try {

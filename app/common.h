@@ -22,6 +22,12 @@ void AddCaseOptions(CLI::App* app, CaseOptions* o);
 /// Loads and validates; @throws ConfigError.
 CaseConfig LoadCase(const CaseOptions& o);
 
+/// CLI11 check: a finite number in [lo, hi]; NaN, inf and text are refused with the flag named
+/// (CLI11's own Range lets NaN through).
+CLI::Validator FiniteIn(double lo, double hi);
+/// CLI11 check: an integer in [lo, hi], checked before any cast.
+CLI::Validator IntegerIn(long long lo, long long hi);
+
 /// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
 /// with one message on stderr, any other exception to exit code 1.
 int Guarded(const std::function<int()>& body);

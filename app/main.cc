@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    // One line, like every other bad input: the flag, the value and the rule.
+    std::cerr << "adaptune: error: " << e.what() << " (see --help)\n";
     return kExitBadInput;
   }
   return exit_code;

@@ -158,7 +158,9 @@ CommandSpec FrfCommand(const CaseConfig& cfg, const FrfParams& p) {
 }
 
 int FrfSteps(const CaseConfig& cfg, const FrfParams& p) {
-  return StepsFor(p.lead_s + cfg.chirp.start + cfg.chirp.duration + p.tail_s, cfg.sim.dt);
+  const double length = p.lead_s + cfg.chirp.start + cfg.chirp.duration + p.tail_s;
+  cfg.sim.CheckHorizon(length, "frf.lead_s + chirp.start + chirp.duration + frf.tail_s");
+  return StepsFor(length, cfg.sim.dt);
 }
 
 std::vector<double> LogGrid(double lo, double hi, int n) {

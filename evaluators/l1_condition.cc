@@ -84,6 +84,7 @@ void L1NormOptions::Validate() const {
   if (!(rel_tol > 0.0 && rel_tol < 1.0))
     throw std::invalid_argument("L1NormOptions.rel_tol must be in (0, 1)");
   if (!(max_time > 0.0)) throw std::invalid_argument("L1NormOptions.max_time must be > 0");
+  if (!(max_steps >= 1)) throw std::invalid_argument("L1NormOptions.max_steps must be >= 1");
 }
 
 L1NormResult L1Norm(const StateSpace& sys, const L1NormOptions& opt) {
@@ -147,7 +148,9 @@ L1NormResult L1Norm(const StateSpace& sys, const L1NormOptions& opt) {
   std::vector<double> acc(p, 0.0);
   VectorXd x = B;
   VectorXd g0 = C * x, d0 = CA * x;
-  const long max_steps = static_cast<long>(std::ceil(opt.max_time / h));
+  // In double first: a tiny max_rotation makes max_time / h larger than a long.
+  const long max_steps =
+      static_cast<long>(std::min(std::ceil(opt.max_time / h), static_cast<double>(opt.max_steps)));
   VectorXd xs, integ;
   for (long k = 0; k < max_steps; ++k) {
     const VectorXd x1 = Phi * x;

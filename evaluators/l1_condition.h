@@ -9,10 +9,11 @@ namespace adaptune {
 
 /// How the L1 norm of an impulse response is integrated (see L1Norm).
 struct L1NormOptions {
-  double max_rotation = 0.1;  // rad, h <= max_rotation / max|eig(A)|: fast modes turn little
-  double max_step = 1e-2;     // s, upper bound on the grid step
-  double rel_tol = 1e-10;     // stop when every row's tail bound <= rel_tol * its integral
-  double max_time = 5000.0;   // s, give up (converged = false) beyond this horizon
+  double max_rotation = 0.1;   // rad, h <= max_rotation / max|eig(A)|: fast modes turn little
+  double max_step = 1e-2;      // s, upper bound on the grid step
+  double rel_tol = 1e-10;      // stop when every row's tail bound <= rel_tol * its integral
+  double max_time = 5000.0;    // s, give up (converged = false) beyond this horizon
+  long max_steps = 2'000'000;  // resource cap: give up (converged = false) after this many steps
   /// @throws std::invalid_argument naming the field that is out of range.
   void Validate() const;
 };

@@ -131,11 +131,17 @@ std::string MapAxis::Spec() const {
   return s;
 }
 
+// Per axis, whatever map.max_cells allows: a guard on the allocation of one axis' values.
+constexpr int kMaxAxisPoints = 1000000;
+
 MapAxis RangeAxis(const std::string& path, double min, double max, int points,
                   const std::string& label) {
   RequireKnownPath(path, label, label);
   Check(points >= 2, label,
         label + ": points = " + std::to_string(points) + " violates points >= 2");
+  Check(points <= kMaxAxisPoints, label,
+        label + ": points = " + std::to_string(points) + " violates points <= " +
+            std::to_string(kMaxAxisPoints) + " (an axis; a map is at most map.max_cells cells)");
   Check(std::isfinite(min) && std::isfinite(max), label, label + ": min and max must be finite");
   Check(min < max, label,
         label + ": min = " + FormatNumber(min) + " violates min < max = " + FormatNumber(max));
@@ -199,7 +205,10 @@ MapAxis ParseAxisSpec(const std::string& spec) {
     }
     Check(used > 0 && used == parts[2].size(), "--axis",
           label + ": points \"" + parts[2] + "\" is not an integer");
-    Check(n < 100000000, "--axis", label + ": points = " + parts[2] + " is too large");
+    Check(n >= 2, "--axis", label + ": points = " + parts[2] + " violates points >= 2");
+    Check(n <= kMaxAxisPoints, "--axis",
+          label + ": points = " + parts[2] + " violates points <= " +
+              std::to_string(kMaxAxisPoints) + " (an axis; a map is at most map.max_cells cells)");
     return RangeAxis(path, min, max, static_cast<int>(n), label);
   }
   std::vector<double> values;
@@ -263,6 +272,7 @@ MapParams ReadMapParams(const CaseConfig& cfg) {
   p.after_step = r.Positive("after_step");
   Require(p.after_step >= 10 * cfg.sim.dt, "map.after_step", p.after_step,
           "map.after_step >= 10 sim.dt");
+  cfg.sim.CheckHorizon(p.horizon(), "map.after_step");
   p.pitch_break = r.Bool("pitch_break");
   if (r.Has("max_cells")) {
     p.max_cells = r.Integer("max_cells");
@@ -337,6 +347,14 @@ void ValidateAxes(const CaseConfig& cfg, const MapParams& p, const std::vector<M
     Check(seen.insert(a.path).second, label, label + ": " + a.path + " given twice");
     Check(a.values.size() >= 2, label, label + ": " + a.path + " needs at least 2 values");
     cells *= static_cast<double>(a.values.size());
+  }
+  // The cell count first: a huge grid is refused before its values are checked one by one.
+  char count[64];
+  std::snprintf(count, sizeof count, "%.0f", cells);
+  Check(cells <= static_cast<double>(p.max_cells), label,
+        label + ": " + std::string(count) + " cells violates cells <= map.max_cells = " +
+            std::to_string(p.max_cells) + " (raise it with --set map.max_cells=N)");
+  for (const MapAxis& a : axes) {
     for (double v : a.values) {
       const std::string what = label + " " + a.path + " = " + FormatNumber(v);
       if (a.path == kAmplitude) {
@@ -358,11 +376,6 @@ void ValidateAxes(const CaseConfig& cfg, const MapParams& p, const std::vector<M
       }
     }
   }
-  char count[64];
-  std::snprintf(count, sizeof count, "%.0f", cells);
-  Check(cells <= static_cast<double>(p.max_cells), label,
-        label + ": " + std::string(count) +
-            " cells violates cells <= map.max_cells = " + std::to_string(p.max_cells));
 }
 
 MapCell MakeCell(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,

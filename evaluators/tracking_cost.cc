@@ -10,19 +10,32 @@ DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>&
   const ClosedLoop loop = DesiredLoop(cfg);
   const SimOptions opt = OptionsFor(cfg, Record::kAll);
   const SimulationResult run = Simulate(loop, r, opt);
-  if (!run.ok()) throw std::runtime_error("the desired loop diverged: " + run.Brief());
   DesiredResponse d;
+  d.diverged = !run.ok();
+  d.message = run.Brief();
   d.r = r;
   d.nz = run.traj.nz;
   d.q = run.traj.q;
   d.u = run.traj.u_cmd;
   d.alpha = run.traj.alpha;
+  if (d.diverged)
+    for (auto* v : {&d.nz, &d.q, &d.u, &d.alpha}) v->resize(r.size(), std::nan(""));
   const ShortPeriodPlant truth(cfg.plant);
   d.u_ideal.resize(d.u.size());
   for (size_t i = 0; i < d.u.size(); ++i) {
     d.u_ideal[i] = d.u[i] - truth.PitchBreak(d.alpha[i]) / cfg.design.Me;
     d.max_abs_u_ideal = std::max(d.max_abs_u_ideal, std::abs(d.u_ideal[i]));
   }
+  return d;
+}
+
+DesiredResponse RequireDesired(const CaseConfig& cfg, const std::vector<double>& r) {
+  DesiredResponse d = ComputeDesired(cfg, r);
+  if (d.diverged)
+    throw ConfigError("baseline.ky",
+                      "baseline.ky: the desired loop (the baseline gains on the design plant) "
+                      "diverges, so there is no response to track: " +
+                          d.message);
   return d;
 }
 

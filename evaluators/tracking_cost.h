@@ -12,11 +12,18 @@ namespace adaptune {
 struct DesiredResponse {
   std::vector<double> r, nz, q, u, alpha, u_ideal;
   double max_abs_u_ideal = 0.0;
+  bool diverged = false;  // the desired loop itself diverged (its signals end in NaN)
+  std::string message;    // the desired run's Brief()
 };
 
 /// Runs the desired loop on the samples `r`. Deterministic and independent of the controller,
-/// so a tuner computes it once per case.
+/// so a tuner computes it once per case. A desired loop that diverges (baseline gains that do
+/// not stabilise the design plant) is a result: `diverged` is set and every signal is NaN from
+/// the first sample the run did not reach.
 DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>& r);
+/// ComputeDesired for the evaluators that need a reference to track (tuning, bench): a
+/// diverging desired loop is bad input, a ConfigError naming baseline.ky.
+DesiredResponse RequireDesired(const CaseConfig& cfg, const std::vector<double>& r);
 
 /// J = w_inf max|e| + w_2 rms(e) + w_u rms(u_cmd - u_ideal) / max|u_ideal|, e = nz - nz_des,
 /// over every sample t = 0..T (docs/model.md section 11). Terms are reported weighted.

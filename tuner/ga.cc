@@ -70,11 +70,22 @@ GaOptions ReadGaOptions(JsonReader& r) {
   o.max_evaluations = ReadInt(r, "max_evaluations", 0, 2e9);
   o.max_time_s = r.Number("max_time_s");
   {
-    // A JSON number is a double: seeds up to 2^53 read back exactly.
-    const double s = r.Number("seed");
-    RequireThat(std::floor(s) == s && s >= 0 && s <= 9007199254740992.0, r.PathOf("seed"),
-                "expected an integer in [0, 2^53], got " + FormatNumber(s));
-    o.seed = static_cast<std::uint64_t>(s);
+    // Seeds are integers in [0, 2^53], the integers a JSON reader that holds numbers as
+    // doubles reads back exactly. An integer written in the file is checked exactly
+    // (9007199254740993 must not be rounded to 2^53), before any conversion.
+    const Json& raw = r.Raw("seed");
+    constexpr std::uint64_t kMaxSeed = std::uint64_t{1} << 53;
+    if (raw.is_number_unsigned() || raw.is_number_integer()) {
+      const bool ok = raw.is_number_unsigned() ? raw.get<std::uint64_t>() <= kMaxSeed
+                                               : raw.get<std::int64_t>() >= 0;
+      RequireThat(ok, r.PathOf("seed"), "expected an integer in [0, 2^53], got " + raw.dump());
+      o.seed = raw.get<std::uint64_t>();
+    } else {
+      const double s = r.Number("seed");
+      RequireThat(std::floor(s) == s && s >= 0 && s <= 9007199254740992.0, r.PathOf("seed"),
+                  "expected an integer in [0, 2^53], got " + FormatNumber(s));
+      o.seed = static_cast<std::uint64_t>(s);
+    }
   }
   o.elite_fraction = r.Number("elite_fraction");
   o.crossover_fraction = r.Number("crossover_fraction");

@@ -111,7 +111,7 @@ TuningProblem::TuningProblem(const CaseConfig& cfg, ControllerKind kind,
   base_.tuner = base_.map = base_.frf = base_.report = Json::object();
   const std::vector<double> r =
       cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
-  desired_ = ComputeDesired(cfg, r);
+  desired_ = RequireDesired(cfg, r);
   for (const auto& s : tuned_) {
     const double v = GetGain(base_, s.path);
     config_values_.push_back(v);

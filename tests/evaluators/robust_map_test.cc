@@ -181,9 +181,11 @@ TEST(MapAxis, ValuesMustBeAdmissibleForTheCase) {
                            {ParseAxisSpec("plant.Ma=-1:0:30"), ParseAxisSpec("plant.Mq=-1:0:30")},
                            "--axis");
             }),
-            "--axis: 900 cells violates cells <= map.max_cells = 500");
+            "--axis: 900 cells violates cells <= map.max_cells = 500 (raise it with --set "
+            "map.max_cells=N)");
   EXPECT_EQ(ErrorOf([] { ReadMapParams(PaperCase({"map.max_cells=100"})); }),
-            "map.grids.malpha_mq: 441 cells violates cells <= map.max_cells = 100");
+            "map.grids.malpha_mq: 441 cells violates cells <= map.max_cells = 100 (raise it with "
+            "--set map.max_cells=N)");
 }
 
 TEST(MapAxis, ControllerLists) {

@@ -430,7 +430,7 @@ TEST_F(TuneCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
   EXPECT_NE(r.err.find("--controller"), std::string::npos) << r.err;
   r = RunCli(Common() + " --threads -1 --out " + out.string(), dir_);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--threads = -1 violates"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--threads: -1 is not an integer in [0, 4096]"), std::string::npos) << r.err;
   r = RunCli("--resume " + (dir_ / "nothing").string(), dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("no checkpoint.json"), std::string::npos) << r.err;
