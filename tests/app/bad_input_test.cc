@@ -1,0 +1,208 @@
+// Nonsense input, every case of the hardening campaign (issue 19): exit 2, one message naming
+// the key or flag and the rule, nothing written under --out, no crash, hang or runaway memory.
+// And the edge cases that are results, not errors (a diverging desired loop, an L1 norm that
+// stops at its step cap).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "tests/test_util.h"
+
+namespace adaptune {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::PaperConfigPath;
+using testing::RunCli;
+using testing::TempDir;
+
+struct Bad {
+  std::string args;    // after the subcommand's --config; shell-quoted where needed
+  std::string expect;  // a part of the message: the key or flag and the rule
+};
+
+size_t Lines(const std::string& s) { return std::count(s.begin(), s.end(), '\n'); }
+
+void ExpectRefused(const TempDir& tmp, const std::vector<Bad>& cases) {
+  int i = 0;
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.args);
+    const std::string out = tmp / ("out" + std::to_string(i++));
+    const std::string sub = c.args.substr(0, c.args.find(' '));
+    const std::string rest = c.args.substr(c.args.find(' '));
+    const bool own_config = rest.find("--config ") != std::string::npos;
+    const auto r =
+        RunCli(sub + (own_config ? "" : " --config " + PaperConfigPath()) + rest + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << "expected: " << c.expect << "\n"
+                                                          << r.output;
+    EXPECT_EQ(Lines(r.output), 1u) << r.output;
+    EXPECT_EQ(r.output.rfind("adaptune: error: ", 0), 0u) << r.output;
+    EXPECT_FALSE(fs::exists(out)) << "wrote under --out";
+  }
+}
+
+TEST(BadInput, ResourceCapsRefuseBeforeAnyWork) {
+  TempDir tmp("bad-caps");
+  ExpectRefused(
+      tmp,
+      {// A scan of 1e11 delays once crashed (int overflow, an empty step list).
+       {"tdm --controller desired --set tdm.max_delay=1e9", "tdm.max_delay / tdm.scan_step <= 1e6"},
+       {"tdm --controller baseline --set tdm.scan_step=1e-6 --set tdm.resolution=1e-7",
+        "tdm.max_delay / tdm.scan_step <= 1e6"},
+       {"map --axis plant.Ma=-1:0:99999999", "--axis plant.Ma: points = 99999999 violates points"},
+       {"map --axis plant.Ma=-1:0:999999 --axis plant.Mq=-1:0:5",
+        "--axis: 4999995 cells violates cells <= map.max_cells = 100000 (raise it with --set "
+        "map.max_cells=N)"},
+       {"simulate --set sim.dt=1e-7",
+        "above the cap sim.max_steps = 10000000 (raise it with --set "
+        "sim.max_steps=N"},
+       {"simulate --horizon 1e7", "--horizon = 10000000 s is 10000000000 steps"},
+       {"simulate --set sim.horizon=1e9", "sim.horizon = 1000000000 s is 1000000000000 steps"},
+       {"simulate --set sim.dt=1e-300", "sim.horizon = 25 s is"},
+       {"tdm --controller mrac --set tdm.horizon=20000", "tdm.horizon = 20000 s is 20000000 steps"},
+       {"map --set map.after_step=1e5", "map.after_step = 100001 s is"},
+       {"simulate --set sim.max_steps=3000000000",
+        "sim.max_steps = 3000000000 violates |sim.max_steps| <= 2147483647"},
+       {"simulate --config /dev/zero", "/dev/zero is larger than 64 MiB"},
+       {"simulate --command /dev/zero", "--command: /dev/zero is larger than 64 MiB"},
+       {"l1cond --max-rotation 1e-12",
+        "--max-rotation: 1e-12 is not a finite number in [1e-09, 1]"},
+       {"l1cond --max-steps 0", "--max-steps: 0 is not an integer in [1, 1000000000]"},
+       {"margins --controller baseline --points-per-decade 300000000",
+        "--points-per-decade: 300000000 is not an integer in [10, 100000]"},
+       {"map --threads 99999", "--threads: 99999 is not an integer in [0, 4096]"}});
+}
+
+TEST(BadInput, SetPathsAreParsedStrictly) {
+  TempDir tmp("bad-set");
+  ExpectRefused(
+      tmp,
+      {{"simulate --set plant..Ma=5", "\"plant..Ma\" is not a path of the form key(.key|[index])*"},
+       {"simulate --set plant.Ma.=5", "\"plant.Ma.\" is not a path"},
+       {"simulate --set .plant.Ma=5", "\".plant.Ma\" is not a path"},
+       {"simulate --set 'mrac.gamma[1x]=5'", "\"mrac.gamma[1x]\" is not a path"},
+       {"simulate --set 'mrac.gamma[ 1]=5'", "\"mrac.gamma[ 1]\" is not a path"},
+       {"simulate --set 'mrac.gamma[]=5'", "\"mrac.gamma[]\" is not a path"},
+       {"simulate --set 'mrac.gamma[9]=5'", "mrac.gamma[9]: no such array element"},
+       {"simulate --set =5", "is not of the form PATH=JSON"},
+       {"simulate --set 'mrac.gamma=[1e400,1,1]'", "--set mrac.gamma: number overflow"},
+       {"simulate --set 'plant={\"Ma\":1,\"Ma\":2}'", "--set plant: duplicate key Ma"},
+       {"simulate --set 'mrac.gamma=[1,2'", "--set mrac.gamma: malformed JSON"},
+       {"simulate --set '$comment=\xff\xfe'", "--set $comment: the value is not valid UTF-8"},
+       {"simulate --set no.such.key=1", "no: unknown key"}});
+}
+
+TEST(BadInput, ConfigFilesAreReadStrictly) {
+  TempDir tmp("bad-config");
+  const auto write = [&](const std::string& name, const std::string& text) {
+    const std::string p = tmp / name;
+    std::ofstream(p) << text;
+    return p;
+  };
+  std::string paper = testing::ReadText(PaperConfigPath());
+  const auto with = [&](const std::string& from, const std::string& to) {
+    std::string t = paper;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) t.replace(at, from.size(), to);
+    return t;
+  };
+  const std::vector<std::pair<std::string, std::string>> cases{
+      // 1e400 once ended in exit 1 with json.exception.out_of_range.406 and no key named.
+      {with("\"dt\": 0.001", "\"dt\": 1e400"), "at sim.dt: number overflow parsing '1e400'"},
+      // A duplicate key once silently took the last value.
+      {with("\"dt\": 0.001", "\"dt\": 0.001, \"dt\": 0.002"), "duplicate key sim.dt"},
+      {with("\"sim\": {", "\"sim\": {\"horizon\": 5, "), "duplicate key sim.horizon"},
+      {with("\"dt\": 0.001", "\"dt\": 0.001,"), "malformed JSON"},
+      {"", "malformed JSON"},
+      {with("\"$comment\": \"", "\"$comment\": \"\xff"), "malformed JSON"},
+  };
+  int i = 0;
+  for (const auto& [text, expect] : cases) {
+    SCOPED_TRACE(expect);
+    const std::string cfg = write("c" + std::to_string(i) + ".json", text);
+    const std::string out = tmp / ("o" + std::to_string(i++));
+    const auto r = RunCli("simulate --config " + cfg + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(expect), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(cfg), std::string::npos) << "the file is named: " << r.output;
+    EXPECT_EQ(Lines(r.output), 1u) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
+TEST(BadInput, NonsenseValuesAreRefusedByName) {
+  TempDir tmp("bad-values");
+  ExpectRefused(
+      tmp,
+      {{"simulate --horizon inf", "--horizon: inf is not a finite number"},
+       {"simulate --horizon -5", "--horizon: -5 is not a finite number"},
+       {"simulate --horizon nan", "--horizon: nan is not a finite number"},
+       {"simulate --every 0", "--every: 0 is not an integer"},
+       {"simulate --set 'input.actuator.num=[0]'", "input.actuator.num: all coefficients are zero"},
+       {"simulate --set 'input.structural_filter.num=[0,0]'",
+        "input.structural_filter.num: all coefficients are zero"},
+       {"simulate --set plant.alpha_break_deg=0", "plant.alpha_break_deg = 0 violates 0 <"},
+       {"simulate --set plant.alpha_break_deg=-3", "plant.alpha_break_deg = -3 violates"},
+       {"tdm --controller baseline --check --required nan", "--required: nan is not a finite"},
+       {"tune --controller mrac --seed 9007199254740993",
+        "tuner.seed: expected an integer in [0, 2^53], got 9007199254740993"},
+       {"tune --controller mrac --population 3000000000", "tuner.population = 3000000000 violates"},
+       {"map --controllers ''", "--controllers: no controller given"},
+       {"frf --controllers ''", "--controllers: no controller given"},
+       {"map --controllers mrac,", "--controllers"},
+       {"tune --controller mrac --set 'baseline.ky=[1e3,1e3,-1e3]'",
+        "baseline.ky: the desired loop (the baseline gains on the design plant) diverges"}});
+}
+
+TEST(BadInput, ReproduceChecksEveryStageBeforeTheFirst) {
+  TempDir tmp("bad-reproduce");
+  // These once failed only when their stage ran, after 15 s of tuning and 11 directories.
+  ExpectRefused(tmp, {{"reproduce --set frf.overlap=2", "frf.overlap = 2 violates"},
+                      {"reproduce --set tuner.mutation_eta=-1",
+                       "tuner.mutation_eta = -1 violates tuner.mutation_eta >= 0 (with profile"},
+                      {"reproduce --set 'baseline.ky=[1e3,1e3,-1e3]'", "baseline.ky: the desired"},
+                      {"reproduce --set map.after_step=-1", "map.after_step"}});
+}
+
+// Results, not errors: exit 0 with the documented state.
+TEST(BadInput, ADivergingDesiredLoopIsAResultStatus) {
+  TempDir tmp("desired-diverges");
+  const std::string out = tmp / "sim";
+  const auto r = RunCli("simulate --config " + PaperConfigPath() +
+                        " --controller baseline --set 'baseline.ky=[1e3,1e3,-1e3]' --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json s = ReadJsonFile(out + "/summary.json");
+  EXPECT_EQ(s["desired"]["status"], "diverged") << s.dump();
+  EXPECT_TRUE(s["tracking_cost"].is_null()) << s.dump();
+  EXPECT_EQ(s["status"], "diverged");
+  EXPECT_NE(r.output.find("no tracking cost: the desired loop diverged"), std::string::npos);
+}
+
+TEST(BadInput, AnL1NormThatNeedsTooManyStepsStopsAtItsCapNotConverged) {
+  TempDir tmp("l1-cap");
+  const std::string out = tmp / "l1";
+  // k = 1e6 rad/s: a 1e-7 s grid; once more than 300 s, now the step cap ends each norm.
+  const auto r = RunCli("l1cond --config " + PaperConfigPath() +
+                        " --set l1.k=1e6 --max-steps 200000 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json j = ReadJsonFile(out + "/l1cond.json");
+  EXPECT_FALSE(j["H_l1"].is_null());
+  bool any_capped = false;
+  for (const auto& c : j["cases"]) {
+    for (const char* norm : {"G_l1", "C_minus_1_l1"}) {
+      EXPECT_LE(c[norm]["steps"].get<long>(), 200000) << c.dump();
+      if (!c[norm]["converged"].get<bool>()) any_capped = true;
+    }
+  }
+  EXPECT_TRUE(any_capped) << "no norm reached the cap: the check is vacuous";
+  EXPECT_NE(r.output.find("NO"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace adaptune
