@@ -11,7 +11,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
+#include <stdexcept>
 
 #include "adaptune/version.h"
 
@@ -75,11 +77,90 @@ std::string Sig(double v, int digits) {
   return buf;
 }
 
+namespace {
+// The bytes GnuplotString writes as octal escapes: the quotes (a single-quoted string ends at a
+// quote, and gnuplot's macro expansion toggles its "inside single quotes" state at every ' even
+// within double quotes), the backquote and @ (command and macro substitution), and the control
+// characters (a newline ends the line).
+bool Escaped(unsigned char c) {
+  return c < 0x20 || c == 0x7f || c == '\'' || c == '"' || c == '`' || c == '@';
+}
+}  // namespace
+
+std::string GnuplotString(const std::string& s) {
+  if (s.find('\0') != std::string::npos)
+    throw std::invalid_argument("a gnuplot string cannot hold a NUL byte");
+  if (s.empty()) return "''";
+  std::string q;
+  for (size_t i = 0; i < s.size();) {
+    const bool escaped = Escaped(static_cast<unsigned char>(s[i]));
+    if (!q.empty()) q += '.';
+    q += escaped ? '"' : '\'';
+    for (; i < s.size() && Escaped(static_cast<unsigned char>(s[i])) == escaped; ++i) {
+      if (escaped) {
+        char oct[5];
+        std::snprintf(oct, sizeof oct, "\\%03o", static_cast<unsigned char>(s[i]));
+        q += oct;
+      } else {
+        q += s[i];
+      }
+    }
+    q += escaped ? '"' : '\'';
+  }
+  return q;
+}
+
+std::string GnuplotFile(const std::string& path) {
+  if (path.empty()) throw std::invalid_argument("a gnuplot file name cannot be empty");
+  return GnuplotString(path.front() == '/' ? path : "./" + path);
+}
+
+std::string FigureDefect(const std::string& path) {
+  std::string format = path;
+  if (format.size() > 4 && format.compare(format.size() - 4, 4, ".tmp") == 0)
+    format.resize(format.size() - 4);
+  format = fs::path(format).extension().string();
+  if (format != ".svg" && format != ".png") return "not a .svg or .png figure";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "missing";
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return "unreadable";
+  if (data.empty()) return "empty";
+  if (format == ".svg") {
+    const size_t first = data.find_first_not_of(" \t\r\n");
+    if (first == std::string::npos ||
+        (data.compare(first, 5, "<?xml") != 0 && data.compare(first, 4, "<svg") != 0))
+      return "not an SVG document (no <?xml or <svg at the start)";
+    const size_t last = data.find_last_not_of(" \t\r\n");
+    const std::string end = "</svg>";
+    if (last + 1 < end.size() || data.compare(last + 1 - end.size(), end.size(), end) != 0)
+      return "incomplete SVG (does not end with </svg>)";
+    return "";
+  }
+  static const std::string signature("\x89PNG\r\n\x1a\n", 8);
+  // The last chunk: length 0, type IEND, the CRC of "IEND".
+  static const std::string iend("\0\0\0\0IEND\xae\x42\x60\x82", 12);
+  if (data.compare(0, signature.size(), signature) != 0) return "not a PNG (no PNG signature)";
+  if (data.size() < signature.size() + iend.size() ||
+      data.compare(data.size() - iend.size(), iend.size(), iend) != 0)
+    return "incomplete PNG (does not end with an IEND chunk)";
+  return "";
+}
+
 void RunGnuplot(const std::string& script, const std::string& work_dir,
                 const std::vector<std::string>& figures) {
+  std::string names;
+  for (const auto& f : figures) names += (names.empty() ? "" : ", ") + f;
+  // A figure's temporary left by an earlier run must not pass for this run's.
+  for (const auto& f : figures) {
+    std::error_code ec;
+    fs::remove(f + ".tmp", ec);
+  }
   // The script goes to a temporary file of a unique name (two plots may share a directory),
-  // and gnuplot is started without a shell, the file's path as its one argument.
+  // and gnuplot is started without a shell, the file's path as its one argument ("./" before a
+  // relative path, so that it cannot be read as an option such as -e or as - for stdin).
   std::string path = (fs::path(work_dir) / ".plot-XXXXXX.gp").string();
+  if (path.front() != '/') path = "./" + path;
   const int fd = mkstemps(path.data(), 3);
   if (fd < 0) throw std::runtime_error("cannot create a gnuplot script in " + work_dir);
   bool written = true;
@@ -136,22 +217,37 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
     }
     waited = w == pid;
   }
-  const bool ok = waited && WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (!ok) {
+  if (spawned != 0) {
     cleanup();
-    throw std::runtime_error(spawned != 0
-                                 ? "cannot start gnuplot (is it installed? scripts/install-deps.sh)"
-                                 : "gnuplot failed: " + output);
+    throw std::runtime_error("cannot start gnuplot to draw " + names +
+                             " (is it installed? scripts/install-deps.sh)");
+  }
+  if (!waited || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    cleanup();
+    const std::string how = !waited ? std::string("could not be waited for")
+                            : WIFSIGNALED(status)
+                                ? "was killed by signal " + std::to_string(WTERMSIG(status))
+                                : "exited with status " + std::to_string(WEXITSTATUS(status));
+    throw std::runtime_error("gnuplot " + how + " drawing " + names + ": " + output);
   }
   std::error_code ec;
   fs::remove(path, ec);
-  // A figure is renamed into place only if gnuplot wrote it.
-  for (const auto& f : figures)
-    if (!fs::exists(f + ".tmp") || fs::file_size(f + ".tmp") == 0) {
+  // A figure is renamed into place only if gnuplot wrote all of it.
+  for (const auto& f : figures) {
+    const std::string defect = FigureDefect(f + ".tmp");
+    if (!defect.empty()) {
       cleanup();
-      throw std::runtime_error("gnuplot did not write " + f);
+      throw std::runtime_error("gnuplot did not write the figure " + f + " completely (" + f +
+                               ".tmp: " + defect + ")");
     }
-  for (const auto& f : figures) fs::rename(f + ".tmp", f);
+  }
+  for (const auto& f : figures) {
+    fs::rename(f + ".tmp", f, ec);
+    if (ec) {
+      cleanup();
+      throw std::runtime_error("cannot rename " + f + ".tmp to " + f + ": " + ec.message());
+    }
+  }
 }
 
 }  // namespace adaptune

@@ -37,10 +37,39 @@ std::string Sig(double v, int digits);
 /// Formats v for CSV: Sig(v, 10).
 inline std::string Csv(double v) { return Sig(v, 10); }
 
-/// Runs gnuplot on `script` (written next to the outputs as a temporary file). The script writes
-/// each of `figures` (final paths) as PATH.tmp with `set output`; once gnuplot has succeeded
-/// they are renamed to PATH, so that a failed plot leaves no half-written figure.
-/// @throws std::runtime_error if gnuplot is missing or fails.
+/// A gnuplot string literal that denotes exactly `s`, whatever it contains; no byte of `s` can
+/// trigger gnuplot's substitutions. gnuplot (5.4; `help quotes`, `help substitution`) substitutes
+/// backquoted commands everywhere but inside single quotes (in double quotes too) and `@name`
+/// macros outside quotes, where its macro scanner counts every ' as a single quote even inside
+/// double quotes; in single quotes a backslash is literal, and the documented doubling '' of a
+/// quote fails when the quote is the first character or follows another doubled quote. So `s` is
+/// cut into runs: bytes other than ' " ` @ and control characters single-quoted as they are, the
+/// others as octal escapes in double quotes, and the runs joined by gnuplot's string
+/// concatenation: "it's\n" becomes 'it'."\047".'s'."\012". A string without those bytes is
+/// just 'single-quoted'. The GnuplotString tests round-trip every byte through gnuplot.
+/// @throws std::invalid_argument if `s` contains a NUL byte (a gnuplot string cannot hold one).
+std::string GnuplotString(const std::string& s);
+
+/// The gnuplot literal naming the file `path` (for `set output` or a data file): GnuplotString
+/// of the path, with "./" before a relative one so that none of gnuplot's special file names
+/// applies ('<cmd' reads from a shell command and '|cmd' writes to one, '-' is standard input,
+/// '+' and '++' are pseudo-files, '$name' a datablock, a leading '~' the home directory and ''
+/// the previous file). @throws std::invalid_argument if `path` is empty or holds a NUL byte.
+std::string GnuplotFile(const std::string& path);
+
+/// Empty if the file `path` is a complete figure, else what is wrong with it. The format is that
+/// of the name's extension once a trailing ".tmp" is dropped: an SVG starts with "<?xml" or
+/// "<svg" and ends with "</svg>" (then only whitespace); a PNG starts with the PNG signature and
+/// ends with an IEND chunk. Any other extension is not a figure.
+std::string FigureDefect(const std::string& path);
+
+/// Runs gnuplot on `script` (written next to the outputs as a temporary file, started without a
+/// shell). The script writes each of `figures` (final paths, .png or .svg) as PATH.tmp with
+/// `set output` (paths in the script through GnuplotFile); once gnuplot has exited with status 0
+/// and every PATH.tmp is a complete figure (FigureDefect), they are renamed to PATH, so that a
+/// failed plot leaves no half-written figure and no temporary file.
+/// @throws std::runtime_error naming the figures if gnuplot is missing, fails, or leaves a
+/// figure missing or incomplete.
 void RunGnuplot(const std::string& script, const std::string& work_dir,
                 const std::vector<std::string>& figures);
 

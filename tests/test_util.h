@@ -1,7 +1,12 @@
 #pragma once
 // Helpers shared by the tests: the paper case, running the CLI, temporary directories.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +19,8 @@
 #include "src/controllers/mrac.h"
 #include "src/controllers/registry.h"
 #include "src/transfer_function.h"
+
+extern char** environ;  // for posix_spawn: the CLI inherits the environment
 
 namespace adaptune::testing {
 
@@ -79,6 +86,49 @@ inline CliResult RunCli(const std::string& args) {
   const int status = pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// Runs the program `argv[0]` (searched in PATH) with the argument vector `argv`, without a
+/// shell (posix_spawnp: no byte of an argument is interpreted), in the working directory `cwd`
+/// (empty: this process's) with standard input /dev/null, capturing stdout and stderr together.
+inline CliResult RunProgram(std::vector<std::string> argv, const std::string& cwd = "") {
+  CliResult r{-1, ""};
+  int fds[2];
+  if (argv.empty() || pipe2(fds, O_CLOEXEC) != 0) return r;
+  std::vector<char*> ptrs;
+  for (auto& a : argv) ptrs.push_back(a.data());
+  ptrs.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], STDERR_FILENO);
+  if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, ptrs[0], &actions, nullptr, ptrs.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(fds[1]);
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = read(fds[0], buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    r.output.append(buf, static_cast<size_t>(n));
+  }
+  close(fds[0]);
+  if (spawned != 0) return r;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+/// Runs `adaptune <args...>` without a shell (RunProgram), in `cwd` (empty: this process's).
+inline CliResult RunArgv(const std::vector<std::string>& args, const std::string& cwd = "") {
+  std::vector<std::string> argv{ADAPTUNE_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return RunProgram(std::move(argv), cwd);
 }
 
 /// Runs `adaptune <args>` through the shell (args may carry redirections); the exit code.
