@@ -70,14 +70,14 @@ std::string Series(const std::string& csv, ControllerKind k, const std::string& 
                    const std::string& title, const std::string& style,
                    double min_coherence = -1.0) {
   std::ostringstream s;
-  s << "'" << csv << "' using 2:(strcol(1) eq '" << Name(k) << "'";
+  s << GnuplotFile(csv) << " using 2:(strcol(1) eq " << GnuplotString(Name(k));
   if (min_coherence >= 0.0) s << " && column('coherence') >= " << min_coherence;
   s << " ? column('" << col << "') : NaN) with lines " << style;
   if (style.find(" lc ") == std::string::npos) s << " lc rgb '" << Colour(k) << "'";
   if (title.empty())
     s << " notitle";
   else
-    s << " title '" << title << "'";
+    s << " title " << GnuplotString(title);
   return s.str();
 }
 
@@ -101,7 +101,8 @@ std::string Fig10Body(const FrfResult& res, const FrfParams& p, const std::strin
     << p.coherence_min << ")'\n"
     << "set origin 0,0.5\nset size 1,0.45\nset xlabel 't (s)'\nset ylabel 'n_z (g)'\n"
     << "set key horizontal top left\n"
-    << "plot '" << chirp_csv << "' using 't':'r' with lines lw 1 lc rgb 'gray' title 'command r'";
+    << "plot " << GnuplotFile(chirp_csv)
+    << " using 't':'r' with lines lw 1 lc rgb 'gray' title 'command r'";
   for (const FrfRun& run : res.runs)
     g << ", '' using 't':'nz_" << Name(run.kind) << "' with lines lw 1.2 lc rgb '"
       << Colour(run.kind) << "' title '" << Name(run.kind) << "'";
@@ -161,11 +162,11 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
   std::ostringstream g;
   std::vector<std::string> names, paths;
   for (const auto& [name, body] : figs) {
-    g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\nset output '"
-      << out.Path(name + ".png.tmp") << "'\n"
+    g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\nset output "
+      << GnuplotFile(out.Path(name + ".png.tmp")) << "\n"
       << body << "set output\n";
-    g << "set terminal svg size 1400,1000 dynamic font 'Sans,10'\nset output '"
-      << out.Path(name + ".svg.tmp") << "'\n"
+    g << "set terminal svg size 1400,1000 dynamic font 'Sans,10'\nset output "
+      << GnuplotFile(out.Path(name + ".svg.tmp")) << "\n"
       << body << "set output\n";
     for (const char* ext : {".png", ".svg"}) {
       names.push_back(name + ext);

@@ -92,20 +92,6 @@ std::string Symbol(const std::string& path) {
   return it == names.end() ? path : it->second;
 }
 
-// A gnuplot double-quoted string (so that a newline in `s` becomes a line break).
-std::string Quoted(const std::string& s) {
-  std::string q = "\"";
-  for (char ch : s) {
-    if (ch == '\n') {
-      q += "\\n";
-    } else {
-      if (ch == '"' || ch == '\\') q += '\\';
-      q += ch;
-    }
-  }
-  return q + "\"";
-}
-
 std::string Coordinates(const MapResult& m, size_t k) {
   const auto c = m.Coordinates(k);
   std::string s;
@@ -194,16 +180,17 @@ std::string HeatMapScript(const MapResult& m, const MapParams& p, const std::vec
     const double total = static_cast<double>(m.num_cells());
     for (bool svg : {false, true}) {
       g << "reset\n"
-        << Terminal(svg) << "set output '" << (svg ? files[c].second : files[c].first) << "'\n"
+        << Terminal(svg) << "set output " << GnuplotFile(svg ? files[c].second : files[c].first)
+        << "\n"
         << "set encoding utf8\n"
         << "set title "
-        << Quoted(std::string(Name(m.controllers[c])) + ": HQ levels, " + ScenarioText(p) +
-                  "\nlevel 1 in " + Pct(n[0] / total) + ", 2 in " + Pct(n[1] / total) + ", 3 in " +
-                  Pct(n[2] / total) + ", worse in " + Pct(n[3] / total) + " of " +
-                  std::to_string(m.num_cells()) + " cells")
+        << GnuplotString(std::string(Name(m.controllers[c])) + ": HQ levels, " + ScenarioText(p) +
+                         "\nlevel 1 in " + Pct(n[0] / total) + ", 2 in " + Pct(n[1] / total) +
+                         ", 3 in " + Pct(n[2] / total) + ", worse in " + Pct(n[3] / total) +
+                         " of " + std::to_string(m.num_cells()) + " cells")
         << "\n"
-        << "set xlabel '" << AxisLabel(m.axes[0].path) << "'\n"
-        << "set ylabel '" << AxisLabel(m.axes[1].path) << "'\n"
+        << "set xlabel " << GnuplotString(AxisLabel(m.axes[0].path)) << "\n"
+        << "set ylabel " << GnuplotString(AxisLabel(m.axes[1].path)) << "\n"
         << "set xrange [" << ex.front() << ":" << ex.back() << "]\n"
         << "set yrange [" << ey.front() << ":" << ey.back() << "]\n"
         << "set key outside right top box opaque\nset tics out\nset border front\n"
@@ -290,13 +277,14 @@ std::string MetricsScript(const MapResult& m, const MapParams& p,
       << (is_svg ? "set terminal svg size 1200,900 dynamic enhanced font 'Sans,12' background "
                    "rgb 'white'\n"
                  : "set terminal pngcairo size 1200,900 enhanced font 'Sans,11'\n")
-      << "set output '" << (is_svg ? svg : png) << "'\nset encoding utf8\n"
+      << "set output " << GnuplotFile(is_svg ? svg : png) << "\nset encoding utf8\n"
       << "set multiplot layout 2,2 title "
-      << Quoted("HQ metrics against " + Symbol(m.axes[0].path) + ", " + ScenarioText(p) +
-                "\nbands: level 1 (green), 2, 3, worse than 3 (red); never reached, diverged or "
-                "beyond the panel: drawn at the top")
+      << GnuplotString(
+             "HQ metrics against " + Symbol(m.axes[0].path) + ", " + ScenarioText(p) +
+             "\nbands: level 1 (green), 2, 3, worse than 3 (red); never reached, diverged or "
+             "beyond the panel: drawn at the top")
       << "\n"
-      << "set xlabel '" << AxisLabel(m.axes[0].path) << "'\n"
+      << "set xlabel " << GnuplotString(AxisLabel(m.axes[0].path)) << "\n"
       << "set xrange [" << x.front() - 0.02 * span << ":" << x.back() + 0.02 * span << "]\n"
       << "set grid front\nset tics out\n";
     for (int i = 0; i < 4; ++i) {

@@ -27,10 +27,10 @@ std::string BodeScript(const std::string& csv, const std::string& png, const std
   std::ostringstream g;
   g.precision(10);
   g << "set terminal pngcairo size 1200,900 font 'Sans,10'\n"
-    << "set output '" << png << "'\n"
+    << "set output " << GnuplotFile(png) << "\n"
     << "set datafile separator ','\n"
     << "set logscale x\nset grid\nset format x '10^{%L}'\n"
-    << "set multiplot layout 2,1 title '" << title << "'\n"
+    << "set multiplot layout 2,1 title " << GnuplotString(title) << "\n"
     << "set ylabel '|L| (dB)'\nset key top right\n";
   for (const auto& c : m.gain_crossovers)
     g << "set arrow from " << c.omega << ", graph 0 to " << c.omega
@@ -38,12 +38,13 @@ std::string BodeScript(const std::string& csv, const std::string& png, const std
   for (const auto& p : m.phase_crossovers)
     g << "set arrow from " << p.omega << ", graph 0 to " << p.omega
       << ", graph 1 nohead dt 2 lc 'blue'\n";
-  g << "plot '" << csv << "' using 1:2 with lines lw 2 lc 'black' title 'L(j{/Symbol w})', "
+  g << "plot " << GnuplotFile(csv)
+    << " using 1:2 with lines lw 2 lc 'black' title 'L(j{/Symbol w})', "
     << "0 with lines lc 'gray' notitle, "
     << "NaN with lines dt 2 lc 'red' title 'gain crossover', "
     << "NaN with lines dt 2 lc 'blue' title 'phase crossover'\n"
     << "set ylabel 'phase (deg)'\nset xlabel '{/Symbol w} (rad/s)'\n"
-    << "plot '" << csv << "' using 1:3 with lines lw 2 lc 'black' title 'arg L', "
+    << "plot " << GnuplotFile(csv) << " using 1:3 with lines lw 2 lc 'black' title 'arg L', "
     << "-180 with lines lc 'gray' notitle, 180 with lines lc 'gray' notitle\n"
     << "unset multiplot\n";
   return g.str();

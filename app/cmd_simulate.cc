@@ -21,24 +21,27 @@ struct SimulateOptions {
 std::string PlotScript(const std::string& csv, const std::string& png, const std::string& title) {
   std::ostringstream g;
   g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\n"
-    << "set output '" << png << "'\n"
+    << "set output " << GnuplotFile(png) << "\n"
     << "set datafile separator ','\n"
     << "set key autotitle columnhead\nset grid\n"
-    << "set multiplot layout 2,2 title '" << title << "'\n"
+    << "set multiplot layout 2,2 title " << GnuplotString(title) << "\n"
     << "set xlabel 't (s)'\nset ylabel 'n_z (g)'\nset key bottom right\n"
-    << "plot '" << csv << "' using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r', "
+    << "plot " << GnuplotFile(csv)
+    << " using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r', "
     << "'' using 't':'nz_des' with lines lw 2 lc 'black' title 'desired', "
     << "'' using 't':'nz_m' with lines lw 1.5 lc 'blue' dt 4 title 'reference / predictor', "
     << "'' using 't':'nz' with lines lw 1.5 lc 'red' title 'n_z'\n"
     << "set ylabel 'elevator (deg)'\nset key top right\n"
-    << "plot '" << csv << "' using 't':(column('eta')*180/pi) with lines lw 1.5 title 'eta', "
+    << "plot " << GnuplotFile(csv)
+    << " using 't':(column('eta')*180/pi) with lines lw 1.5 title 'eta', "
     << "'' using 't':(column('u_cmd')*180/pi) with lines lw 1 dt 2 title 'u_{cmd}'\n"
     << "set ylabel 'theta'\n"
-    << "plot '" << csv << "' using 't':'theta_nz' with lines lw 1.5 title 'theta_{nz}', "
+    << "plot " << GnuplotFile(csv) << " using 't':'theta_nz' with lines lw 1.5 title 'theta_{nz}', "
     << "'' using 't':'theta_q' with lines lw 1.5 title 'theta_q', "
     << "'' using 't':'theta_eI' with lines lw 1.5 title 'theta_{eI}'\n"
     << "set ylabel 'lambda_{hat}'\n"
-    << "plot '" << csv << "' using 't':'lambda_hat' with lines lw 1.5 title 'lambda_{hat}'\n"
+    << "plot " << GnuplotFile(csv)
+    << " using 't':'lambda_hat' with lines lw 1.5 title 'lambda_{hat}'\n"
     << "unset multiplot\n";
   return g.str();
 }

@@ -82,26 +82,30 @@ std::string StripScript(const std::string& csv, const std::string& png, const st
   };
   std::ostringstream body;
   body << "set datafile separator ','\nset grid\nset key top left font 'Sans,9'\n"
-       << "set multiplot layout 2,1 title '" << title << "'\n"
+       << "set multiplot layout 2,1 title " << GnuplotString(title) << "\n"
        << "set xlabel 'pure delay tau (s)'\nset ylabel 'verdict'\nset yrange [-0.2:1.2]\n"
        << "set ytics ('unstable' 0, 'stable' 1)\nset arrow 1 from " << margin << ", graph 0 to "
        << margin << ", graph 1 nohead dt 2 lc 'black'\n"
-       << "plot '" << csv << "' using 'tau_s':'stable' with steps lw 1.5 lc 'blue' "
+       << "plot " << GnuplotFile(csv) << " using 'tau_s':'stable' with steps lw 1.5 lc 'blue' "
        << "title 'verdict', '' using 'tau_s':(column('diverged') > 0 ? 0 : 1/0) with points pt 2 "
        << "lc 'red' title 'diverged'\n"
        << "unset ytics\nset ytics\nset autoscale y\nset logscale y\nset format y '%g'\n"
-       << "set ylabel 'peak |n_z| " << window(tdm.last_window) << " / peak "
-       << window(tdm.first_window) << "'\n"
-       << "plot '" << csv << "' using 'tau_s':(column('diverged') > 0 || column('peak_first_g') "
+       << "set ylabel "
+       << GnuplotString("peak |n_z| " + window(tdm.last_window) + " / peak " +
+                        window(tdm.first_window))
+       << "\n"
+       << "plot " << GnuplotFile(csv)
+       << " using 'tau_s':(column('diverged') > 0 || column('peak_first_g') "
        << "<= 0 ? 1/0 : column('peak_last_g')/column('peak_first_g')) with linespoints pt 7 ps 0.3 "
        << "lw 1 lc 'blue' title 'peak ratio (> 1: growing)', 1 with lines dt 2 lc 'red' title "
        << "'ratio 1', '' using 'tau_s':(column('peak_last_g') < " << quiet_g
        << " ? column('peak_last_g')/column('peak_first_g') : 1/0) with points pt 6 lc 'dark-green' "
        << "title 'last window quiet (stable)'\n"
        << "unset multiplot\n";
-  return "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output '" + png + ".tmp'\n" +
-         body.str() + "set terminal svg size 1100,700 font 'Sans,11' background '#ffffff'\n" +
-         "set output '" + svg + ".tmp'\n" + body.str();
+  return "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " +
+         GnuplotFile(png + ".tmp") + "\n" + body.str() +
+         "set terminal svg size 1100,700 font 'Sans,11' background '#ffffff'\n" + "set output " +
+         GnuplotFile(svg + ".tmp") + "\n" + body.str();
 }
 
 // Six significant digits for the console (the JSON keeps every digit).

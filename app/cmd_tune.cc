@@ -103,17 +103,18 @@ std::string ProgressLine(const char* what, const GenerationLog& g, int planned, 
 std::string PlotScript(const std::string& csv, const std::string& png, const std::string& title) {
   std::ostringstream g;
   g << "set terminal pngcairo size 1200,800 font 'Sans,10'\n"
-    << "set output '" << png << "'\n"
+    << "set output " << GnuplotFile(png) << "\n"
     << "set datafile separator ','\n"
-    << "set grid\nset multiplot layout 2,1 title '" << title << "'\n"
+    << "set grid\nset multiplot layout 2,1 title " << GnuplotString(title) << "\n"
     << "set xlabel 'generation'\nset ylabel 'best J'\nset key top right\n"
-    << "plot '" << csv << "' using 'generation':(column('best_feasible') > 0 ? "
+    << "plot " << GnuplotFile(csv) << " using 'generation':(column('best_feasible') > 0 ? "
     << "column('best_J') : 1/0) with linespoints lw 2 pt 7 ps 0.6 lc 'blue' "
     << "title 'best J (feasible)', '' using 'generation':(column('best_feasible') > 0 ? 1/0 : "
     << "column('best_J')) with points pt 6 lc 'red' title 'best J (infeasible)'\n"
     << "set ylabel 'fraction / s'\nset yrange [0:*]\nset offsets 0, 0, graph 0.05, 0\nset key "
        "bottom right\n"
-    << "plot '" << csv << "' using 'generation':'feasible_fraction' with linespoints lw 1.5 "
+    << "plot " << GnuplotFile(csv)
+    << " using 'generation':'feasible_fraction' with linespoints lw 1.5 "
     << "pt 7 ps 0.5 lc 'dark-green' title 'feasible fraction of the population', '' using "
     << "'generation':'best_violation' with lines lw 1.5 lc 'red' title 'violation of the best "
        "(s)'\n"

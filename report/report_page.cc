@@ -353,12 +353,23 @@ std::string TfString(const JsonView& tf) {
 
 struct Panel {
   std::string ylabel;
-  std::vector<std::string> curves;  // gnuplot plot elements; %F is the controller's CSV
+  // gnuplot plot elements; %F stands for the controller's CSV and %B for the baseline's (each
+  // replaced by its GnuplotFile literal)
+  std::vector<std::string> curves;
 };
 
-std::string Replace(std::string s, const std::string& from, const std::string& to) {
-  for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
-    s.replace(p, from.size(), to);
+// `curve` with %F replaced by `f` and %B by `b` in one pass (a replacement is not scanned
+// again, so a % in a path cannot turn into a placeholder).
+std::string Substitute(const std::string& curve, const std::string& f, const std::string& b) {
+  std::string s;
+  for (size_t i = 0; i < curve.size(); ++i) {
+    if (curve[i] == '%' && i + 1 < curve.size() && (curve[i + 1] == 'F' || curve[i + 1] == 'B')) {
+      s += curve[i + 1] == 'F' ? f : b;
+      ++i;
+    } else {
+      s += curve[i];
+    }
+  }
   return s;
 }
 
@@ -372,16 +383,18 @@ void DrawFigure(const std::string& dir, const std::vector<std::string>& tuned,
   std::ostringstream g;
   g << "set terminal svg size " << 600 * tuned.size() << "," << 330 * rows.size() + 60
     << " font 'Sans,11' background '#ffffff'\n"
-    << "set output '" << tmp << "'\nset datafile separator ','\nset key autotitle columnhead\n"
+    << "set output " << GnuplotFile(tmp)
+    << "\nset datafile separator ','\nset key autotitle columnhead\n"
     << "set grid\nset format y '%.3g'\nset key top right font 'Sans,9'\nset xlabel 't (s)'\n"
-    << "set multiplot layout " << rows.size() << "," << tuned.size() << " title '" << title
-    << "'\n";
+    << "set multiplot layout " << rows.size() << "," << tuned.size() << " title "
+    << GnuplotString(title) << "\n";
   for (const auto& p : rows) {
     for (const auto& k : tuned) {
       const std::string csv = (fs::path(dir) / ("sim_" + k) / "timeseries.csv").string();
-      g << "set title '" << Label(k) << "'\nset ylabel '" << p.ylabel << "'\nplot ";
+      g << "set title " << GnuplotString(Label(k)) << "\nset ylabel " << GnuplotString(p.ylabel)
+        << "\nplot ";
       for (size_t i = 0; i < p.curves.size(); ++i)
-        g << (i ? ", " : "") << Replace(Replace(p.curves[i], "%F", csv), "%B", base);
+        g << (i ? ", " : "") << Substitute(p.curves[i], GnuplotFile(csv), GnuplotFile(base));
       g << "\n";
     }
   }
@@ -394,48 +407,48 @@ void DrawTimeHistories(const std::string& dir, const std::vector<std::string>& t
   DrawFigure(dir, tuned, "fig5_response",
              "Fig. 5 analogue: load factor and pitch rate, tuning command",
              {{"n_z (g)",
-               {"'%F'" + ev + "using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r'",
-                "'%B'" + ev + "using 't':'nz' with lines lw 1.5 lc '#999999' title 'baseline'",
-                "'%F'" + ev + "using 't':'nz_des' with lines lw 2.5 lc 'black' title 'desired'",
-                "'%F'" + ev + "using 't':'nz' with lines lw 1.5 lc 'red' title 'adaptive'"}},
+               {"%F" + ev + "using 't':'r' with lines lw 1 dt 2 lc 'gray' title 'command r'",
+                "%B" + ev + "using 't':'nz' with lines lw 1.5 lc '#999999' title 'baseline'",
+                "%F" + ev + "using 't':'nz_des' with lines lw 2.5 lc 'black' title 'desired'",
+                "%F" + ev + "using 't':'nz' with lines lw 1.5 lc 'red' title 'adaptive'"}},
               {"q (deg/s)",
-               {"'%B'" + ev +
+               {"%B" + ev +
                     "using 't':(column('q')*180/pi) with lines lw 1.5 lc '#999999' title "
                     "'baseline'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':(column('q_des')*180/pi) with lines lw 2.5 lc 'black' title "
                     "'desired'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':(column('q')*180/pi) with lines lw 1.5 lc 'red' title "
                     "'adaptive'"}}});
   DrawFigure(dir, tuned, "fig6_errors", "Fig. 6 analogue: errors against the desired response",
              {{"n_z - n_{z,des} (g)",
-               {"'%B'" + ev +
+               {"%B" + ev +
                     "using 't':(column('nz')-column('nz_des')) with lines lw 1.5 lc "
                     "'#999999' title 'baseline'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':(column('nz')-column('nz_des')) with lines lw 1.5 lc "
                     "'red' title 'adaptive'"}},
               {"q - q_{des} (deg/s)",
-               {"'%B'" + ev +
+               {"%B" + ev +
                     "using 't':((column('q')-column('q_des'))*180/pi) with lines lw "
                     "1.5 lc '#999999' title 'baseline'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':((column('q')-column('q_des'))*180/pi) with lines lw "
                     "1.5 lc 'red' title 'adaptive'"}}});
   DrawFigure(dir, tuned, "fig7_elevator", "Fig. 7 analogue: elevator deflection and rate",
              {{"eta (deg)",
-               {"'%B'" + ev +
+               {"%B" + ev +
                     "using 't':(column('eta')*180/pi) with lines lw 1.5 lc '#999999' "
                     "title 'baseline'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':(column('eta')*180/pi) with lines lw 1.5 lc 'red' title "
                     "'adaptive'"}},
               {"eta rate (deg/s)",
-               {"'%B'" + ev +
+               {"%B" + ev +
                     "using 't':(column('eta_rate')*180/pi) with lines lw 1.5 lc "
                     "'#999999' title 'baseline'",
-                "'%F'" + ev +
+                "%F" + ev +
                     "using 't':(column('eta_rate')*180/pi) with lines lw 1.5 lc 'red' "
                     "title 'adaptive'"}}});
   // The adaptive parameters can chatter fast (a large tuned gain): every 2nd sample, no aliasing.
@@ -443,17 +456,17 @@ void DrawTimeHistories(const std::string& dir, const std::vector<std::string>& t
   DrawFigure(dir, tuned, "fig8_9_adaptive",
              "Figs. 8-9 analogue: adaptive parameters and control-effectiveness estimate",
              {{"theta",
-               {"'%F'" + ev2 +
+               {"%F" + ev2 +
                     "using 't':'theta_nz' with lines lw 1 lc '#1f5bd1' title "
                     "'theta_{nz}'",
-                "'%F'" + ev2 +
+                "%F" + ev2 +
                     "using 't':'theta_q' with lines lw 1 lc '#2ca02c' title "
                     "'theta_q'",
-                "'%F'" + ev2 +
+                "%F" + ev2 +
                     "using 't':'theta_eI' with lines lw 1 lc '#c51b8a' title "
                     "'theta_{eI}'"}},
               {"lambda_{hat} - 1",
-               {"'%F'" + ev2 +
+               {"%F" + ev2 +
                 "using 't':(column('lambda_hat')-1) with lines lw 1.5 lc 'black' "
                 "title 'lambda_{hat} - 1'"}}});
 }

@@ -1,6 +1,7 @@
 // gnuplot gets no user byte unquoted (hardening issue, item 1): GnuplotString denotes exactly its
 // argument in real gnuplot whatever it holds, and no backquote, macro or special file name in it
-// is acted on; RunGnuplot renames only complete figures.
+// is acted on; RunGnuplot renames only complete figures; and every drawing subcommand draws into
+// an --out directory whose name holds shell and gnuplot syntax, with nothing run from it.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -16,6 +17,10 @@ namespace adaptune {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::CiProfile;
+using testing::PaperConfigPath;
+using testing::ReadText;
+using testing::RunArgv;
 using testing::RunProgram;
 using testing::TempDir;
 
@@ -264,6 +269,89 @@ TEST(RunGnuplot, AnIncompleteFigureIsNotRenamedAndNamed) {
   }
   EXPECT_FALSE(fs::exists(svg));
   ExpectNoTemporaries(dir.str());
+}
+
+// --- every drawing subcommand into a hostile --out ---------------------------------------------
+
+// A directory name with shell and gnuplot syntax: quotes, ';', command substitution of both
+// kinds, a macro, a space and a newline.
+const std::string kHostile = "a;b'c\"d $(touch PWNED1) `touch PWNED2` @x\nz";
+
+struct Drawing {
+  std::vector<std::string> args;     // without --config and --out
+  std::vector<std::string> figures;  // expected in --out
+};
+
+std::vector<Drawing> Drawings() {
+  const std::string pop = CiProfile() ? "4" : "6";
+  return {
+      {{"simulate", "--controller", "mrac", "--horizon", "2", "--plot"}, {"timeseries.png"}},
+      {{"map", "--controllers", "baseline,l1", "--axis", "plant.lambda=0.5,1", "--quiet"},
+       {"metrics.png", "metrics.svg"}},
+      {{"map", "--controllers", "baseline,l1", "--axis", "plant.Ma=-1:0.5:2", "--axis",
+        "plant.Mq=-1.5:0:2", "--quiet"},
+       {"levels_baseline.png", "levels_baseline.svg", "levels_l1.png", "levels_l1.svg"}},
+      {{"tdm", "--controller", "baseline", "--check", "--strip", "0:0.1:3"},
+       {"strip.png", "strip.svg"}},
+      {{"tune", "--controller", "l1", "--population", pop, "--max-generations", "1", "--seed", "9",
+        "--threads", "2", "--quiet", "--plot"},
+       {"convergence.png"}},
+      {{"frf", "--controllers", "desired,baseline", "--threads", "2"},
+       {"fig10_chirp_response.png", "fig10_chirp_response.svg", "fig11_muad_deviation.png",
+        "fig11_muad_deviation.svg"}},
+      {{"margins", "--controller", "desired", "--plot"}, {"bode.png"}},
+  };
+}
+
+// Runs `d` with --out `out` (relative to `cwd` unless absolute) in the working directory `cwd`.
+void ExpectDrawn(const Drawing& d, const std::string& cwd, const std::string& out) {
+  std::vector<std::string> args = d.args;
+  args.insert(args.end(), {"--config", PaperConfigPath(), "--out=" + out});
+  std::string what;
+  for (const auto& a : d.args) what += a + " ";
+  const auto r = RunArgv(args, cwd);
+  ASSERT_EQ(r.exit_code, 0) << what << "\n" << r.output;
+  const fs::path dir = fs::path(out).is_absolute() ? fs::path(out) : fs::path(cwd) / out;
+  for (const auto& f : d.figures) {
+    EXPECT_TRUE(fs::exists(dir / f)) << what << f;
+    EXPECT_EQ(FigureDefect(dir / f), "") << what << f;
+  }
+  ExpectNoTemporaries(dir);
+}
+
+class HostileOut : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    // No command ran: no sentinel anywhere under the scratch directory (the cwd of the runs, the
+    // output directories), in the test's own working directory or in the temp directory.
+    EXPECT_EQ(Sentinels(tmp_.str()), std::vector<std::string>{});
+    EXPECT_EQ(SentinelsIn(fs::current_path()), std::vector<std::string>{});
+    EXPECT_EQ(SentinelsIn(fs::temp_directory_path()), std::vector<std::string>{});
+  }
+  std::string Cwd() const {
+    fs::create_directories(tmp_ / "cwd");
+    return tmp_ / "cwd";
+  }
+  TempDir tmp_{"hostile-out"};
+};
+
+TEST_F(HostileOut, EveryDrawingSubcommandDrawsCompleteFiguresAndRunsNothing) {
+  const std::vector<Drawing> drawings = Drawings();
+  for (size_t i = 0; i < drawings.size(); ++i)
+    ExpectDrawn(drawings[i], Cwd(), tmp_ / (std::to_string(i) + kHostile));
+}
+
+// Relative --out names that begin like gnuplot's special file names ('<cmd' reads a shell
+// command, '|cmd' writes to one) or like an option of gnuplot's own command line.
+TEST_F(HostileOut, RelativeOutNamesThatLookLikeGnuplotCommandsOrOptions) {
+  const std::vector<Drawing> drawings = Drawings();
+  const Drawing& simulate = drawings[0];  // reads a CSV and writes a PNG
+  const Drawing& tdm = drawings[3];       // writes a PNG and an SVG
+  for (const std::string out :
+       {"<touch PWNED3;x", "|touch PWNED4;x", "-e", "-persist", "~", "+", "$x"}) {
+    ExpectDrawn(simulate, Cwd(), out);
+    ExpectDrawn(tdm, Cwd(), out + "-tdm");
+  }
 }
 
 }  // namespace
