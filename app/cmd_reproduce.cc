@@ -124,6 +124,13 @@ class Pipeline {
     Begin(s.name, "adaptune " + JoinCommand(s.args));
     const std::string log = (fs::path(dir_) / "logs" / (s.name + ".log")).string();
     const auto t0 = std::chrono::steady_clock::now();
+    // The argument vector is built before fork: the child of a threaded process may only make
+    // async-signal-safe calls (no allocation) until execv.
+    std::vector<std::string> all{"adaptune"};
+    all.insert(all.end(), s.args.begin(), s.args.end());
+    std::vector<char*> argv;
+    for (auto& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
     const pid_t pid = fork();
     if (pid < 0) throw std::runtime_error("fork failed for stage " + s.name);
     if (pid == 0) {
@@ -133,11 +140,6 @@ class Pipeline {
         dup2(fd, STDOUT_FILENO);
         close(fd);
       }
-      std::vector<std::string> all{"adaptune"};
-      all.insert(all.end(), s.args.begin(), s.args.end());
-      std::vector<char*> argv;
-      for (auto& a : all) argv.push_back(a.data());
-      argv.push_back(nullptr);
       execv("/proc/self/exe", argv.data());
       _exit(127);
     }
