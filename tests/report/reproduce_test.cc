@@ -221,6 +221,28 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   ASSERT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(ReadText(out + "/report.html") == html) << "report.html differs after report --in";
   EXPECT_TRUE(ReadText(out + "/report.md") == md) << "report.md differs after report --in";
+  // report --in on a copy whose name holds shell and gnuplot syntax (quotes, ';', both kinds of
+  // command substitution, a macro, a space, a newline), run without a shell: the same figures,
+  // byte for byte, and no command run from the name.
+  {
+    const std::string hostile = tmp / "r;b'c\"d $(touch PWNED1) `touch PWNED2` @x\nz";
+    fs::copy(out, hostile, fs::copy_options::recursive);
+    fs::remove_all(fs::path(hostile) / "figures");
+    const std::string cwd = tmp / "cwd";
+    fs::create_directories(cwd);
+    const auto r = testing::RunArgv({"report", "--in", hostile}, cwd);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    size_t figures = 0;
+    for (const auto& e : fs::directory_iterator(fs::path(out) / "figures")) {
+      const fs::path copy = fs::path(hostile) / "figures" / e.path().filename();
+      EXPECT_TRUE(ReadText(copy) == ReadText(e.path())) << copy << " differs from " << e.path();
+      ++figures;
+    }
+    EXPECT_EQ(figures, 4u);
+    for (const auto& e : fs::recursive_directory_iterator(tmp.str()))
+      EXPECT_NE(e.path().filename().string().rfind("PWNED", 0), 0u) << e.path();
+    fs::remove_all(hostile);
+  }
   // Result files are read through typed readers: a key missing or of the wrong type, a CSV
   // column missing or a cell that is not a number is exit 2 naming the file and the key, and
   // nothing is drawn or written (every file is checked before the first figure).
