@@ -339,6 +339,15 @@ TEST_F(HostileOut, EveryDrawingSubcommandDrawsCompleteFiguresAndRunsNothing) {
   const std::vector<Drawing> drawings = Drawings();
   for (size_t i = 0; i < drawings.size(); ++i)
     ExpectDrawn(drawings[i], Cwd(), tmp_ / (std::to_string(i) + kHostile));
+  // The figures are those of a plain name, byte for byte (simulate and tdm: PNG and SVG).
+  for (size_t i : {0, 3}) {
+    const std::string plain = tmp_ / ("plain" + std::to_string(i));
+    ExpectDrawn(drawings[i], Cwd(), plain);
+    for (const auto& f : drawings[i].figures)
+      EXPECT_TRUE(ReadBytes(plain + "/" + f) ==
+                  ReadBytes(tmp_ / (std::to_string(i) + kHostile) + "/" + f))
+          << f;
+  }
 }
 
 // Relative --out names that begin like gnuplot's special file names ('<cmd' reads a shell
