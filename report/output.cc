@@ -190,6 +190,9 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
+  // Nothing in a script reads standard input ('-' cannot be named: GnuplotFile); /dev/null all
+  // the same, so that gnuplot can never wait on the caller's terminal.
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, out[1], STDERR_FILENO);
   posix_spawn_file_actions_addclose(&actions, out[0]);
