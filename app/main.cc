@@ -7,6 +7,7 @@
 
 #include "adaptune/version.h"
 #include "app/common.h"
+#include "report/interrupt.h"
 
 int main(int argc, char** argv) {
   using namespace adaptune::cli;
@@ -19,6 +20,8 @@ int main(int argc, char** argv) {
   if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 256 << 20) != 1)
     std::cerr << "adaptune: warning: mallopt refused the allocation thresholds\n";
 #endif
+  // SIGINT / SIGTERM / SIGHUP: end the children and remove the temporaries, then die by it.
+  adaptune::InstallInterruptHandlers();
   CLI::App app{
       "adaptune: tuning and robustness assessment of MRAC with hedging and L1 adaptive "
       "augmentation of a short-period load-factor controller (Bierling et al.)"};

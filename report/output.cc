@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,13 +10,17 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include "adaptune/version.h"
+#include "report/interrupt.h"
 
 extern char** environ;  // for posix_spawnp: gnuplot inherits the environment
 
@@ -37,10 +42,32 @@ OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
               "\"" + dir_ + "\" exists and is not a directory");
 }
 
+OutputDir::~OutputDir() {
+  if (lock_fd_ >= 0) close(lock_fd_);
+}
+
 void OutputDir::Create() const {
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec) throw std::runtime_error("cannot create " + dir_ + ": " + ec.message());
+  if (lock_fd_ >= 0) return;
+  const std::string lock = Path(kLockFile);
+  const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot create the lock file " + lock);
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[32] = {0};
+    const ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
+    close(fd);
+    const std::string pid = n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("?");
+    throw ConfigError("--out", "--out: " + dir_ + " is being written by another adaptune process " +
+                                   "(pid " + pid.substr(0, pid.find('\n')) +
+                                   "); wait for it to finish or choose another directory");
+  }
+  const std::string pid = std::to_string(getpid()) + "\n";
+  if (ftruncate(fd, 0) != 0 || pwrite(fd, pid.data(), pid.size(), 0) < 0) {
+    // The pid is only for the message of a refused second writer; the lock is what counts.
+  }
+  lock_fd_ = fd;
 }
 
 std::string OutputDir::Path(const std::string& name) const {
@@ -57,16 +84,28 @@ void OutputDir::WriteJson(const std::string& name, const Json& j) const {
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-    out << content;
-    out.flush();
-    if (!out) throw std::runtime_error("write failed: " + tmp);
+  const ScopedTempFile guard(tmp);
+  const auto fail = [&](const std::string& what) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw std::runtime_error(what);
+  };
+  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+  for (size_t done = 0; done < content.size();) {
+    const ssize_t n = write(fd, content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = n < 0 ? std::strerror(errno) : "no progress";
+      close(fd);
+      fail("write failed: " + tmp + ": " + why);
+    }
+    done += static_cast<size_t>(n);
   }
+  if (close(fd) != 0) fail("write failed: " + tmp + ": " + std::strerror(errno));
   std::error_code ec;
   fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (ec) fail("cannot rename " + tmp + " to " + path + ": " + ec.message());
 }
 
 std::string Sig(double v, int digits) {
@@ -163,6 +202,11 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   if (path.front() != '/') path = "./" + path;
   const int fd = mkstemps(path.data(), 3);
   if (fd < 0) throw std::runtime_error("cannot create a gnuplot script in " + work_dir);
+  // An interrupt removes the script and every figure's temporary, and ends gnuplot.
+  const ScopedTempFile script_guard(path);
+  std::vector<std::unique_ptr<ScopedTempFile>> figure_guards;
+  for (const auto& f : figures)
+    figure_guards.push_back(std::make_unique<ScopedTempFile>(f + ".tmp"));
   bool written = true;
   for (size_t done = 0; done < script.size();) {
     const ssize_t n = write(fd, script.data() + done, script.size() - done);
@@ -202,6 +246,8 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   pid_t pid = 0;
   const int spawned = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&actions);
+  std::optional<ScopedChild> child;
+  if (spawned == 0) child.emplace(pid);
   close(out[1]);
   std::string output;
   char buf[512];
@@ -220,6 +266,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
     }
     waited = w == pid;
   }
+  child.reset();
   if (spawned != 0) {
     cleanup();
     throw std::runtime_error("cannot start gnuplot to draw " + names +

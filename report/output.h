@@ -13,12 +13,18 @@ namespace adaptune {
 Json Provenance(const CaseConfig& cfg);
 
 /// An output directory that is only created once the inputs are validated. Files are written
-/// to a temporary name and renamed, so a reader never sees half a file.
+/// to a temporary name and renamed, so a reader never sees half a file. Create() also takes the
+/// directory's lock (an flock on DIR/.adaptune.lock, held until this object is destroyed or the
+/// process ends, also by kill -9): a second adaptune writing the same directory is refused.
 class OutputDir {
  public:
   /// @throws ConfigError naming --out if `path` is empty or exists as a non-directory.
   explicit OutputDir(std::string path);
-  /// Creates the directory (and parents).
+  ~OutputDir();
+  OutputDir(const OutputDir&) = delete;
+  OutputDir& operator=(const OutputDir&) = delete;
+  /// Creates the directory (and parents) and takes its lock.
+  /// @throws ConfigError naming --out (and the other process) if another process holds it.
   void Create() const;
   std::string Path(const std::string& name) const;
   void WriteText(const std::string& name, const std::string& content) const;
@@ -27,9 +33,15 @@ class OutputDir {
 
  private:
   std::string dir_;
+  mutable int lock_fd_ = -1;
 };
 
-/// Writes `content` to `path` via `path.tmp` + rename. @throws std::runtime_error.
+/// The lock file of every output directory.
+inline constexpr const char* kLockFile = ".adaptune.lock";
+
+/// Writes `content` to `path` via `path.tmp` + rename; on any failure (a full disk included) the
+/// temporary is removed, and an interrupt removes it too (ScopedTempFile).
+/// @throws std::runtime_error.
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
 /// v as %.{digits}g, "inf"/"nan" spelled out.
