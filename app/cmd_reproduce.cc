@@ -6,8 +6,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -20,6 +22,7 @@
 #include "evaluators/robust_map.h"
 #include "evaluators/time_delay_margin.h"
 #include "evaluators/tracking_cost.h"
+#include "report/interrupt.h"
 #include "report/report_page.h"
 #include "src/json_reader.h"
 #include "src/simulator.h"
@@ -127,6 +130,11 @@ class Pipeline {
   void Run(const Stage& s) {
     Begin(s.name, "adaptune " + JoinCommand(s.args));
     const std::string log = (fs::path(dir_) / "logs" / (s.name + ".log")).string();
+    // Opened here, not in the child: the child changes directory first, and a relative --out
+    // would put the log elsewhere (or nowhere).
+    const int log_fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (log_fd < 0)
+      throw std::runtime_error("cannot write the stage log " + log + ": " + std::strerror(errno));
     const auto t0 = std::chrono::steady_clock::now();
     // The argument vector is built before fork: the child of a threaded process may only make
     // async-signal-safe calls (no allocation) until execv.
@@ -136,19 +144,22 @@ class Pipeline {
     for (auto& a : all) argv.push_back(a.data());
     argv.push_back(nullptr);
     const pid_t pid = fork();
-    if (pid < 0) throw std::runtime_error("fork failed for stage " + s.name);
+    if (pid < 0) {
+      close(log_fd);
+      throw std::runtime_error("fork failed for stage " + s.name);
+    }
     if (pid == 0) {
       if (chdir(dir_.c_str()) != 0) _exit(127);
-      const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        dup2(fd, STDOUT_FILENO);
-        close(fd);
-      }
+      if (dup2(log_fd, STDOUT_FILENO) < 0) _exit(127);
       execv("/proc/self/exe", argv.data());
       _exit(127);
     }
+    close(log_fd);
+    // An interrupt of reproduce ends the running stage (which removes its own temporaries).
+    const ScopedChild child(pid);
     int status = 0;
-    waitpid(pid, &status, 0);
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     End(s.name, s.args, rc, Seconds(t0), "logs/" + s.name + ".log");
     if (rc != 0)
@@ -397,9 +408,29 @@ int RunReproduce(const ReproduceOptions& o) {
     if (!prof.frf_windows_s.empty()) frf_cfg.frf["windows_s"] = prof.frf_windows_s;
     ReadFrf(frf_cfg);
   }
-  OutputDir out(o.out);
-
-  out.Create();
+  // Built in DIR.incomplete and renamed to DIR once complete (an earlier reproduce output at DIR
+  // is replaced then): an interrupted or failed run leaves DIR.incomplete, never a DIR that
+  // looks finished.
+  std::string final_dir = o.out;
+  while (final_dir.size() > 1 && final_dir.back() == '/') final_dir.pop_back();
+  RequireThat(!final_dir.empty(), "--out", "an output directory is required");
+  {
+    std::error_code ec;
+    if (fs::exists(final_dir, ec)) {
+      RequireThat(fs::is_directory(final_dir, ec), "--out",
+                  "\"" + final_dir + "\" exists and is not a directory");
+      RequireThat(fs::is_empty(final_dir, ec) || fs::exists(fs::path(final_dir) / "pipeline.json"),
+                  "--out",
+                  "\"" + final_dir +
+                      "\" exists and is not an adaptune reproduce directory (no pipeline.json); "
+                      "reproduce only replaces its own output: choose another directory");
+    }
+  }
+  OutputDir out(final_dir + ".incomplete");
+  out.Create();  // takes its lock: a second reproduce into the same --out is refused
+  // What an interrupted earlier run left there goes (its lock was free, so it has ended).
+  for (const auto& e : fs::directory_iterator(out.dir()))
+    if (e.path().filename() != kLockFile) fs::remove_all(e.path());
   fs::create_directories(fs::path(out.dir()) / "logs");
   out.WriteJson("config.json", cfg.resolved);
   const std::string threads = std::to_string(o.threads);
@@ -507,9 +538,21 @@ int RunReproduce(const ReproduceOptions& o) {
   // The report's wall-time table reads pipeline.json: rebuild it once the report stage's own
   // time is recorded, so that `report --in` gives the same page; the figures stay as drawn.
   WriteReport(out.dir(), /*draw_figures=*/false);
+  // Complete: into place, replacing an earlier output.
+  if (fs::exists(final_dir)) {
+    const std::string old = final_dir + ".replaced";
+    fs::remove_all(old);
+    fs::rename(final_dir, old);
+    fs::rename(out.dir(), final_dir);
+    fs::remove_all(old);
+  } else {
+    fs::rename(out.dir(), final_dir);
+  }
+  const std::string html = (fs::path(final_dir) / "report.html").string();
+  const std::string md = (fs::path(final_dir) / "report.md").string();
   std::cout << "reproduce: profile " << profile_name << " done in "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
-            << " s; wrote " << out.Path("report.html") << " and " << out.Path("report.md") << "\n";
+            << " s; wrote " << html << " and " << md << "\n";
   return 0;
 }
 
