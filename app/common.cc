@@ -60,6 +60,17 @@ int Guarded(const std::function<int()>& body) {
   } catch (const ConfigError& e) {
     std::cerr << "adaptune: error: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "adaptune: failed: out of memory: the run needs more memory than this machine "
+                 "gives it (smaller grids, horizons or populations need less; see the resource "
+                 "caps in configs/README.md)\n";
+    return kExitRuntime;
+  } catch (const Json::exception& e) {
+    // Input JSON is parsed and checked before any work (exit 2); a JSON library error here is
+    // adaptune's own fault.
+    std::cerr << "adaptune: failed: internal error in JSON handling (please report): " << e.what()
+              << "\n";
+    return kExitRuntime;
   } catch (const std::exception& e) {
     std::cerr << "adaptune: failed: " << e.what() << "\n";
     return kExitRuntime;

@@ -29,7 +29,8 @@ CLI::Validator FiniteIn(double lo, double hi);
 CLI::Validator IntegerIn(long long lo, long long hi);
 
 /// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
-/// with one message on stderr, any other exception to exit code 1.
+/// with one message on stderr, any other exception to exit code 1 (out of memory and library
+/// errors with a message that says what they mean).
 int Guarded(const std::function<int()>& body);
 
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file. The
