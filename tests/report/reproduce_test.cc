@@ -65,8 +65,16 @@ std::string RunCapture(const std::string& cmd) {
 TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes) {
   TempDir tmp("reproduce");
   const std::string out = tmp / "run";
-  const auto run = RunCli(ReproduceArgs(out));
+  // A relative --out (the README's own form), run in the temporary directory: every stage's
+  // log must land in run/logs (it once went nowhere: the stage changed directory first).
+  std::vector<std::string> args;
+  {
+    std::istringstream words(ReproduceArgs("run"));
+    for (std::string w; words >> w;) args.push_back(w);
+  }
+  const auto run = testing::RunArgv(args, tmp.str());
   ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_FALSE(fs::exists(out + ".incomplete")) << "renamed into place when complete";
   // Every tunable registered controller is tuned (2 seeds each in the quick profile); stages:
   // the tunings, merge, the baseline's and each tuned controller's margins and history, MRAC
   // at L1's gains, analytic margins, two maps, frf, l1cond, equivalence and the report.
@@ -85,6 +93,11 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   std::set<std::string> names;
   for (const auto& s : pipeline["stages"]) {
     names.insert(s["name"].get<std::string>());
+    if (!s["stdout_log"].get<std::string>().empty()) {
+      const std::string log = out + "/" + s["stdout_log"].get<std::string>();
+      EXPECT_TRUE(fs::is_regular_file(log)) << log;
+      EXPECT_FALSE(ReadText(log).empty()) << log << ": every stage prints what it wrote";
+    }
     EXPECT_EQ(s["exit_code"], 0) << s.dump();
     EXPECT_GE(s["wall_s"].get<double>(), 0.0);
     EXPECT_FALSE(s["command"].get<std::string>().empty());
