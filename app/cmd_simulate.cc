@@ -54,7 +54,9 @@ int Run(const SimulateOptions& o) {
   double horizon = cfg.sim.horizon;
   if (o.horizon >= 0) horizon = o.horizon;
   if (o.command == "chirp" && o.horizon < 0) horizon = cfg.chirp.start + cfg.chirp.duration + 5.0;
-  cfg.sim.CheckHorizon(horizon, o.horizon >= 0 ? "--horizon" : "sim.horizon");
+  cfg.sim.CheckHorizon(horizon, o.horizon >= 0         ? "--horizon"
+                                : o.command == "chirp" ? "chirp.start + chirp.duration + 5 s"
+                                                       : "sim.horizon");
   Require(o.every >= 1, "--every", o.every, "--every >= 1");
   OutputDir out(o.out);
 
