@@ -25,15 +25,23 @@ struct RunResult {
   std::string out;
 };
 
+// One scratch directory per test process, removed when the process ends.
 fs::path Scratch() {
-  static const fs::path dir = [] {
-    fs::path d =
-        fs::temp_directory_path() / ("adaptune_evaluators_cli_" + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
+  struct Dir {
+    fs::path path;
+    Dir()
+        : path(fs::temp_directory_path() /
+               ("adaptune_evaluators_cli_" + std::to_string(::getpid()))) {
+      fs::remove_all(path);
+      fs::create_directories(path);
+    }
+    ~Dir() {
+      std::error_code ec;
+      fs::remove_all(path, ec);
+    }
+  };
+  static const Dir dir;
+  return dir.path;
 }
 
 RunResult RunAdaptune(const std::string& args) {
