@@ -17,7 +17,7 @@ struct EquivalenceOptions {
 int RunEquivalence(const EquivalenceOptions& o) {
   const CaseConfig base = LoadCase(o.c);
   const double horizon = o.horizon < 0 ? base.sim.horizon : o.horizon;
-  Require(horizon > 0 && horizon >= 10 * base.sim.dt, "--horizon", horizon, "--horizon >= 10 dt");
+  base.sim.CheckHorizon(horizon, o.horizon < 0 ? "sim.horizon" : "--horizon");
   OutputDir out(o.out);
   const Json checks = EquivalenceChecks(base, horizon);
   out.Create();

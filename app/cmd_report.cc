@@ -13,6 +13,10 @@ struct ReportOptions {
 };
 
 int RunReport(const ReportOptions& o) {
+  CheckReportInputs(o.in);
+  // The directory's lock: one writer at a time (another report --in, a reproduce replacing it).
+  const OutputDir lock(o.in);
+  lock.Create();
   WriteReport(o.in);  // checks its inputs (ConfigError naming --in) before writing anything
   std::cout << "wrote " << o.in << "/report.html and " << o.in << "/report.md\n";
   return 0;

@@ -2,6 +2,9 @@
 // as a child process of this executable with explicit arguments in its own subdirectory, then
 // the report (docs/model.md; issue 7).
 #include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +17,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "app/common.h"
@@ -30,6 +34,9 @@
 #include "tuner/tune.h"
 
 namespace adaptune::cli {
+
+// The file that marks a directory reproduce made (and may clear or replace).
+constexpr const char* kReproduceMarker = ".adaptune-reproduce";
 namespace fs = std::filesystem;
 namespace {
 
@@ -75,8 +82,8 @@ ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
   Require(out.max_stall_generations >= 0, p.PathOf("max_stall_generations"),
           out.max_stall_generations, "max_stall_generations >= 0");
   for (double v : p.Numbers("malpha_mq_points", 2)) {
-    Require(v >= 2 && v == std::floor(v), p.PathOf("malpha_mq_points"), v,
-            "whole numbers of points >= 2");
+    Require(v >= 2 && v <= 1000000 && v == std::floor(v), p.PathOf("malpha_mq_points"), v,
+            "whole numbers of points in [2, 1000000]");
     out.malpha_mq_points.push_back(static_cast<int>(v));
   }
   out.lambda_points = p.Integer("lambda_points");
@@ -123,7 +130,10 @@ struct Stage {
 
 class Pipeline {
  public:
-  Pipeline(std::string dir, size_t total) : dir_(std::move(dir)), total_(total) {}
+  /// `lock_fd`: the output directory's lock, which every stage inherits (so that a stage left
+  /// running keeps the directory locked).
+  Pipeline(std::string dir, size_t total, int lock_fd)
+      : dir_(std::move(dir)), total_(total), lock_fd_(lock_fd) {}
 
   /// Runs `adaptune <args>` with DIR as working directory, stdout to logs/<name>.log,
   /// stderr passed through. @throws std::runtime_error if it fails.
@@ -143,24 +153,36 @@ class Pipeline {
     std::vector<char*> argv;
     for (auto& a : all) argv.push_back(a.data());
     argv.push_back(nullptr);
-    const pid_t pid = fork();
-    if (pid < 0) {
-      close(log_fd);
-      throw std::runtime_error("fork failed for stage " + s.name);
-    }
-    if (pid == 0) {
-      if (chdir(dir_.c_str()) != 0) _exit(127);
-      if (dup2(log_fd, STDOUT_FILENO) < 0) _exit(127);
-      execv("/proc/self/exe", argv.data());
-      _exit(127);
+    const pid_t parent = getpid();
+    // An interrupt of reproduce ends the running stage (which removes its own temporaries).
+    std::optional<ScopedChild> child;
+    pid_t pid = -1;
+    {
+      const SpawnGuard guard;
+      pid = fork();
+      if (pid == 0) {
+        // Only async-signal-safe calls until execv. The stage dies with reproduce (also by
+        // kill -9), holds the directory's lock, and gets the signal mask back.
+        if (prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || getppid() != parent) _exit(127);
+        if (lock_fd_ >= 0 && fcntl(lock_fd_, F_SETFD, 0) != 0) _exit(127);
+        sigprocmask(SIG_SETMASK, &guard.child_mask(), nullptr);
+        if (chdir(dir_.c_str()) != 0) _exit(127);
+        if (dup2(log_fd, STDOUT_FILENO) < 0) _exit(127);
+        execv("/proc/self/exe", argv.data());
+        _exit(127);
+      }
+      if (pid > 0) child.emplace(pid);
     }
     close(log_fd);
-    // An interrupt of reproduce ends the running stage (which removes its own temporaries).
-    const ScopedChild child(pid);
+    if (pid < 0) throw std::runtime_error("fork failed for stage " + s.name);
     int status = 0;
-    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    pid_t w;
+    while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
     }
-    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    child.reset();  // reaped: its pid may be reused from now on
+    const int rc = w != pid            ? 127
+                   : WIFEXITED(status) ? WEXITSTATUS(status)
+                                       : 128 + WTERMSIG(status);
     End(s.name, s.args, rc, Seconds(t0), "logs/" + s.name + ".log");
     if (rc != 0)
       throw std::runtime_error("stage " + s.name + " failed with exit code " + std::to_string(rc) +
@@ -211,6 +233,7 @@ class Pipeline {
 
   std::string dir_;
   size_t total_;
+  int lock_fd_;
   size_t k_ = 0;
   Json stages_ = Json::array();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -408,29 +431,56 @@ int RunReproduce(const ReproduceOptions& o) {
     if (!prof.frf_windows_s.empty()) frf_cfg.frf["windows_s"] = prof.frf_windows_s;
     ReadFrf(frf_cfg);
   }
-  // Built in DIR.incomplete and renamed to DIR once complete (an earlier reproduce output at DIR
-  // is replaced then): an interrupted or failed run leaves DIR.incomplete, never a DIR that
-  // looks finished.
-  std::string final_dir = o.out;
+  // Built in DIR.incomplete and swapped into DIR once complete (an earlier reproduce output at
+  // DIR is replaced then): an interrupted or failed run leaves DIR.incomplete, never a DIR that
+  // looks finished. Only directories reproduce made itself (its marker, or an earlier
+  // version's pipeline.json) are ever cleared or replaced; symbolic links are refused.
+  std::string final_dir = fs::path(o.out).lexically_normal().string();
   while (final_dir.size() > 1 && final_dir.back() == '/') final_dir.pop_back();
-  RequireThat(!final_dir.empty(), "--out", "an output directory is required");
   {
-    std::error_code ec;
-    if (fs::exists(final_dir, ec)) {
-      RequireThat(fs::is_directory(final_dir, ec), "--out",
-                  "\"" + final_dir + "\" exists and is not a directory");
-      RequireThat(fs::is_empty(final_dir, ec) || fs::exists(fs::path(final_dir) / "pipeline.json"),
-                  "--out",
-                  "\"" + final_dir +
-                      "\" exists and is not an adaptune reproduce directory (no pipeline.json); "
-                      "reproduce only replaces its own output: choose another directory");
-    }
+    const std::string leaf = fs::path(final_dir).filename().string();
+    RequireThat(!final_dir.empty() && final_dir != "/" && leaf != "." && leaf != "..", "--out",
+                "\"" + o.out + "\" cannot be replaced by a new directory: give one to create");
+    const fs::path abs = fs::absolute(final_dir).lexically_normal();
+    const fs::path cwd = fs::current_path();
+    RequireThat(
+        std::mismatch(abs.begin(), abs.end(), cwd.begin(), cwd.end()).first != abs.end(), "--out",
+        "\"" + o.out + "\" is the working directory or contains it: give a directory to create");
   }
-  OutputDir out(final_dir + ".incomplete");
+  const std::string incomplete = final_dir + ".incomplete";
+  const auto made_by_reproduce = [](const std::string& d) {
+    std::error_code ec;
+    if (fs::exists(fs::path(d) / kReproduceMarker, ec) ||
+        fs::exists(fs::path(d) / "pipeline.json", ec))
+      return true;
+    for (const auto& e : fs::directory_iterator(d, ec))
+      if (e.path().filename() != kLockFile) return false;
+    return true;  // empty
+  };
+  for (const std::string& d : {final_dir, incomplete}) {
+    std::error_code ec;
+    RequireThat(!fs::is_symlink(fs::symlink_status(d, ec)), "--out",
+                "\"" + d + "\" is a symbolic link: reproduce writes a directory of its own");
+    if (!fs::exists(d, ec)) continue;
+    RequireThat(fs::is_directory(d, ec), "--out", "\"" + d + "\" exists and is not a directory");
+    RequireThat(made_by_reproduce(d), "--out",
+                "\"" + d +
+                    "\" exists and is not an adaptune reproduce directory: reproduce only replaces "
+                    "its own output; choose another --out");
+  }
+  // DIR itself is locked for the whole run when it exists (report --in takes the same lock).
+  std::optional<OutputDir> final_lock;
+  if (fs::exists(final_dir)) {
+    final_lock.emplace(final_dir);
+    final_lock->Create();
+  }
+  OutputDir out(incomplete);
   out.Create();  // takes its lock: a second reproduce into the same --out is refused
   // What an interrupted earlier run left there goes (its lock was free, so it has ended).
   for (const auto& e : fs::directory_iterator(out.dir()))
     if (e.path().filename() != kLockFile) fs::remove_all(e.path());
+  out.WriteText(kReproduceMarker, "made by adaptune reproduce; renamed to " +
+                                      fs::path(final_dir).filename().string() + " when complete\n");
   fs::create_directories(fs::path(out.dir()) / "logs");
   out.WriteJson("config.json", cfg.resolved);
   const std::string threads = std::to_string(o.threads);
@@ -488,7 +538,8 @@ int RunReproduce(const ReproduceOptions& o) {
   std::vector<std::string> seeds;
   for (int i = 0; i < prof.seeds; ++i) seeds.push_back(std::to_string(std::stoull(seed) + i));
   const auto t0 = std::chrono::steady_clock::now();
-  Pipeline p(out.dir(), tuned_names.size() * seeds.size() + 1 + after_merge.size() + 1);
+  Pipeline p(out.dir(), tuned_names.size() * seeds.size() + 1 + after_merge.size() + 1,
+             out.lock_fd());
   std::cerr << "adaptune reproduce: profile " << profile_name << ", seeds " << seeds.front() << ".."
             << seeds.back() << " (" << seeds.size() << " per controller), population "
             << prof.population << " x " << prof.max_generations << " generations, into "
@@ -538,13 +589,13 @@ int RunReproduce(const ReproduceOptions& o) {
   // The report's wall-time table reads pipeline.json: rebuild it once the report stage's own
   // time is recorded, so that `report --in` gives the same page; the figures stay as drawn.
   WriteReport(out.dir(), /*draw_figures=*/false);
-  // Complete: into place, replacing an earlier output.
+  // Complete: into place. An earlier output is swapped out in one step (renameat2 with
+  // RENAME_EXCHANGE), then removed from its new name DIR.incomplete.
   if (fs::exists(final_dir)) {
-    const std::string old = final_dir + ".replaced";
-    fs::remove_all(old);
-    fs::rename(final_dir, old);
-    fs::rename(out.dir(), final_dir);
-    fs::remove_all(old);
+    if (renameat2(AT_FDCWD, out.dir().c_str(), AT_FDCWD, final_dir.c_str(), RENAME_EXCHANGE) != 0)
+      throw std::runtime_error("cannot swap " + out.dir() + " into " + final_dir + ": " +
+                               std::strerror(errno));
+    fs::remove_all(out.dir());
   } else {
     fs::rename(out.dir(), final_dir);
   }

@@ -272,7 +272,7 @@ MapParams ReadMapParams(const CaseConfig& cfg) {
   p.after_step = r.Positive("after_step");
   Require(p.after_step >= 10 * cfg.sim.dt, "map.after_step", p.after_step,
           "map.after_step >= 10 sim.dt");
-  cfg.sim.CheckHorizon(p.horizon(), "map.after_step");
+  cfg.sim.CheckHorizon(p.horizon(), "map.step_time + map.after_step");
   p.pitch_break = r.Bool("pitch_break");
   if (r.Has("max_cells")) {
     p.max_cells = r.Integer("max_cells");

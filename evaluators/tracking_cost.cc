@@ -76,7 +76,7 @@ CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind, const DesiredRe
 CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind) {
   const std::vector<double> r =
       cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.sim.horizon, cfg.sim.dt));
-  return TuningCost(cfg, kind, ComputeDesired(cfg, r));
+  return TuningCost(cfg, kind, RequireDesired(cfg, r));
 }
 
 Json ToJson(const CostTerms& c) {

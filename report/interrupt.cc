@@ -1,7 +1,9 @@
 #include "report/interrupt.h"
 
+#include <pthread.h>
 #include <signal.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -19,12 +21,38 @@ constexpr int kChildSlots = 64;
 std::atomic<char*> g_temps[kTempSlots];
 std::atomic<pid_t> g_children[kChildSlots];
 std::atomic<bool> g_installed{false};
+// Set by the handler before it reads a slot: from then on a slot's path is never freed (the
+// handler may be using it), only leaked, since the process is about to end.
+std::atomic<bool> g_dying{false};
+// Children being started and not yet registered (SpawnGuard).
+std::atomic<int> g_spawning{0};
+
+void SleepMs(long ms) {
+  timespec ts{0, ms * 1000000L};
+  while (nanosleep(&ts, &ts) < 0 && errno == EINTR) {
+  }
+}
+
+// Waits for `pid` up to `ms`; true if it was reaped (or is not our child any more).
+bool WaitUpTo(pid_t pid, long ms) {
+  for (long t = 0;; t += 5) {
+    const pid_t w = waitpid(pid, nullptr, WNOHANG);
+    if (w == pid || (w < 0 && errno != EINTR)) return true;
+    if (t >= ms) return false;
+    SleepMs(5);
+  }
+}
+
+constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 
 static_assert(std::atomic<char*>::is_always_lock_free && std::atomic<pid_t>::is_always_lock_free,
               "the handler needs lock-free atomics");
 
 void OnInterrupt(int sig) {
   const int saved = errno;
+  g_dying.store(true);
+  // A child being started on another thread is registered within moments.
+  for (int t = 0; t < 1000 && g_spawning.load() > 0; ++t) SleepMs(1);
   // The children first (an adaptune child removes its own temporaries on SIGTERM), then ours.
   for (auto& c : g_children) {
     const pid_t pid = c.load();
@@ -33,7 +61,9 @@ void OnInterrupt(int sig) {
   for (auto& c : g_children) {
     const pid_t pid = c.load();
     if (pid <= 0) continue;
-    while (waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+    if (!WaitUpTo(pid, 5000)) {
+      kill(pid, SIGKILL);
+      WaitUpTo(pid, 1000);
     }
   }
   for (auto& t : g_temps) {
@@ -55,8 +85,27 @@ void InstallInterruptHandlers() {
   sa.sa_handler = OnInterrupt;
   sigemptyset(&sa.sa_mask);
   // Block the others while one is handled: one cleanup, whichever arrives first.
-  for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&sa.sa_mask, s);
-  for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+  for (int s : kSignals) sigaddset(&sa.sa_mask, s);
+  for (int s : kSignals) {
+    struct sigaction old;
+    // An ignored signal stays ignored (nohup, background jobs).
+    if (sigaction(s, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    sigaction(s, &sa, nullptr);
+  }
+}
+
+SpawnGuard::SpawnGuard() {
+  g_spawning.fetch_add(1);
+  sigset_t block;
+  sigemptyset(&block);
+  for (int s : kSignals) sigaddset(&block, s);
+  pthread_sigmask(SIG_BLOCK, &block, &old_);
+}
+
+SpawnGuard::~SpawnGuard() {
+  // Registered by now: the handler may proceed (and run here once the signals are unblocked).
+  g_spawning.fetch_sub(1);
+  pthread_sigmask(SIG_SETMASK, &old_, nullptr);
 }
 
 ScopedTempFile::ScopedTempFile(const std::string& path) {
@@ -75,9 +124,10 @@ ScopedTempFile::ScopedTempFile(const std::string& path) {
 
 ScopedTempFile::~ScopedTempFile() {
   if (slot_ < 0) return;
-  // The handler may read the slot at any moment: empty it first, then free.
+  // The handler may read the slot at any moment: empty it first, then free it unless the
+  // handler has started (it may hold the pointer; the process is ending anyway).
   char* p = g_temps[slot_].exchange(nullptr);
-  std::free(p);
+  if (!g_dying.load()) std::free(p);
 }
 
 ScopedChild::ScopedChild(pid_t pid) {

@@ -9,15 +9,35 @@
 // (async-signal-safe); registration is RAII and thread-safe. SIGKILL cannot be handled: a
 // `kill -9` leaves at most the temporary files of the moment (never a renamed, half-written
 // result) and orphans its children, which finish on their own.
+#include <signal.h>
 #include <sys/types.h>
 
 #include <string>
 
 namespace adaptune {
 
-/// Installs the handler (idempotent). A child process started by fork + exec gets the default
-/// dispositions back at exec; the adaptune children install their own.
+/// Installs the handler (idempotent) for each of the three signals that the process does not
+/// ignore: under `nohup` (SIGHUP ignored) or as a background job of a non-interactive shell
+/// (SIGINT ignored) those stay ignored. A child process started by fork + exec gets the default
+/// dispositions back at exec (ignored ones stay ignored); the adaptune children install their
+/// own.
 void InstallInterruptHandlers();
+
+/// Held while a child process is started and registered (ScopedChild): the three signals are
+/// blocked in the calling thread, and a handler that runs meanwhile on another thread (a TBB
+/// worker) waits up to 1 s for the registration, so no child escapes the cleanup. The child
+/// must get `child_mask()` (the caller's mask before blocking) back before it runs.
+class SpawnGuard {
+ public:
+  SpawnGuard();
+  ~SpawnGuard();
+  SpawnGuard(const SpawnGuard&) = delete;
+  SpawnGuard& operator=(const SpawnGuard&) = delete;
+  const sigset_t& child_mask() const { return old_; }
+
+ private:
+  sigset_t old_;
+};
 
 /// Registers `path` as a temporary file to remove on an interrupt, until destroyed.
 class ScopedTempFile {
@@ -31,8 +51,9 @@ class ScopedTempFile {
   int slot_ = -1;
 };
 
-/// Registers the child `pid` to end (SIGTERM, then wait) on an interrupt, until destroyed. The
-/// owner waits for the child itself before destroying this.
+/// Registers the child `pid` to end on an interrupt (SIGTERM, then up to 5 s for it to exit,
+/// then SIGKILL), until destroyed. The owner destroys it right after reaping the child, so that
+/// a reused pid is never signalled.
 class ScopedChild {
  public:
   explicit ScopedChild(pid_t pid);

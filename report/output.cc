@@ -244,10 +244,20 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   std::string program = "gnuplot";
   char* argv[] = {program.data(), path.data(), nullptr};
   pid_t pid = 0;
-  const int spawned = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&actions);
   std::optional<ScopedChild> child;
-  if (spawned == 0) child.emplace(pid);
+  int spawned = 0;
+  {
+    // Blocked while gnuplot is started and registered; gnuplot gets the caller's mask back.
+    const SpawnGuard guard;
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    posix_spawnattr_setsigmask(&attr, &guard.child_mask());
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+    spawned = posix_spawnp(&pid, "gnuplot", &actions, &attr, argv, environ);
+    posix_spawnattr_destroy(&attr);
+    posix_spawn_file_actions_destroy(&actions);
+    if (spawned == 0) child.emplace(pid);
+  }
   close(out[1]);
   std::string output;
   char buf[512];

@@ -30,6 +30,9 @@ class OutputDir {
   void WriteText(const std::string& name, const std::string& content) const;
   void WriteJson(const std::string& name, const Json& j) const;
   const std::string& dir() const { return dir_; }
+  /// The lock's file descriptor once Create() has run, else -1 (close-on-exec; a child that
+  /// should hold the lock too clears the flag between fork and exec).
+  int lock_fd() const { return lock_fd_; }
 
  private:
   std::string dir_;

@@ -168,6 +168,17 @@ void ApplyOverride(Json* j, const std::string& assignment) {
   const bool json = c0 == '[' || c0 == '{' || c0 == '"' || number || text == "true" ||
                     text == "false" || text == "null";
   const Json value = json ? ParseJsonStrict(text, where, where) : Json(text);
+  // The last key may be new in an existing object, so that an optional key (sim.max_steps,
+  // report.profiles.quick.strip) can be given; the section's reader refuses a misspelt one.
+  const std::vector<std::string> parts = SplitPath(path);
+  if (parts.back()[0] != '[') {
+    const size_t dot = path.rfind('.');
+    Json* parent = dot == std::string::npos ? j : Resolve(j, path.substr(0, dot));
+    if (parent->is_object() && !parent->contains(parts.back())) {
+      (*parent)[parts.back()] = value;
+      return;
+    }
+  }
   SetPath(j, path, value);
 }
 

@@ -107,7 +107,8 @@ struct CaseConfig {
 CaseConfig ParseConfig(const Json& j);
 
 /// Applies `PATH=JSON` overrides (dotted paths, `a.b[2]` for array elements). The path must
-/// exist; a value that is not valid JSON is taken as a string.
+/// exist but for its last key, which may be new in an existing object (an optional key; the
+/// section's reader refuses an unknown one); a value that is not JSON is taken as a string.
 /// @throws ConfigError naming the path.
 void ApplyOverride(Json* j, const std::string& assignment);
 /// Sets the value at a dotted path (which must exist). @throws ConfigError.

@@ -80,15 +80,16 @@ Json ParseJsonStrict(const std::string& text, const std::string& field, const st
     size_t index = 0;  // the array's next element
   };
   std::vector<Frame> frames;
-  const auto path = [&] {
+  // The path of the value being parsed ("a.b[1].c"); without the innermost key: the path of
+  // the object that holds it.
+  const auto path = [&](bool innermost_key = true) {
     std::string out;
     for (size_t i = 0; i < frames.size(); ++i) {
       const Frame& f = frames[i];
-      const bool last = i + 1 == frames.size();
-      if (f.object) {
-        if (!f.key.empty()) out += (out.empty() ? "" : ".") + f.key;
-      } else if (!last) {
+      if (!f.object) {
         out += "[" + std::to_string(f.index) + "]";
+      } else if (!f.key.empty() && (innermost_key || i + 1 < frames.size())) {
+        out += (out.empty() ? "" : ".") + f.key;
       }
     }
     return out;
@@ -107,9 +108,13 @@ Json ParseJsonStrict(const std::string& text, const std::string& field, const st
       case Json::parse_event_t::key: {
         Frame& f = frames.back();
         f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second)
-          throw ConfigError(field, where + ": duplicate key " + path() +
-                                       " (each key may appear once in an object)");
+        if (!f.keys.insert(f.key).second) {
+          const std::string in = path(false);
+          throw ConfigError(field, where + ": duplicate key " + path() + " (\"" + f.key +
+                                       "\" appears twice in " +
+                                       (in.empty() ? std::string("the top-level object") : in) +
+                                       "; each key may appear once in an object)");
+        }
         break;
       }
       case Json::parse_event_t::object_end:
