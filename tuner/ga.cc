@@ -238,6 +238,7 @@ GaState Ga::Initialize(const Problem& p, const BatchEvaluator& eval,
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<FitnessValue> f = eval(p, x);
   GaState s;
+  s.seed = options_.seed;
   for (int k = 0; k < options_.population; ++k) s.population.push_back({x[k], f[k]});
   s.evaluations = options_.population;
   s.rng = rng.State();
@@ -271,6 +272,11 @@ GaState Ga::Evolve(const Problem& p, GaState s, const BatchEvaluator& eval,
   if (static_cast<int>(s.population.size()) != P)
     throw std::invalid_argument("population size " + std::to_string(s.population.size()) +
                                 " differs from tuner.population = " + std::to_string(P));
+  // The operators index genes by the bounds' size: a shorter vector would be read past its end.
+  for (const auto& ind : s.population)
+    if (static_cast<int>(ind.x.size()) != n)
+      throw std::invalid_argument("an individual has " + std::to_string(ind.x.size()) +
+                                  " genes, the problem has " + std::to_string(n));
   const int E = o.elite_count(), C = o.crossover_count(), M = P - E - C;
   Rng rng(0);
   rng.SetState(s.rng);

@@ -67,6 +67,7 @@ struct GenerationLog {
 /// Everything the GA needs to continue: what a checkpoint stores. `elapsed_s` is wall time
 /// (informative only; never part of a comparison).
 struct GaState {
+  std::uint64_t seed = 0;  // GaOptions::seed of the run that drew the initial population
   int generation = 0;
   long evaluations = 0;
   std::vector<Individual> population;
