@@ -1,8 +1,14 @@
 #pragma once
+#include <string>
+
+#include "src/config.h"
+#include "src/controllers/registry.h"
 #include "src/json_reader.h"
 #include "tuner/ga.h"
 
 namespace adaptune::tuner {
+
+class Tuning;
 
 /// A double as JSON that reads back bit for bit: a number when finite (nlohmann writes
 /// round-trip digits), otherwise the string "inf", "-inf" or "nan" (JSON has no such numbers).
@@ -16,7 +22,52 @@ Json ToJson(const GenerationLog& g);
 
 /// The GA state as JSON (everything but elapsed_s, which is timing and kept apart).
 Json StateToJson(const GaState& s);
+/// Reads the JSON types of a state strictly: every key present, no unknown key, integers as
+/// JSON integers in range (checked before any cast), genes as finite numbers. It does not know
+/// the problem: ReadCheckpoint checks lengths, bounds and the counters' consistency.
 /// @throws ConfigError naming the element of a malformed state (path below `path`).
 GaState StateFromJson(const Json& j, const std::string& path = "checkpoint.state");
+
+/// The checkpoint's format tag. Version 2 added `checksum`, `state.seed` and made `timing`
+/// required; version 1 files are refused (they cannot be verified).
+inline constexpr const char* kCheckpointFormat = "adaptune-tune-checkpoint-2";
+
+/// "fnv1a64:" and 16 lowercase hex digits: FNV-1a 64 over the bytes of `cp.dump()` (compact,
+/// keys sorted, nlohmann's round-trip number digits) with the `checksum` key removed. So it
+/// covers every other field (timing included) and any reformatting of the file that leaves
+/// the values alone keeps it valid.
+std::string CheckpointChecksum(const Json& cp);
+/// `cp` with its `checksum` set.
+Json SealCheckpoint(Json cp);
+
+/// A checkpoint that passed every check of ReadCheckpoint: what `tune --resume` continues.
+struct ResumePoint {
+  Json config;  // the resolved config of the run that wrote it
+  ControllerKind kind;
+  GaState state;  // elapsed_s from `timing`
+};
+
+/// Reads the text of a checkpoint and refuses anything but an undamaged one written by this
+/// format: valid JSON, the format tag, the checksum, then (independently of the checksum, which
+/// anyone can recompute) every field: JSON types; the config parses and builds the tuning it
+/// describes (controller tunable, algorithm ga or ga+cobyla and equal to the config's);
+/// `state.seed` equal to `tuner.seed` and `log[0].best` a point of that seed's initial
+/// population; population size; every gene vector's length, finiteness and bounds; J finite or
+/// "inf", violation >= 0 or "inf", extras of the problem's length; generation <=
+/// tuner.max_generations; evaluations = population + generation * children; stall counters
+/// consistent with the log and its limit; the log one entry per generation, its last entry the
+/// best of the population with its feasible fraction; stall_reference the best of the
+/// generation of the last reset; the RNG state a well-formed mt19937_64 state; timing.elapsed_s
+/// finite and >= 0. `file` names the file in messages.
+/// @throws ConfigError (path: the field's dotted path; message: "<file>: <field> ...") and
+/// nothing else for any input.
+ResumePoint ReadCheckpoint(const std::string& text, const std::string& file);
+
+/// The checks between a checkpoint's state and the tuning that resumes it (its config with the
+/// stopping rules that --resume may change): the same population and genes, and limits that
+/// the state has not passed (tuner.max_generations >= state.generation, the GA's evaluation
+/// budget >= state.evaluations).
+/// @throws ConfigError naming `file` and the field.
+void CheckResumable(const GaState& s, const Tuning& resumed, const std::string& file);
 
 }  // namespace adaptune::tuner

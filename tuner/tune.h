@@ -105,7 +105,8 @@ class Tuning {
   std::string HistoryCsv(const std::vector<GenerationLog>& log) const;
   /// tuned.json: the resolved config with the best gains written in.
   Json TunedConfig(const Individual& best) const;
-  /// checkpoint.json without timing: format, controller, algorithm, config, state.
+  /// checkpoint.json without timing and checksum (the CLI adds timing, then SealCheckpoint):
+  /// format, controller, algorithm, config, state.
   Json Checkpoint(const GaState& state) const;
 
   /// The values of an individual's tuned gains by name.
@@ -119,8 +120,5 @@ class Tuning {
   Ga ga_;
   BatchEvaluator eval_;
 };
-
-/// The checkpoint's format tag.
-inline constexpr const char* kCheckpointFormat = "adaptune-tune-checkpoint-1";
 
 }  // namespace adaptune::tuner
