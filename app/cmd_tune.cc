@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -146,14 +147,16 @@ int Run(const TuneOptions& o) {
                       "--max-stall-generations, --max-evaluations, --max-time and --threads can)");
     const std::string path = (fs::path(o.resume) / "checkpoint.json").string();
     RequireThat(fs::exists(path), "--resume", "no checkpoint.json in \"" + o.resume + "\"");
-    const Json cp = ReadJsonFile(path);
-    RequireThat(cp.is_object() && cp.value("format", "") == tuner::kCheckpointFormat, "--resume",
-                path + " is not a " + tuner::kCheckpointFormat + " file");
-    config = cp.at("config");
-    controller = cp.at("controller").get<std::string>();
-    resume = tuner::StateFromJson(cp.at("state"));
-    if (cp.contains("timing")) elapsed_before = cp["timing"].value("elapsed_s", 0.0);
-    resume->elapsed_s = elapsed_before;
+    std::ifstream in(path, std::ios::binary);
+    RequireThat(in.good(), "--resume", "cannot read " + path);
+    std::stringstream text;
+    text << in.rdbuf();
+    // Refuses (ConfigError, exit 2) anything but an undamaged, self-consistent checkpoint.
+    tuner::ResumePoint cp = tuner::ReadCheckpoint(text.str(), path);
+    config = std::move(cp.config);
+    controller = Name(cp.kind);
+    elapsed_before = cp.state.elapsed_s;
+    resume = std::move(cp.state);
   } else {
     config = ReadJsonFile(o.c.config);
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
@@ -176,12 +179,8 @@ int Run(const TuneOptions& o) {
   const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
   oneapi::tbb::task_arena arena(threads);
   const Tuning tuning(cfg, kind, threads);
-  if (resume) {
-    RequireThat(static_cast<int>(resume->population.size()) == tuning.ga_options().population,
-                "--resume", "the checkpoint's population does not match tuner.population");
-    RequireThat(tuning.options().algorithm != tuner::Algorithm::kIsres, "--resume",
-                "an isres run cannot be resumed (NLopt keeps ISRES's population internal)");
-  }
+  if (resume)
+    tuner::CheckResumable(*resume, tuning, (fs::path(o.resume) / "checkpoint.json").string());
   out.Create();
 
   const std::string what =
@@ -194,7 +193,7 @@ int Run(const TuneOptions& o) {
     if (state) {
       Json cp = tuning.Checkpoint(*state);
       cp["timing"] = {{"elapsed_s", state->elapsed_s}};
-      out.WriteJson("checkpoint.json", cp);
+      out.WriteJson("checkpoint.json", tuner::SealCheckpoint(std::move(cp)));
     }
     out.WriteText("history.csv", tuning.HistoryCsv(log));
     if (o.quiet) return;
@@ -223,7 +222,7 @@ int Run(const TuneOptions& o) {
   if (result.ga) {
     Json cp = tuning.Checkpoint(*result.ga);
     cp["timing"] = {{"elapsed_s", elapsed_before + now_s()}};
-    out.WriteJson("checkpoint.json", cp);
+    out.WriteJson("checkpoint.json", tuner::SealCheckpoint(std::move(cp)));
   }
   Json tuned = tuning.TunedConfig(summary.best);
   out.WriteJson("tuned.json", tuned);
