@@ -330,8 +330,14 @@ Cli RunCli(const std::string& args, const fs::path& dir) {
   return {rc, ReadText(err)};
 }
 
+// A result or checkpoint without its wall-clock figures; a checkpoint's checksum covers its
+// timing too, so it goes as well (after checking that it is the checkpoint's).
 Json WithoutTiming(const fs::path& p) {
   Json j = Json::parse(ReadText(p));
+  if (j.contains("checksum")) {
+    EXPECT_EQ(j["checksum"], CheckpointChecksum(j)) << p;
+    j.erase("checksum");
+  }
   j.erase("timing");
   return j;
 }
