@@ -54,7 +54,8 @@ namespace {
 int ReadInt(JsonReader& r, const std::string& key, double lo, double hi) {
   const double v = r.Number(key);
   RequireThat(std::floor(v) == v, r.PathOf(key), "expected an integer, got " + FormatNumber(v));
-  Require(v >= lo && v <= hi, r.PathOf(key), static_cast<long>(v),
+  // The value goes in as a double: casting one out of range (1e300) would be undefined.
+  Require(v >= lo && v <= hi, r.PathOf(key), v,
           FormatNumber(lo) + " <= " + r.PathOf(key) + " <= " + FormatNumber(hi));
   return static_cast<int>(v);
 }
