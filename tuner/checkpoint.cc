@@ -370,7 +370,35 @@ void CheckState(const GaState& s, const Frame& fr) {
   }
 }
 
+// The deepest nesting of arrays and objects in a JSON text (outside strings). The serialiser
+// that computes the checksum recurses per level: a file of a million '[' must be refused before.
+int NestingDepth(const std::string& t) {
+  int depth = 0, deepest = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < t.size(); ++i) {
+    const char c = t[i];
+    if (in_string) {
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
+constexpr int kMaxDepth = 64;  // a checkpoint nests about 8 levels
+
 ResumePoint ReadUnprefixed(const std::string& text) {
+  RequireThat(NestingDepth(text) <= kMaxDepth, "checkpoint",
+              "nests arrays and objects deeper than " + std::to_string(kMaxDepth) +
+                  " levels: not a checkpoint (damaged)");
   Json cp;
   try {
     cp = Json::parse(text);

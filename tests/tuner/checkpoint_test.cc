@@ -328,6 +328,14 @@ std::vector<Corruption> Corruptions() {
       Corruption{"not JSON", nullptr,
                  [](const std::string&) { return std::string("generation: 3\n"); }, false,
                  "not valid JSON (the parser stopped at byte"},
+      Corruption{"a million nested arrays", nullptr,
+                 // Without the depth check the checksum's serialiser overflowed the stack on this.
+                 [](const std::string&) {
+                   return "{\"format\": \"adaptune-tune-checkpoint-2\", \"checksum\": \"\", "
+                          "\"state\": " +
+                          std::string(1000000, '[') + std::string(1000000, ']') + "}";
+                 },
+                 false, "checkpoint: nests arrays and objects deeper than 64 levels"},
       Corruption{"JSON but not an object", nullptr,
                  [](const std::string&) { return std::string("[1, 2, 3]"); }, false,
                  "checkpoint: expected a JSON object, got array"},
