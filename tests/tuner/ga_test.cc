@@ -175,6 +175,21 @@ TEST(Ga, ResumeFromCheckpointEqualsUninterrupted) {
   EXPECT_EQ(Dump(resumed), Dump(full));
 }
 
+TEST(Ga, EvolveRefusesAGeneVectorOfTheWrongLength) {
+  // A state that ReadCheckpoint would refuse, given to Evolve directly: an exception, not a
+  // read past the end of the short vector.
+  const Cec2006 p(Cec2006Id::kG06);
+  GaOptions o;
+  o.population = 10;
+  o.max_generations = 2;
+  const Ga ga(o);
+  GaState s = ga.Initialize(p, BatchEvaluator(1));
+  s.population[3].x.pop_back();
+  EXPECT_THROW(ga.Evolve(p, s, BatchEvaluator(1)), std::invalid_argument);
+  s.population[3].x.assign(3, 50.0);
+  EXPECT_THROW(ga.Evolve(p, s, BatchEvaluator(1)), std::invalid_argument);
+}
+
 TEST(Ga, ZeroGenerationsChangesNothing) {
   const Cec2006 p(Cec2006Id::kG24);
   GaOptions o;
