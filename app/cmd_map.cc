@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "app/common.h"
@@ -19,7 +20,7 @@ namespace {
 
 struct MapCliOptions {
   CaseOptions c;
-  std::string controllers;  // empty: map.controllers
+  std::optional<std::string> controllers;  // not given: map.controllers
   std::vector<std::string> axes;
   std::string grid;  // empty: map.default_grid
   int threads = 0;
@@ -90,20 +91,6 @@ std::string Symbol(const std::string& path) {
       {"step.amplitude", "the step amplitude"}};
   const auto it = names.find(path);
   return it == names.end() ? path : it->second;
-}
-
-// A gnuplot double-quoted string (so that a newline in `s` becomes a line break).
-std::string Quoted(const std::string& s) {
-  std::string q = "\"";
-  for (char ch : s) {
-    if (ch == '\n') {
-      q += "\\n";
-    } else {
-      if (ch == '"' || ch == '\\') q += '\\';
-      q += ch;
-    }
-  }
-  return q + "\"";
 }
 
 std::string Coordinates(const MapResult& m, size_t k) {
@@ -194,16 +181,17 @@ std::string HeatMapScript(const MapResult& m, const MapParams& p, const std::vec
     const double total = static_cast<double>(m.num_cells());
     for (bool svg : {false, true}) {
       g << "reset\n"
-        << Terminal(svg) << "set output '" << (svg ? files[c].second : files[c].first) << "'\n"
+        << Terminal(svg) << "set output " << GnuplotFile(svg ? files[c].second : files[c].first)
+        << "\n"
         << "set encoding utf8\n"
         << "set title "
-        << Quoted(std::string(Name(m.controllers[c])) + ": HQ levels, " + ScenarioText(p) +
-                  "\nlevel 1 in " + Pct(n[0] / total) + ", 2 in " + Pct(n[1] / total) + ", 3 in " +
-                  Pct(n[2] / total) + ", worse in " + Pct(n[3] / total) + " of " +
-                  std::to_string(m.num_cells()) + " cells")
+        << GnuplotString(std::string(Name(m.controllers[c])) + ": HQ levels, " + ScenarioText(p) +
+                         "\nlevel 1 in " + Pct(n[0] / total) + ", 2 in " + Pct(n[1] / total) +
+                         ", 3 in " + Pct(n[2] / total) + ", worse in " + Pct(n[3] / total) +
+                         " of " + std::to_string(m.num_cells()) + " cells")
         << "\n"
-        << "set xlabel '" << AxisLabel(m.axes[0].path) << "'\n"
-        << "set ylabel '" << AxisLabel(m.axes[1].path) << "'\n"
+        << "set xlabel " << GnuplotString(AxisLabel(m.axes[0].path)) << "\n"
+        << "set ylabel " << GnuplotString(AxisLabel(m.axes[1].path)) << "\n"
         << "set xrange [" << ex.front() << ":" << ex.back() << "]\n"
         << "set yrange [" << ey.front() << ":" << ey.back() << "]\n"
         << "set key outside right top box opaque\nset tics out\nset border front\n"
@@ -290,13 +278,14 @@ std::string MetricsScript(const MapResult& m, const MapParams& p,
       << (is_svg ? "set terminal svg size 1200,900 dynamic enhanced font 'Sans,12' background "
                    "rgb 'white'\n"
                  : "set terminal pngcairo size 1200,900 enhanced font 'Sans,11'\n")
-      << "set output '" << (is_svg ? svg : png) << "'\nset encoding utf8\n"
+      << "set output " << GnuplotFile(is_svg ? svg : png) << "\nset encoding utf8\n"
       << "set multiplot layout 2,2 title "
-      << Quoted("HQ metrics against " + Symbol(m.axes[0].path) + ", " + ScenarioText(p) +
-                "\nbands: level 1 (green), 2, 3, worse than 3 (red); never reached, diverged or "
-                "beyond the panel: drawn at the top")
+      << GnuplotString(
+             "HQ metrics against " + Symbol(m.axes[0].path) + ", " + ScenarioText(p) +
+             "\nbands: level 1 (green), 2, 3, worse than 3 (red); never reached, diverged or "
+             "beyond the panel: drawn at the top")
       << "\n"
-      << "set xlabel '" << AxisLabel(m.axes[0].path) << "'\n"
+      << "set xlabel " << GnuplotString(AxisLabel(m.axes[0].path)) << "\n"
       << "set xrange [" << x.front() - 0.02 * span << ":" << x.back() + 0.02 * span << "]\n"
       << "set grid front\nset tics out\n";
     for (int i = 0; i < 4; ++i) {
@@ -351,7 +340,7 @@ int Run(const MapCliOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
   const MapParams p = ReadMapParams(cfg);
   const std::vector<ControllerKind> controllers =
-      o.controllers.empty() ? p.controllers : ParseControllerList(o.controllers);
+      o.controllers ? ParseControllerList(*o.controllers) : p.controllers;
   RequireThat(o.axes.empty() || o.grid.empty(), "--grid", "cannot be combined with --axis");
   std::vector<MapAxis> axes;
   std::string grid_name;
@@ -564,6 +553,7 @@ void RegisterMap(CLI::App& app, int* exit_code) {
   sub->add_option("--grid", o->grid,
                   "one of the config's map.grids (malpha_mq, lambda); default map.default_grid");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores, 1: serial)")
+      ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
   sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");

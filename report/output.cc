@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,11 +10,17 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <memory>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "adaptune/version.h"
+#include "report/interrupt.h"
 
 extern char** environ;  // for posix_spawnp: gnuplot inherits the environment
 
@@ -35,10 +42,32 @@ OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
               "\"" + dir_ + "\" exists and is not a directory");
 }
 
+OutputDir::~OutputDir() {
+  if (lock_fd_ >= 0) close(lock_fd_);
+}
+
 void OutputDir::Create() const {
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec) throw std::runtime_error("cannot create " + dir_ + ": " + ec.message());
+  if (lock_fd_ >= 0) return;
+  const std::string lock = Path(kLockFile);
+  const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot create the lock file " + lock);
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[32] = {0};
+    const ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
+    close(fd);
+    const std::string pid = n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("?");
+    throw ConfigError("--out", "--out: " + dir_ + " is being written by another adaptune process " +
+                                   "(pid " + pid.substr(0, pid.find('\n')) +
+                                   "); wait for it to finish or choose another directory");
+  }
+  const std::string pid = std::to_string(getpid()) + "\n";
+  if (ftruncate(fd, 0) != 0 || pwrite(fd, pid.data(), pid.size(), 0) < 0) {
+    // The pid is only for the message of a refused second writer; the lock is what counts.
+  }
+  lock_fd_ = fd;
 }
 
 std::string OutputDir::Path(const std::string& name) const {
@@ -55,16 +84,28 @@ void OutputDir::WriteJson(const std::string& name, const Json& j) const {
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-    out << content;
-    out.flush();
-    if (!out) throw std::runtime_error("write failed: " + tmp);
+  const ScopedTempFile guard(tmp);
+  const auto fail = [&](const std::string& what) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw std::runtime_error(what);
+  };
+  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+  for (size_t done = 0; done < content.size();) {
+    const ssize_t n = write(fd, content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = n < 0 ? std::strerror(errno) : "no progress";
+      close(fd);
+      fail("write failed: " + tmp + ": " + why);
+    }
+    done += static_cast<size_t>(n);
   }
+  if (close(fd) != 0) fail("write failed: " + tmp + ": " + std::strerror(errno));
   std::error_code ec;
   fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (ec) fail("cannot rename " + tmp + " to " + path + ": " + ec.message());
 }
 
 std::string Sig(double v, int digits) {
@@ -75,13 +116,97 @@ std::string Sig(double v, int digits) {
   return buf;
 }
 
+namespace {
+// The bytes GnuplotString writes as octal escapes: the quotes (a single-quoted string ends at a
+// quote, and gnuplot's macro expansion toggles its "inside single quotes" state at every ' even
+// within double quotes), the backquote and @ (command and macro substitution), and the control
+// characters (a newline ends the line).
+bool Escaped(unsigned char c) {
+  return c < 0x20 || c == 0x7f || c == '\'' || c == '"' || c == '`' || c == '@';
+}
+}  // namespace
+
+std::string GnuplotString(const std::string& s) {
+  if (s.find('\0') != std::string::npos)
+    throw std::invalid_argument("a gnuplot string cannot hold a NUL byte");
+  if (s.empty()) return "''";
+  std::string q;
+  for (size_t i = 0; i < s.size();) {
+    const bool escaped = Escaped(static_cast<unsigned char>(s[i]));
+    if (!q.empty()) q += '.';
+    q += escaped ? '"' : '\'';
+    for (; i < s.size() && Escaped(static_cast<unsigned char>(s[i])) == escaped; ++i) {
+      if (escaped) {
+        char oct[5];
+        std::snprintf(oct, sizeof oct, "\\%03o", static_cast<unsigned char>(s[i]));
+        q += oct;
+      } else {
+        q += s[i];
+      }
+    }
+    q += escaped ? '"' : '\'';
+  }
+  return q;
+}
+
+std::string GnuplotFile(const std::string& path) {
+  if (path.empty()) throw std::invalid_argument("a gnuplot file name cannot be empty");
+  return GnuplotString(path.front() == '/' ? path : "./" + path);
+}
+
+std::string FigureDefect(const std::string& path) {
+  std::string format = path;
+  if (format.size() > 4 && format.compare(format.size() - 4, 4, ".tmp") == 0)
+    format.resize(format.size() - 4);
+  format = fs::path(format).extension().string();
+  if (format != ".svg" && format != ".png") return "not a .svg or .png figure";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "missing";
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return "unreadable";
+  if (data.empty()) return "empty";
+  if (format == ".svg") {
+    const size_t first = data.find_first_not_of(" \t\r\n");
+    if (first == std::string::npos ||
+        (data.compare(first, 5, "<?xml") != 0 && data.compare(first, 4, "<svg") != 0))
+      return "not an SVG document (no <?xml or <svg at the start)";
+    const size_t last = data.find_last_not_of(" \t\r\n");
+    const std::string end = "</svg>";
+    if (last + 1 < end.size() || data.compare(last + 1 - end.size(), end.size(), end) != 0)
+      return "incomplete SVG (does not end with </svg>)";
+    return "";
+  }
+  static const std::string signature("\x89PNG\r\n\x1a\n", 8);
+  // The last chunk: length 0, type IEND, the CRC of "IEND".
+  static const std::string iend("\0\0\0\0IEND\xae\x42\x60\x82", 12);
+  if (data.compare(0, signature.size(), signature) != 0) return "not a PNG (no PNG signature)";
+  if (data.size() < signature.size() + iend.size() ||
+      data.compare(data.size() - iend.size(), iend.size(), iend) != 0)
+    return "incomplete PNG (does not end with an IEND chunk)";
+  return "";
+}
+
 void RunGnuplot(const std::string& script, const std::string& work_dir,
                 const std::vector<std::string>& figures) {
+  std::string names;
+  for (const auto& f : figures) names += (names.empty() ? "" : ", ") + f;
+  // A figure's temporary left by an earlier run must not pass for this run's.
+  for (const auto& f : figures) {
+    std::error_code ec;
+    fs::remove(f + ".tmp", ec);
+  }
   // The script goes to a temporary file of a unique name (two plots may share a directory),
-  // and gnuplot is started without a shell, the file's path as its one argument.
+  // and gnuplot is started without a shell, the file's path as its one argument ("./" before a
+  // relative path, so that it cannot be read as an option such as -e or as - for stdin).
   std::string path = (fs::path(work_dir) / ".plot-XXXXXX.gp").string();
+  if (path.front() != '/') path = "./" + path;
   const int fd = mkstemps(path.data(), 3);
   if (fd < 0) throw std::runtime_error("cannot create a gnuplot script in " + work_dir);
+  // An interrupt removes the script and every figure's temporary, and ends gnuplot.
+  const ScopedTempFile script_guard(path);
+  std::vector<std::unique_ptr<ScopedTempFile>> figure_guards;
+  for (const auto& f : figures)
+    figure_guards.push_back(std::make_unique<ScopedTempFile>(f + ".tmp"));
   bool written = true;
   for (size_t done = 0; done < script.size();) {
     const ssize_t n = write(fd, script.data() + done, script.size() - done);
@@ -109,6 +234,9 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
+  // Nothing in a script reads standard input ('-' cannot be named: GnuplotFile); /dev/null all
+  // the same, so that gnuplot can never wait on the caller's terminal.
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, out[1], STDERR_FILENO);
   posix_spawn_file_actions_addclose(&actions, out[0]);
@@ -118,6 +246,8 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   pid_t pid = 0;
   const int spawned = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&actions);
+  std::optional<ScopedChild> child;
+  if (spawned == 0) child.emplace(pid);
   close(out[1]);
   std::string output;
   char buf[512];
@@ -136,22 +266,38 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
     }
     waited = w == pid;
   }
-  const bool ok = waited && WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (!ok) {
+  child.reset();
+  if (spawned != 0) {
     cleanup();
-    throw std::runtime_error(spawned != 0
-                                 ? "cannot start gnuplot (is it installed? scripts/install-deps.sh)"
-                                 : "gnuplot failed: " + output);
+    throw std::runtime_error("cannot start gnuplot to draw " + names +
+                             " (is it installed? scripts/install-deps.sh)");
+  }
+  if (!waited || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    cleanup();
+    const std::string how = !waited ? std::string("could not be waited for")
+                            : WIFSIGNALED(status)
+                                ? "was killed by signal " + std::to_string(WTERMSIG(status))
+                                : "exited with status " + std::to_string(WEXITSTATUS(status));
+    throw std::runtime_error("gnuplot " + how + " drawing " + names + ": " + output);
   }
   std::error_code ec;
   fs::remove(path, ec);
-  // A figure is renamed into place only if gnuplot wrote it.
-  for (const auto& f : figures)
-    if (!fs::exists(f + ".tmp") || fs::file_size(f + ".tmp") == 0) {
+  // A figure is renamed into place only if gnuplot wrote all of it.
+  for (const auto& f : figures) {
+    const std::string defect = FigureDefect(f + ".tmp");
+    if (!defect.empty()) {
       cleanup();
-      throw std::runtime_error("gnuplot did not write " + f);
+      throw std::runtime_error("gnuplot did not write the figure " + f + " completely (" + f +
+                               ".tmp: " + defect + ")");
     }
-  for (const auto& f : figures) fs::rename(f + ".tmp", f);
+  }
+  for (const auto& f : figures) {
+    fs::rename(f + ".tmp", f, ec);
+    if (ec) {
+      cleanup();
+      throw std::runtime_error("cannot rename " + f + ".tmp to " + f + ": " + ec.message());
+    }
+  }
 }
 
 }  // namespace adaptune
