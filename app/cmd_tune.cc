@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -148,12 +147,9 @@ int Run(const TuneOptions& o) {
                       "--max-stall-generations, --max-evaluations, --max-time and --threads can)");
     const std::string path = (fs::path(o.resume) / "checkpoint.json").string();
     RequireThat(fs::exists(path), "--resume", "no checkpoint.json in \"" + o.resume + "\"");
-    std::ifstream in(path, std::ios::binary);
-    RequireThat(in.good(), "--resume", "cannot read " + path);
-    std::stringstream text;
-    text << in.rdbuf();
-    // Refuses (ConfigError, exit 2) anything but an undamaged, self-consistent checkpoint.
-    tuner::ResumePoint cp = tuner::ReadCheckpoint(text.str(), path);
+    // At most kMaxInputFileBytes (a checkpoint.json that is /dev/zero or a FIFO is refused,
+    // not read forever); then refused (ConfigError, exit 2) unless undamaged and consistent.
+    tuner::ResumePoint cp = tuner::ReadCheckpoint(ReadInputFile(path, "--resume"), path);
     config = std::move(cp.config);
     controller = Name(cp.kind);
     elapsed_before = cp.state.elapsed_s;

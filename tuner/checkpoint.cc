@@ -401,14 +401,13 @@ ResumePoint ReadUnprefixed(const std::string& text) {
                   " levels: not a checkpoint (damaged)");
   Json cp;
   try {
-    cp = Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    throw ConfigError("checkpoint", "not valid JSON (the parser stopped at byte " +
-                                        std::to_string(e.byte) +
-                                        "): the file is truncated or damaged");
-  } catch (const Json::exception&) {  // e.g. 1e999: a number out of the double range
-    throw ConfigError("checkpoint",
-                      "not valid JSON (a number out of range): the file is truncated or damaged");
+    // Strictly: a duplicate key, a number beyond a double or invalid UTF-8 is refused too.
+    cp = ParseJsonStrict(text, "checkpoint", "checkpoint");
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    throw ConfigError(e.path(), m.find("malformed JSON") == std::string::npos
+                                    ? m
+                                    : m + " (the file is truncated or damaged)");
   }
   RequireThat(cp.is_object(), "checkpoint",
               "expected a JSON object, got " + std::string(cp.type_name()));

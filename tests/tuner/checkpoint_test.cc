@@ -322,12 +322,12 @@ std::vector<Corruption> Corruptions() {
                  "checksum: missing or not a string"},
       Corruption{"truncated file", nullptr,
                  [](const std::string& t) { return t.substr(0, t.size() / 2); }, false,
-                 "not valid JSON (the parser stopped at byte"},
+                 "checkpoint: malformed JSON"},
       Corruption{"empty file", nullptr, [](const std::string&) { return std::string(); }, false,
-                 "not valid JSON"},
+                 "(the file is truncated or damaged)"},
       Corruption{"not JSON", nullptr,
                  [](const std::string&) { return std::string("generation: 3\n"); }, false,
-                 "not valid JSON (the parser stopped at byte"},
+                 "checkpoint: malformed JSON"},
       Corruption{"a million nested arrays", nullptr,
                  // Without the depth check the checksum's serialiser overflowed the stack on this.
                  [](const std::string&) {
@@ -336,6 +336,14 @@ std::vector<Corruption> Corruptions() {
                           std::string(1000000, '[') + std::string(1000000, ']') + "}";
                  },
                  false, "checkpoint: nests arrays and objects deeper than 64 levels"},
+      Corruption{"duplicate key", nullptr,
+                 [](const std::string& t) {
+                   std::string d = t;
+                   const size_t at = d.find("\"generation\": 1,");
+                   d.insert(at, "\"generation\": 0, ");
+                   return d;
+                 },
+                 false, "checkpoint: duplicate key state.generation"},
       Corruption{"JSON but not an object", nullptr,
                  [](const std::string&) { return std::string("[1, 2, 3]"); }, false,
                  "checkpoint: expected a JSON object, got array"},
@@ -376,6 +384,18 @@ TEST_F(Checkpoint, EveryCorruptionIsRefusedWithExitTwoNamingTheFieldAndNothingWr
     std::cout << "  " << c.name << " -> exit " << r.code << ": " << r.err;
   }
   EXPECT_GE(n, 40);
+}
+
+TEST_F(Checkpoint, AnEndlessFileIsRefusedNotReadForever) {
+  const fs::path dir = root() / "endless";
+  fs::remove_all(dir);
+  fs::copy(base_dir(), dir);
+  fs::remove(dir / "checkpoint.json");
+  fs::create_symlink("/dev/zero", dir / "checkpoint.json");
+  const CliRun r = Tune("--resume " + dir.string(), root() / "stderr.txt");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("is larger than 64 MiB"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "checkpoint.json.tmp"));
 }
 
 TEST_F(Checkpoint, ResumeWithLimitsThatTheStatePassedIsRefused) {
