@@ -54,7 +54,8 @@ namespace {
 int ReadInt(JsonReader& r, const std::string& key, double lo, double hi) {
   const double v = r.Number(key);
   RequireThat(std::floor(v) == v, r.PathOf(key), "expected an integer, got " + FormatNumber(v));
-  Require(v >= lo && v <= hi, r.PathOf(key), static_cast<long>(v),
+  // The value goes in as a double: casting one out of range (1e300) would be undefined.
+  Require(v >= lo && v <= hi, r.PathOf(key), v,
           FormatNumber(lo) + " <= " + r.PathOf(key) + " <= " + FormatNumber(hi));
   return static_cast<int>(v);
 }
@@ -249,6 +250,7 @@ GaState Ga::Initialize(const Problem& p, const BatchEvaluator& eval,
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<FitnessValue> f = eval(p, x);
   GaState s;
+  s.seed = options_.seed;
   for (int k = 0; k < options_.population; ++k) s.population.push_back({x[k], f[k]});
   s.evaluations = options_.population;
   s.rng = rng.State();
@@ -282,6 +284,11 @@ GaState Ga::Evolve(const Problem& p, GaState s, const BatchEvaluator& eval,
   if (static_cast<int>(s.population.size()) != P)
     throw std::invalid_argument("population size " + std::to_string(s.population.size()) +
                                 " differs from tuner.population = " + std::to_string(P));
+  // The operators index genes by the bounds' size: a shorter vector would be read past its end.
+  for (const auto& ind : s.population)
+    if (static_cast<int>(ind.x.size()) != n)
+      throw std::invalid_argument("an individual has " + std::to_string(ind.x.size()) +
+                                  " genes, the problem has " + std::to_string(n));
   const int E = o.elite_count(), C = o.crossover_count(), M = P - E - C;
   Rng rng(0);
   rng.SetState(s.rng);
