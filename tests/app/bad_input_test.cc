@@ -90,11 +90,12 @@ TEST(BadInput, SetPathsAreParsedStrictly) {
        {"simulate --set 'mrac.gamma[]=5'", "\"mrac.gamma[]\" is not a path"},
        {"simulate --set 'mrac.gamma[9]=5'", "mrac.gamma[9]: no such array element"},
        {"simulate --set =5", "is not of the form PATH=JSON"},
-       {"simulate --set 'mrac.gamma=[1e400,1,1]'", "--set mrac.gamma: number overflow"},
+       {"simulate --set 'mrac.gamma=[1e400,1,1]'", "--set mrac.gamma at [0]: number overflow"},
        {"simulate --set 'plant={\"Ma\":1,\"Ma\":2}'", "--set plant: duplicate key Ma"},
        {"simulate --set 'mrac.gamma=[1,2'", "--set mrac.gamma: malformed JSON"},
        {"simulate --set '$comment=\xff\xfe'", "--set $comment: the value is not valid UTF-8"},
-       {"simulate --set no.such.key=1", "no: unknown key"}});
+       {"simulate --set no.such.key=1", "no: unknown key"},
+       {"simulate --set plant.Mx=1", "plant.Mx: unknown key"}});
 }
 
 TEST(BadInput, ConfigFilesAreReadStrictly) {

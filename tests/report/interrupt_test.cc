@@ -4,14 +4,17 @@
 // --out is refused; a failed write removes its temporary.
 #include "report/interrupt.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -30,7 +33,8 @@ namespace fs = std::filesystem;
 using testing::PaperConfigPath;
 using testing::TempDir;
 
-pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
+pid_t Spawn(const std::vector<std::string>& args, const std::string& log,
+            const std::string& path_prefix = "") {
   std::vector<std::string> all{ADAPTUNE_BINARY};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -40,8 +44,19 @@ pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT, 0644);
   posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  // The environment, with `path_prefix` before PATH (a stand-in gnuplot).
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e)
+    if (path_prefix.empty() || std::string(*e).rfind("PATH=", 0) != 0) env.push_back(*e);
+  if (!path_prefix.empty()) {
+    const char* path = std::getenv("PATH");
+    env.push_back("PATH=" + path_prefix + ":" + (path ? path : "/usr/bin:/bin"));
+  }
+  std::vector<char*> envp;
+  for (auto& e : env) envp.push_back(e.data());
+  envp.push_back(nullptr);
   pid_t pid = -1;
-  EXPECT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), envp.data()), 0);
   posix_spawn_file_actions_destroy(&fa);
   return pid;
 }
@@ -91,6 +106,9 @@ std::vector<pid_t> ChildrenOf(pid_t pid) {
   return out;
 }
 
+// The first entry, or "" (for failure messages: never index an empty list).
+std::string First(const std::vector<std::string>& v) { return v.empty() ? "" : v.front(); }
+
 // Waits up to `seconds` for `ready`; false on timeout.
 template <class F>
 bool WaitFor(F ready, double seconds) {
@@ -129,8 +147,9 @@ TEST(Interrupt, ReproduceEndsItsRunningStageAndLeavesAnIncompleteDirectory) {
     kill(pid, sig);
     EXPECT_EQ(WaitSignal(pid), sig) << "reproduce dies by the signal";
     for (pid_t s : stages) EXPECT_NE(kill(s, 0), 0) << "stage " << s << " still running";
-    EXPECT_TRUE(ProcessesUnder(out).empty()) << ProcessesUnder(out).front();
-    EXPECT_TRUE(Temporaries(out + ".incomplete").empty()) << Temporaries(out + ".incomplete")[0];
+    EXPECT_TRUE(ProcessesUnder(out).empty()) << First(ProcessesUnder(out));
+    EXPECT_TRUE(Temporaries(out + ".incomplete").empty())
+        << First(Temporaries(out + ".incomplete"));
     EXPECT_FALSE(fs::exists(out)) << "an interrupted reproduce must not look finished";
     EXPECT_TRUE(fs::exists(out + ".incomplete/config.json"));
   }
@@ -161,11 +180,91 @@ TEST(Interrupt, MapAndTuneEndCleanlyOnSigterm) {
       ASSERT_TRUE(WaitFor([&] { return fs::exists(c.started); }, 60));
     kill(pid, SIGTERM);
     EXPECT_EQ(WaitSignal(pid), SIGTERM) << testing::ReadText(tmp / (c.args[0] + ".log"));
-    EXPECT_TRUE(ProcessesUnder(c.out).empty()) << ProcessesUnder(c.out).front();
-    EXPECT_TRUE(Temporaries(c.out).empty()) << Temporaries(c.out)[0];
+    EXPECT_TRUE(ProcessesUnder(c.out).empty()) << First(ProcessesUnder(c.out));
+    EXPECT_TRUE(Temporaries(c.out).empty()) << First(Temporaries(c.out));
   }
   // The interrupted tuning's checkpoint is whole (written to a temporary and renamed).
   EXPECT_NO_THROW(ReadJsonFile(tune_out + "/checkpoint.json"));
+}
+
+// Interrupted while gnuplot draws: a stand-in gnuplot that never finishes shows the moment
+// deterministically; SIGTERM to map ends it and removes the script and the figures' temporaries.
+TEST(Interrupt, MapEndsGnuplotAndRemovesItsScript) {
+  TempDir tmp("interrupt-gnuplot");
+  const std::string bin = tmp / "bin";
+  fs::create_directories(bin);
+  {
+    std::ofstream g(bin + "/gnuplot");
+    g << "#!/bin/sh\n# a gnuplot that hangs: it leaves a figure temporary and waits\n"
+         ": > \"$(dirname \"$1\")/stand-in.svg.tmp\"\nexec sleep 60\n";
+  }
+  fs::permissions(bin + "/gnuplot", fs::perms::owner_all);
+  const std::string out = tmp / "map";
+  const pid_t pid = Spawn({"map", "--config", PaperConfigPath(), "--axis", "plant.lambda=0.5,1,2",
+                           "--threads", "1", "--out", out},
+                          tmp / "map.log", bin);
+  std::vector<pid_t> drawing;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        drawing = ChildrenOf(pid);
+        return !drawing.empty() && !Temporaries(out).empty();
+      },
+      60))
+      << testing::ReadText(tmp / "map.log");
+  kill(pid, SIGTERM);
+  EXPECT_EQ(WaitSignal(pid), SIGTERM);
+  for (pid_t g : drawing)
+    EXPECT_TRUE(WaitFor([&] { return kill(g, 0) != 0; }, 10)) << "gnuplot " << g << " runs on";
+  // The script and the temporary the stand-in made next to it are registered and removed,
+  // except what the stand-in made on its own (it is not a figure map asked for).
+  std::vector<std::string> left;
+  for (const auto& t : Temporaries(out))
+    if (t.find("stand-in") == std::string::npos) left.push_back(t);
+  EXPECT_TRUE(left.empty()) << First(left);
+}
+
+// nohup: an ignored SIGHUP stays ignored (the run goes on); SIGTERM still ends it cleanly.
+TEST(Interrupt, IgnoredSignalsStayIgnored) {
+  TempDir tmp("interrupt-nohup");
+  const std::string out = tmp / "tune";
+  signal(SIGHUP, SIG_IGN);
+  const pid_t pid =
+      Spawn({"tune", "--config", PaperConfigPath(), "--controller", "mrac", "--population", "16",
+             "--max-generations", "30", "--threads", "1", "--out", out},
+            tmp / "tune.log");
+  signal(SIGHUP, SIG_DFL);
+  ASSERT_TRUE(WaitFor([&] { return fs::exists(out + "/checkpoint.json"); }, 60));
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  int status = 0;
+  EXPECT_EQ(waitpid(pid, &status, WNOHANG), 0) << "SIGHUP ended a run started under nohup";
+  kill(pid, SIGTERM);
+  EXPECT_EQ(WaitSignal(pid), SIGTERM);
+  EXPECT_TRUE(Temporaries(out).empty()) << First(Temporaries(out));
+}
+
+// kill -9 cannot be handled, but reproduce's stages die with it (parent-death signal), and a
+// stage holds the directory's lock while it runs.
+TEST(Interrupt, StagesDieWithReproduceEvenByKill9) {
+  TempDir tmp("interrupt-kill9");
+  const std::string out = tmp / "run";
+  const pid_t pid = Spawn({"reproduce", "--config", PaperConfigPath(), "--profile", "quick",
+                           "--threads", "1", "--out", out},
+                          tmp / "log.txt");
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        return !ChildrenOf(pid).empty() &&
+               fs::exists(out + ".incomplete/tune_mrac_seed1/history.csv");
+      },
+      60));
+  const std::vector<pid_t> stages = ChildrenOf(pid);
+  kill(pid, SIGKILL);
+  EXPECT_EQ(WaitSignal(pid), SIGKILL);
+  for (pid_t s : stages)
+    EXPECT_TRUE(WaitFor([&] { return kill(s, 0) != 0; }, 10)) << "stage " << s << " runs on";
+  EXPECT_TRUE(WaitFor([&] { return ProcessesUnder(out).empty(); }, 10))
+      << First(ProcessesUnder(out));
+  EXPECT_TRUE(Temporaries(out + ".incomplete").empty()) << First(Temporaries(out + ".incomplete"));
 }
 
 // The handler itself, deterministically: a process with a registered temporary and child, hit
@@ -228,6 +327,49 @@ TEST(OutputLock, ASecondWriterOfTheSameOutIsRefused) {
       testing::RunArgv({"tune", "--config", PaperConfigPath(), "--controller", "mrac",
                         "--population", "4", "--max-generations", "1", "--out", out});
   EXPECT_EQ(third.exit_code, 0) << third.output;
+}
+
+// reproduce creates or replaces only directories of its own, and respects their locks.
+TEST(OutputLock, ReproduceReplacesOnlyItsOwnDirectories) {
+  TempDir tmp("reproduce-dirs");
+  const auto reproduce = [&](const std::string& out) {
+    return testing::RunArgv({"reproduce", "--config", PaperConfigPath(), "--out", out}, tmp.str());
+  };
+  auto r = reproduce(".");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out: \".\" cannot be replaced"), std::string::npos) << r.output;
+  r = reproduce(tmp.str());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("is the working directory or contains it"), std::string::npos)
+      << r.output;
+  // A DIR.incomplete that reproduce did not make is never cleared.
+  fs::create_directories(tmp / "thesis.incomplete/sub");
+  std::ofstream(tmp / "thesis.incomplete/sub/thesis.tex") << "years of work";
+  r = reproduce("thesis");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("not an adaptune reproduce directory"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(tmp / "thesis.incomplete/sub/thesis.tex"));
+  // Nor a symbolic link's target.
+  fs::create_directories(tmp / "target");
+  std::ofstream(tmp / "target/keep.txt") << "keep";
+  fs::create_directory_symlink(tmp / "target", tmp / "linked.incomplete");
+  r = reproduce("linked");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("is a symbolic link"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(tmp / "target/keep.txt"));
+  // An earlier reproduce output that another process holds (here: this test) is not replaced.
+  fs::create_directories(tmp / "busy");
+  std::ofstream(tmp / "busy/pipeline.json") << "{}";
+  const std::string lock = tmp / "busy/.adaptune.lock";
+  const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
+  r = reproduce("busy");
+  close(fd);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("is being written by another adaptune process"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(tmp / "busy.incomplete"));
 }
 
 TEST(OutputLock, AFailedWriteRemovesItsTemporary) {

@@ -2,7 +2,10 @@
 // report links, the page renders in headless Chromium (every figure decoded with a size, every
 // table with rows), `report --in` rebuilds the same bytes, and bad input is refused by name
 // before anything is written.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -255,6 +258,19 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     for (const auto& e : fs::recursive_directory_iterator(tmp.str()))
       EXPECT_NE(e.path().filename().string().rfind("PWNED", 0), 0u) << e.path();
     fs::remove_all(hostile);
+  }
+  // report --in takes the directory's lock: while another process holds it, exit 2.
+  {
+    const std::string lock = out + "/.adaptune.lock";
+    const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
+    const auto busy = RunCli("report --in " + out);
+    close(fd);
+    EXPECT_EQ(busy.exit_code, 2) << busy.output;
+    EXPECT_NE(busy.output.find("is being written by another adaptune process"), std::string::npos)
+        << busy.output;
+    EXPECT_TRUE(ReadText(out + "/report.html") == html) << "report.html touched while locked";
   }
   // Result files are read through typed readers: a key missing or of the wrong type, a CSV
   // column missing or a cell that is not a number is exit 2 naming the file and the key, and

@@ -67,13 +67,17 @@ TEST(Config, OverridesByDottedPath) {
 
 TEST(Config, OverrideOfUnknownPathNamesIt) {
   Json j = PaperJson();
+  // A new last key is set (optional keys can be given), and the section's reader refuses it.
   try {
     ApplyOverride(&j, "plant.Mx=1");
+    ParseConfig(j);
     FAIL();
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.path(), "plant.Mx");
     EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
   }
+  // A missing parent is refused by ApplyOverride itself.
+  EXPECT_THROW(ApplyOverride(&j, "plantx.Ma=1"), ConfigError);
   EXPECT_THROW(ApplyOverride(&j, "plant.Ma"), ConfigError);
   EXPECT_THROW(ApplyOverride(&j, "mrac.gamma[7]=1"), ConfigError);
 }
