@@ -82,6 +82,21 @@ void OutputDir::WriteJson(const std::string& name, const Json& j) const {
   WriteText(name, j.dump(2) + "\n");
 }
 
+namespace {
+
+// Writes all of `data` to `fd`, retrying after signals; "" on success, else why not.
+std::string WriteAll(int fd, const std::string& data) {
+  for (size_t done = 0; done < data.size();) {
+    const ssize_t n = write(fd, data.data() + done, data.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return n < 0 ? std::strerror(errno) : "no progress";
+    done += static_cast<size_t>(n);
+  }
+  return "";
+}
+
+}  // namespace
+
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".tmp";
   const ScopedTempFile guard(tmp);
@@ -92,15 +107,10 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
   };
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
-  for (size_t done = 0; done < content.size();) {
-    const ssize_t n = write(fd, content.data() + done, content.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = n < 0 ? std::strerror(errno) : "no progress";
-      close(fd);
-      fail("write failed: " + tmp + ": " + why);
-    }
-    done += static_cast<size_t>(n);
+  const std::string why = WriteAll(fd, content);
+  if (!why.empty()) {
+    close(fd);
+    fail("write failed: " + tmp + ": " + why);
   }
   if (close(fd) != 0) fail("write failed: " + tmp + ": " + std::strerror(errno));
   std::error_code ec;
@@ -207,16 +217,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   std::vector<std::unique_ptr<ScopedTempFile>> figure_guards;
   for (const auto& f : figures)
     figure_guards.push_back(std::make_unique<ScopedTempFile>(f + ".tmp"));
-  bool written = true;
-  for (size_t done = 0; done < script.size();) {
-    const ssize_t n = write(fd, script.data() + done, script.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      written = false;
-      break;
-    }
-    done += static_cast<size_t>(n);
-  }
+  const bool written = WriteAll(fd, script).empty();
   close(fd);
   const auto cleanup = [&] {
     std::error_code ec;
