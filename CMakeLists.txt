@@ -18,6 +18,18 @@ endif()
 # same kind and across thread counts.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# -DADAPTUNE_SANITIZE=ON (scripts/test-sanitizers.sh, its own build dir build-asan/): every target
+# compiled and linked with AddressSanitizer (and LeakSanitizer), UndefinedBehaviorSanitizer and
+# float-cast-overflow, each finding fatal (-fno-sanitize-recover=all), at -O1 -g with frame
+# pointers so that the reports carry usable stacks.
+option(ADAPTUNE_SANITIZE "Build with ASan, UBSan and float-cast-overflow (findings fatal)" OFF)
+if(ADAPTUNE_SANITIZE)
+  set(ADAPTUNE_SANITIZE_FLAGS -fsanitize=address,undefined,float-cast-overflow
+                              -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${ADAPTUNE_SANITIZE_FLAGS} -O1 -g)
+  add_link_options(${ADAPTUNE_SANITIZE_FLAGS})
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
 find_package(TBB REQUIRED)
