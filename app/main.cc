@@ -11,7 +11,9 @@
 
 int main(int argc, char** argv) {
   using namespace adaptune::cli;
-#ifdef __GLIBC__
+  // Not under AddressSanitizer (gcc's __SANITIZE_ADDRESS__): its allocator replaces glibc's and
+  // refuses every mallopt, and the warning would be an extra stderr line in every CLI test.
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
   // Every simulation allocates its trajectory (a few hundred kB) and frees it at the end. Above
   // glibc's mmap threshold (128 kB at start) such blocks are mapped and unmapped per run, and
   // trimming returns the heap's top to the kernel: fresh page faults on every run, which cost
