@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "src/json_reader.h"
 #include "tests/test_util.h"
 
 namespace adaptune {
@@ -154,6 +155,10 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"tune --controller mrac --seed 9007199254740993",
         "tuner.seed: expected an integer in [0, 2^53], got 9007199254740993"},
        {"tune --controller mrac --population 3000000000", "tuner.population = 3000000000 violates"},
+       // Echoed as read: 1e300 was once cast to a long before its range check (undefined
+       // behaviour, which the sanitizer job reports; x86 printed -9223372036854775808).
+       {"tune --controller mrac --set tuner.population=1e300",
+        "tuner.population = " + FormatNumber(1e300) + " violates"},
        {"map --controllers ''", "--controllers: no controller given"},
        {"frf --controllers ''", "--controllers: no controller given"},
        {"map --controllers mrac,", "--controllers"},
@@ -164,11 +169,16 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
 TEST(BadInput, ReproduceChecksEveryStageBeforeTheFirst) {
   TempDir tmp("bad-reproduce");
   // These once failed only when their stage ran, after 15 s of tuning and 11 directories.
-  ExpectRefused(tmp, {{"reproduce --set frf.overlap=2", "frf.overlap = 2 violates"},
-                      {"reproduce --set tuner.mutation_eta=-1",
-                       "tuner.mutation_eta = -1 violates tuner.mutation_eta >= 0 (with profile"},
-                      {"reproduce --set 'baseline.ky=[1e3,1e3,-1e3]'", "baseline.ky: the desired"},
-                      {"reproduce --set map.after_step=-1", "map.after_step"}});
+  ExpectRefused(
+      tmp, {{"reproduce --set frf.overlap=2", "frf.overlap = 2 violates"},
+            {"reproduce --set tuner.mutation_eta=-1",
+             "tuner.mutation_eta = -1 violates tuner.mutation_eta >= 0 (with profile"},
+            {"reproduce --set 'baseline.ky=[1e3,1e3,-1e3]'", "baseline.ky: the desired"},
+            {"reproduce --set map.after_step=-1", "map.after_step"},
+            // Once cast to an int unchecked (undefined behaviour, which the sanitizer job reports).
+            {"reproduce --profile quick --set "
+             "'report.profiles.quick.malpha_mq_points=[1e300,5]'",
+             "report.profiles.quick.malpha_mq_points = " + FormatNumber(1e300) + " violates"}});
 }
 
 // Results, not errors: exit 0 with the documented state.
