@@ -176,9 +176,7 @@ class Pipeline {
     close(log_fd);
     if (pid < 0) throw std::runtime_error("fork failed for stage " + s.name);
     int status = 0;
-    pid_t w;
-    while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
-    }
+    const pid_t w = WaitChild(pid, &status);
     child.reset();  // reaped: its pid may be reused from now on
     const int rc = w != pid            ? 127
                    : WIFEXITED(status) ? WEXITSTATUS(status)

@@ -108,6 +108,13 @@ SpawnGuard::~SpawnGuard() {
   pthread_sigmask(SIG_SETMASK, &old_, nullptr);
 }
 
+pid_t WaitChild(pid_t pid, int* status) {
+  pid_t w;
+  while ((w = waitpid(pid, status, 0)) < 0 && errno == EINTR) {
+  }
+  return w;
+}
+
 ScopedTempFile::ScopedTempFile(const std::string& path) {
   char* copy = strdup(path.c_str());
   if (!copy) throw std::bad_alloc();

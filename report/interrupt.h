@@ -51,6 +51,9 @@ class ScopedTempFile {
   int slot_ = -1;
 };
 
+/// waitpid(pid, status, 0), retried after a signal: `pid` once reaped, else -1 (errno set).
+pid_t WaitChild(pid_t pid, int* status);
+
 /// Registers the child `pid` to end on an interrupt (SIGTERM, then up to 5 s for it to exit,
 /// then SIGKILL), until destroyed. The owner destroys it right after reaping the child, so that
 /// a reused pid is never signalled.

@@ -271,12 +271,7 @@ void RunGnuplot(const std::string& script, const std::string& work_dir,
   close(out[0]);
   int status = 0;
   bool waited = false;
-  if (spawned == 0) {
-    pid_t w;
-    while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
-    }
-    waited = w == pid;
-  }
+  if (spawned == 0) waited = WaitChild(pid, &status) == pid;
   child.reset();
   if (spawned != 0) {
     cleanup();

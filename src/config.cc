@@ -187,9 +187,11 @@ Json ReadJsonFile(const std::string& path) {
 }
 
 void SimParams::CheckHorizon(double horizon, const std::string& field) const {
-  Require(std::isfinite(horizon) && horizon > 0, field, horizon, field + " > 0 and finite");
-  Require(horizon >= 10 * dt, field, horizon,
-          field + " >= 10 sim.dt (= " + FormatNumber(10 * dt) + " s)");
+  // Runs call this before they start: the messages are built only when a rule fails.
+  if (!(std::isfinite(horizon) && horizon > 0))
+    Require(false, field, horizon, field + " > 0 and finite");
+  if (!(horizon >= 10 * dt))
+    Require(false, field, horizon, field + " >= 10 sim.dt (= " + FormatNumber(10 * dt) + " s)");
   const double steps = horizon / dt;
   if (!(steps <= static_cast<double>(max_steps)))
     throw ConfigError(field, field + " = " + FormatNumber(horizon) + " s is " +
