@@ -22,14 +22,6 @@ struct FrfOptions {
   CLI::App* sub = nullptr;
 };
 
-const char* Colour(ControllerKind k) {
-  // Desired black; the registered controllers in registry order.
-  static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",
-                                        "#9467bd", "#ff7f0e", "#8c564b"};
-  if (k.desired()) return "black";
-  return palette[k.id() % (sizeof palette / sizeof palette[0])];
-}
-
 std::string FrfCsv(const FrfResult& res) {
   std::ostringstream csv;
   csv << "controller,omega_rad_s,magnitude_db,phase_deg,coherence,deviation_db,deviation_deg,"
@@ -73,7 +65,7 @@ std::string Series(const std::string& csv, ControllerKind k, const std::string& 
   s << GnuplotFile(csv) << " using 2:(strcol(1) eq " << GnuplotString(Name(k));
   if (min_coherence >= 0.0) s << " && column('coherence') >= " << min_coherence;
   s << " ? column('" << col << "') : NaN) with lines " << style;
-  if (style.find(" lc ") == std::string::npos) s << " lc rgb '" << Colour(k) << "'";
+  if (style.find(" lc ") == std::string::npos) s << " lc rgb '" << ControllerColour(k) << "'";
   if (title.empty())
     s << " notitle";
   else
@@ -105,7 +97,7 @@ std::string Fig10Body(const FrfResult& res, const FrfParams& p, const std::strin
     << " using 't':'r' with lines lw 1 lc rgb 'gray' title 'command r'";
   for (const FrfRun& run : res.runs)
     g << ", '' using 't':'nz_" << Name(run.kind) << "' with lines lw 1.2 lc rgb '"
-      << Colour(run.kind) << "' title '" << Name(run.kind) << "'";
+      << ControllerColour(run.kind) << "' title '" << Name(run.kind) << "'";
   g << "\nset logscale x\nset xrange [" << res.omega.front() << ":" << res.omega.back() << "]\n"
     << "set xlabel 'omega (rad/s)'\nset key vertical bottom left\n"
     << "set origin 0,0\nset size 0.5,0.5\nset ylabel 'magnitude (dB)'\n"
@@ -159,22 +151,7 @@ std::vector<std::string> WriteFigures(const OutputDir& out, const FrfResult& res
   const std::vector<std::pair<std::string, std::string>> figs = {
       {"fig10_chirp_response", Fig10Body(res, p, frf_csv, chirp_csv)},
       {"fig11_muad_deviation", Fig11Body(res, p, frf_csv)}};
-  std::ostringstream g;
-  std::vector<std::string> names, paths;
-  for (const auto& [name, body] : figs) {
-    g << "set terminal pngcairo size 1400,1000 font 'Sans,10'\nset output "
-      << GnuplotFile(out.Path(name + ".png.tmp")) << "\n"
-      << body << "set output\n";
-    g << "set terminal svg size 1400,1000 dynamic font 'Sans,10'\nset output "
-      << GnuplotFile(out.Path(name + ".svg.tmp")) << "\n"
-      << body << "set output\n";
-    for (const char* ext : {".png", ".svg"}) {
-      names.push_back(name + ext);
-      paths.push_back(out.Path(names.back()));
-    }
-  }
-  RunGnuplot(g.str(), out.dir(), paths);
-  return names;
+  return DrawPngAndSvg(out, figs, "1400,1000");
 }
 
 int Run(const FrfOptions& o) {

@@ -6,9 +6,9 @@
 #include <tbb/task_arena.h>
 
 #include <cmath>
+#include <complex>
 #include <iostream>
 #include <memory>
-#include <set>
 #include <sstream>
 
 #include "app/common.h"
@@ -20,41 +20,14 @@ namespace {
 
 struct HqOptions {
   CaseOptions c;
-  std::string controllers;  // not given: every registered controller
-  std::string delays;       // comma-separated extra delays (s)
+  std::string controllers;     // not given: every registered controller
+  std::vector<double> delays;  // extra delays (s)
   bool at_hq_margins = false;
   bool plot = true;
   int threads = 0;
   std::string out;
   CLI::App* sub = nullptr;
 };
-
-const char* Colour(size_t i) {
-  static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",
-                                        "#9467bd", "#ff7f0e", "#8c564b"};
-  return palette[i % (sizeof palette / sizeof palette[0])];
-}
-
-std::vector<double> ParseDelays(const std::string& list, double max_delay) {
-  std::vector<double> out;
-  if (list.empty()) return out;
-  std::stringstream ss(list);
-  for (std::string item; std::getline(ss, item, ',');) {
-    size_t used = 0;
-    double v = 0.0;
-    try {
-      v = std::stod(item, &used);
-    } catch (const std::logic_error&) {
-      used = 0;
-    }
-    RequireThat(used > 0 && used == item.size() && std::isfinite(v), "--delays",
-                "--delays: \"" + item + "\" is not a number");
-    Require(v >= 0.0 && v <= max_delay, "--delays", v,
-            "0 <= --delays <= tdm.max_delay = " + FormatNumber(max_delay));
-    out.push_back(v);
-  }
-  return out;
-}
 
 std::string Cell(const Json& v) { return v.is_number() ? Csv(v.get<double>()) : "nan"; }
 
@@ -84,17 +57,17 @@ std::string HqCsv(const std::vector<Json>& evals) {
 
 // The points of one controller in hq.csv: filled for the nominal evaluation, open for the
 // delayed ones (joined by a thin line in delay order).
-std::string Markers(const std::string& csv, const std::vector<std::string>& names,
+std::string Markers(const std::string& csv, const std::vector<ControllerKind>& kinds,
                     const std::string& x, const std::string& y) {
   std::ostringstream g;
-  for (size_t i = 0; i < names.size(); ++i) {
-    const std::string sel = "strcol('controller') eq " + GnuplotString(names[i]);
+  for (ControllerKind k : kinds) {
+    const std::string sel = "strcol('controller') eq " + GnuplotString(Name(k));
     g << ", " << GnuplotFile(csv) << " using (" << sel << " ? column('" << x << "') : NaN):(" << sel
       << " ? column('" << y << "') : NaN) with linespoints lw 0.8 dt 2 pt 6 ps 1.3 lc rgb '"
-      << Colour(i) << "' notitle"
+      << ControllerColour(k) << "' notitle"
       << ", " << GnuplotFile(csv) << " using (" << sel << " && column('nominal') == 1 ? column('"
       << x << "') : NaN):(column('" << y << "')) with points pt 7 ps 1.8 "
-      << "lc rgb '" << Colour(i) << "' title " << GnuplotString(names[i]) << " noenhanced";
+      << "lc rgb '" << ControllerColour(k) << "' title " << GnuplotString(Name(k)) << " noenhanced";
   }
   return g.str();
 }
@@ -103,13 +76,30 @@ std::string Bound(const std::optional<double>& v, double fallback) {
   return FormatNumber(v ? *v : fallback);
 }
 
-std::string CapChart(const HqParams& hp, const std::string& csv,
-                     const std::vector<std::string>& names) {
-  const double x0 = 0.1, x1 = 10.0, y0 = 0.01, y1 = 100.0;
+// The charts' ranges: the boundaries' own, widened to every plotted marker.
+struct Extent {
+  double lo, hi;
+  void Take(const Json& v, double margin, bool log) {
+    if (!v.is_number()) return;
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || (log && x <= 0.0)) return;
+    lo = std::min(lo, log ? x / margin : x - margin);
+    hi = std::max(hi, log ? x * margin : x + margin);
+  }
+};
+
+std::string CapChart(const HqParams& hp, const std::string& csv, const std::vector<Json>& rows,
+                     const std::vector<ControllerKind>& kinds) {
+  Extent x{0.1, 10.0}, y{0.01, 100.0};
+  for (const Json& e : rows) {
+    x.Take(e["criteria"]["cap"]["zeta_sp"], 1.3, true);
+    y.Take(e["criteria"]["cap"]["value"], 1.3, true);
+  }
+  const double x0 = x.lo, x1 = x.hi, y0 = y.lo, y1 = y.hi;
   std::ostringstream g;
-  g << "set datafile separator ','\nset datafile columnheaders\nset logscale xy\nset grid\n"
-    // At least the chart's own range, more where a marker lies outside it.
-    << "set xrange [*<" << x0 << ":" << x1 << "<*]\nset yrange [*<" << y0 << ":" << y1 << "<*]\n"
+  // reset: nothing of the chart drawn before it (reset keeps the terminal and the output).
+  g << "reset\nset datafile separator ','\nset datafile columnheaders\nset logscale xy\nset grid\n"
+    << "set xrange [" << x0 << ":" << x1 << "]\nset yrange [" << y0 << ":" << y1 << "]\n"
     << "set xlabel 'zeta_{sp} (LOES of q/r)'\nset ylabel 'CAP = omega_{sp}^2 / (n/alpha) "
        "(1/(g s^2))'\n"
     << "set title "
@@ -125,17 +115,24 @@ std::string CapChart(const HqParams& hp, const std::string& csv,
       << "set label " << k + 1 << " 'Level " << k + 1 << "' at " << Bound(r.zeta_min, x0)
       << "*1.05," << Bound(r.cap_max, y1) << "/1.25 textcolor rgb 'gray30'\n";
   }
-  g << "plot NaN notitle" << Markers(csv, names, "zeta_sp", "cap") << "\n"
+  g << "plot NaN notitle" << Markers(csv, kinds, "zeta_sp", "cap") << "\n"
     << "unset object\nunset label\nunset logscale xy\n";
   return g.str();
 }
 
 std::string BandwidthChart(const HqParams& hp, const std::string& csv,
-                           const std::vector<std::string>& names) {
-  const double x1 = 12.0, y1 = 0.3;
+                           const std::vector<Json>& rows,
+                           const std::vector<ControllerKind>& kinds) {
+  Extent x{0.0, 12.0}, y{0.0, 0.3};
+  for (const Json& e : rows) {
+    x.Take(e["criteria"]["bandwidth"]["omega_bw_rad_s"], 0.5, false);
+    y.Take(e["criteria"]["bandwidth"]["phase_delay_s"], 0.05, false);
+  }
+  const double x1 = x.hi, y1 = y.hi;
   std::ostringstream g;
-  g << "set datafile separator ','\nset datafile columnheaders\nset grid\n"
-    << "set xrange [0:" << x1 << "<*]\nset yrange [0:" << y1 << "<*]\n"
+  // reset: nothing of the chart drawn before it (reset keeps the terminal and the output).
+  g << "reset\nset datafile separator ','\nset datafile columnheaders\nset grid\n"
+    << "set xrange [0:" << x1 << "]\nset yrange [0:" << y1 << "]\n"
     << "set xlabel 'omega_{BW,theta} (rad/s)'\nset ylabel 'phase delay tau_p (s)'\n"
     << "set title "
     << GnuplotString("Pitch-attitude bandwidth and phase delay, Category " + hp.category +
@@ -156,33 +153,67 @@ std::string BandwidthChart(const HqParams& hp, const std::string& csv,
     g << "set label " << k + 1 << " 'Level " << k + 1 << "' at " << pts.front().first + 0.1 << ","
       << pts.front().second / 2 << " textcolor rgb 'gray30'\n";
   }
-  g << "plot NaN notitle" << Markers(csv, names, "omega_bw_rad_s", "tau_p_s") << "\n"
+  g << "plot NaN notitle" << Markers(csv, kinds, "omega_bw_rad_s", "tau_p_s") << "\n"
     << "unset arrow\nunset label\n";
   return g.str();
 }
 
-std::vector<std::string> WriteFigures(const OutputDir& out, const HqParams& hp,
-                                      const std::vector<std::string>& names) {
-  const std::string csv = out.Path("hq.csv");
-  const std::vector<std::pair<std::string, std::string>> figs = {
-      {"cap_zeta", CapChart(hp, csv, names)},
-      {"bandwidth_phase_delay", BandwidthChart(hp, csv, names)}};
-  std::ostringstream g;
-  std::vector<std::string> files, paths;
-  for (const auto& [name, body] : figs) {
-    g << "set terminal pngcairo size 1100,800 font 'Sans,10'\nset output "
-      << GnuplotFile(out.Path(name + ".png.tmp")) << "\n"
-      << body << "set output\n"
-      << "set terminal svg size 1100,800 dynamic font 'Sans,10'\nset output "
-      << GnuplotFile(out.Path(name + ".svg.tmp")) << "\n"
-      << body << "set output\n";
-    for (const char* ext : {".png", ".svg"}) {
-      files.push_back(name + ext);
-      paths.push_back(out.Path(files.back()));
+// The nominal q/r of each controller, measured (trusted points; phase on the desired loop's
+// branch) and its LOES, on the frf grid: what the fit's mismatch is made of.
+std::string LoesCsv(const std::vector<const HqEvaluation*>& nominal) {
+  std::ostringstream csv;
+  csv << "controller,omega_rad_s,q_r_db,q_r_deg,loes_db,loes_deg\n";
+  for (const HqEvaluation* e : nominal) {
+    const bool fitted = e->loes_q.status != LoesStatus::kInsufficientData;
+    std::vector<std::complex<double>> l;
+    for (double w : e->omega) l.push_back(e->loes_q.model.At(w));
+    const std::vector<double> l_deg = UnwrappedPhaseDeg(l);
+    for (size_t i = 0; i < e->omega.size(); ++i) {
+      const double w = e->omega[i];
+      csv << Name(e->kind) << ',' << Csv(w) << ',' << Csv(e->theta_db[i] + 20.0 * std::log10(w))
+          << ',' << Csv(e->theta_deg[i] + 90.0) << ','
+          << (fitted ? Csv(20.0 * std::log10(std::abs(l[i]))) : "nan") << ','
+          << (fitted ? Csv(l_deg[i]) : "nan") << '\n';
     }
   }
-  RunGnuplot(g.str(), out.dir(), paths);
-  return files;
+  return csv.str();
+}
+
+std::string LoesChart(const std::string& csv, const std::vector<ControllerKind>& kinds) {
+  std::ostringstream g;
+  const auto series = [&](const std::string& col, const std::string& style, bool title) {
+    std::ostringstream p;
+    for (ControllerKind k : kinds) {
+      const std::string sel = "strcol('controller') eq " + GnuplotString(Name(k));
+      p << (p.tellp() > 0 ? ", " : "") << GnuplotFile(csv) << " using 'omega_rad_s':(" << sel
+        << " ? column('" << col << "') : NaN) with " << style << " lc rgb '" << ControllerColour(k)
+        << "' " << (title ? "title " + GnuplotString(Name(k)) + " noenhanced" : "notitle");
+    }
+    return p.str();
+  };
+  // reset: nothing of the chart drawn before it (reset keeps the terminal and the output).
+  g << "reset\nset datafile separator ','\nset datafile columnheaders\nset grid\nset logscale x\n"
+    << "set multiplot layout 2,1 title 'q/r at the nominal delay: measured (points, trusted "
+       "coherence) and its LOES (lines)'\n"
+    << "set key outside right\nset ylabel 'magnitude (dB)'\nunset xlabel\n"
+    << "plot " << series("q_r_db", "points pt 7 ps 0.5", true) << ", "
+    << series("loes_db", "lines lw 2", false) << "\n"
+    << "set ylabel 'phase (deg)'\nset xlabel 'omega (rad/s)'\n"
+    << "plot " << series("q_r_deg", "points pt 7 ps 0.5", true) << ", "
+    << series("loes_deg", "lines lw 2", false) << "\n"
+    << "unset multiplot\nunset logscale x\n";
+  return g.str();
+}
+
+std::vector<std::string> WriteFigures(const OutputDir& out, const HqParams& hp,
+                                      const std::vector<Json>& rows,
+                                      const std::vector<ControllerKind>& kinds) {
+  const std::string csv = out.Path("hq.csv");
+  const std::vector<std::pair<std::string, std::string>> figs = {
+      {"cap_zeta", CapChart(hp, csv, rows, kinds)},
+      {"bandwidth_phase_delay", BandwidthChart(hp, csv, rows, kinds)},
+      {"loes_fit", LoesChart(out.Path("loes.csv"), kinds)}};
+  return DrawPngAndSvg(out, figs, "1100,800");
 }
 
 int Run(const HqOptions& o) {
@@ -193,7 +224,9 @@ int Run(const HqOptions& o) {
   CheckPulseRun(cfg, hp, mp);
   std::vector<ControllerKind> kinds = AllControllers();
   if (o.sub->count("--controllers") > 0) kinds = ParseControllerList(o.controllers);
-  const std::vector<double> delays = ParseDelays(o.delays, cfg.tdm.max_delay);
+  for (double d : o.delays)
+    Require(d <= cfg.tdm.max_delay, "--delays", d,
+            "--delays <= tdm.max_delay = " + FormatNumber(cfg.tdm.max_delay));
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 
@@ -208,7 +241,7 @@ int Run(const HqOptions& o) {
   std::vector<size_t> owner;  // index into kinds
   for (size_t i = 0; i < kinds.size(); ++i) {
     std::vector<std::pair<double, std::string>> at{{cfg.input.tau, "nominal"}};
-    for (double d : delays) at.push_back({d, "delay " + FormatNumber(d) + " s"});
+    for (double d : o.delays) at.push_back({d, "delay " + FormatNumber(d) + " s"});
     if (o.at_hq_margins)
       for (int L = 1; L <= 3; ++L) {
         const auto& m = margins[i].margin_s[L - 1];
@@ -217,7 +250,7 @@ int Run(const HqOptions& o) {
         bool merged = false;
         for (auto& [d, label] : at)
           if (d == *m && label.rfind("HQ delay margin", 0) == 0) {
-            label += ", " + std::to_string(L);
+            label += "/" + std::to_string(L);  // no comma: hq.csv is read by gnuplot
             merged = true;
           }
         if (!merged) at.push_back({*m, what});
@@ -235,7 +268,7 @@ int Run(const HqOptions& o) {
   std::vector<std::string> names;
   for (size_t i = 0; i < kinds.size(); ++i) names.push_back(Name(kinds[i]));
   for (size_t k = 0; k < evals.size(); ++k) {
-    const Json e = ToJson(evals[k], hp);
+    const Json e = ToJson(evals[k]);
     rows.push_back(e);
     const std::string name = Name(kinds[owner[k]]);
     if (!controllers.contains(name)) {
@@ -266,10 +299,14 @@ int Run(const HqOptions& o) {
          {"provenance", Provenance(cfg)}};
   out.WriteJson("hq.json", j);
   out.WriteText("hq.csv", HqCsv(rows));
+  std::vector<const HqEvaluation*> nominal;
+  for (size_t k = 0; k < evals.size(); ++k)
+    if (k == 0 || owner[k] != owner[k - 1]) nominal.push_back(&evals[k]);
+  out.WriteText("loes.csv", LoesCsv(nominal));
   std::vector<std::string> figs;
-  if (o.plot) figs = WriteFigures(out, hp, names);
+  if (o.plot) figs = WriteFigures(out, hp, rows, kinds);
   for (const auto& e : evals) std::cout << e.Brief() << "\n";
-  std::cout << "wrote " << out.Path("hq.json") << ", hq.csv";
+  std::cout << "wrote " << out.Path("hq.json") << ", hq.csv, loes.csv";
   for (const auto& f : figs) std::cout << ", " << f;
   std::cout << "\n";
   return 0;
@@ -288,7 +325,9 @@ void RegisterHq(CLI::App& app, int* exit_code) {
   sub->add_option("--controllers", o->controllers,
                   "comma-separated registered controllers (default: all)");
   sub->add_option("--delays", o->delays,
-                  "comma-separated pure delays input.tau (s) evaluated besides the nominal one");
+                  "comma-separated pure delays input.tau (s) evaluated besides the nominal one")
+      ->delimiter(',')
+      ->check(FiniteIn(0.0, 1e6));
   sub->add_flag("--at-hq-margins", o->at_hq_margins,
                 "also evaluate each controller at its HQ delay margins (levels 1, 2, 3)");
   sub->add_flag("--plot,!--no-plot", o->plot, "draw the CAP and bandwidth charts (default on)");

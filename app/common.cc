@@ -14,6 +14,34 @@ namespace adaptune::cli {
 
 namespace fs = std::filesystem;
 
+const char* ControllerColour(ControllerKind k) {
+  static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",
+                                        "#9467bd", "#ff7f0e", "#8c564b"};
+  if (k.desired()) return "black";
+  return palette[k.id() % (sizeof palette / sizeof palette[0])];
+}
+
+std::vector<std::string> DrawPngAndSvg(const OutputDir& out,
+                                       const std::vector<std::pair<std::string, std::string>>& figs,
+                                       const std::string& size) {
+  std::ostringstream g;
+  std::vector<std::string> names, paths;
+  for (const auto& [name, body] : figs) {
+    g << "set terminal pngcairo size " << size << " font 'Sans,10'\nset output "
+      << GnuplotFile(out.Path(name + ".png.tmp")) << "\n"
+      << body << "set output\n";
+    g << "set terminal svg size " << size << " dynamic font 'Sans,10'\nset output "
+      << GnuplotFile(out.Path(name + ".svg.tmp")) << "\n"
+      << body << "set output\n";
+    for (const char* ext : {".png", ".svg"}) {
+      names.push_back(name + ext);
+      paths.push_back(out.Path(names.back()));
+    }
+  }
+  RunGnuplot(g.str(), out.dir(), paths);
+  return names;
+}
+
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {
   app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
   app->add_option("--set", o->sets,

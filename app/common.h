@@ -6,6 +6,7 @@
 
 #include "report/output.h"
 #include "src/config.h"
+#include "src/controllers/registry.h"
 
 namespace adaptune::cli {
 
@@ -32,6 +33,17 @@ CLI::Validator IntegerIn(long long lo, long long hi);
 /// with one message on stderr, any other exception to exit code 1 (out of memory and library
 /// errors with a message that says what they mean).
 int Guarded(const std::function<int()>& body);
+
+/// A controller's colour in every figure: black for the desired loop, the registered controllers
+/// in registry order from a fixed palette.
+const char* ControllerColour(ControllerKind k);
+
+/// Draws each (name, gnuplot body) of `figs` as out/name.png and out/name.svg in one gnuplot run
+/// (pngcairo and svg terminals of `size` pixels, "W,H"; written to temporary names, then
+/// renamed). @returns the file names written, name.png then name.svg for each.
+std::vector<std::string> DrawPngAndSvg(const OutputDir& out,
+                                       const std::vector<std::pair<std::string, std::string>>& figs,
+                                       const std::string& size);
 
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file. The
 /// subcommand's callback stores its exit code in `*exit_code` (main's, no process-wide state).

@@ -337,7 +337,7 @@ std::string HqEvaluation::Brief() const {
   return os.str();
 }
 
-Json ToJson(const HqEvaluation& e, const HqParams& hp) {
+Json ToJson(const HqEvaluation& e) {
   Json j{{"controller", Name(e.kind)}, {"delay_s", e.delay_s}, {"label", e.label}};
   Json criteria = Json::object();
   if (e.chirp_run) {

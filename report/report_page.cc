@@ -50,6 +50,7 @@ std::vector<std::string> RequiredInputs() {
           "hq/hq.json",
           "hq/cap_zeta.svg",
           "hq/bandwidth_phase_delay.svg",
+          "hq/loes_fit.svg",
           "l1cond/l1cond.json",
           "equivalence/equivalence.json"};
 }
@@ -567,13 +568,13 @@ void HqCriteriaSection(Doc* d, const JsonView& hq) {
       const JsonView bw = c["bandwidth"], db = c["dropback"];
       levels.push_back(
           {k, what(e), Num(c["cap"]["value"], 3) + "; " + level(c["cap"]),
-           Num(c["tau_e"]["value"], 3) + " s; " + level(c["tau_e"]),
-           Num(bw["omega_bw_rad_s"], 3) + " rad/s" +
+           Num(c["tau_e"]["value"], 3) + "; " + level(c["tau_e"]),
+           Num(bw["omega_bw_rad_s"], 3) +
                (bw["limited_by"].get<std::string>().empty()
                     ? std::string()
                     : " (" + bw["limited_by"].get<std::string>() + ")") +
-               ", " + Num(bw["phase_delay_s"], 3) + " s; " + level(bw),
-           Num(db["value"], 3) + " s, " + Num(db["q_peak_over_q_ss"], 3) + "; " + level(db)});
+               ", " + Num(bw["phase_delay_s"], 3) + "; " + level(bw),
+           Num(db["value"], 3) + ", " + Num(db["q_peak_over_q_ss"], 3) + "; " + level(db)});
     }
   }
   d->Table(
@@ -582,13 +583,15 @@ void HqCriteriaSection(Doc* d, const JsonView& hq) {
        "q/r mismatch M", "q/r mismatch inside MUAD", "nz/r mismatch M", "nz/r tau_e (s)"},
       fits);
   d->Table("Criteria and levels, Category " + cat + " (hq/hq.json)",
-           {"controller", "evaluation", "CAP (1/(g s^2)); level", "tau_e; level",
-            "omega_BW, tau_p; level", "DB/q_ss, q_peak/q_ss (Gibson); level"},
+           {"controller", "evaluation", "CAP (1/(g s^2)); level", "tau_e (s); level",
+            "omega_BW (rad/s, limited by), tau_p (s); level",
+            "DB/q_ss (s), q_peak/q_ss (Gibson); level"},
            levels);
   if (!notes.empty()) d->List(notes);
   d->Figure("hq/cap_zeta.svg", "CAP against zeta_sp with the level boundaries");
   d->Figure("hq/bandwidth_phase_delay.svg",
             "Pitch-attitude bandwidth and phase delay with the level boundaries");
+  d->Figure("hq/loes_fit.svg", "Measured q/r and its LOES, each controller at the nominal delay");
 }
 
 }  // namespace

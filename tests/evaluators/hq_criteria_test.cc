@@ -132,7 +132,7 @@ TEST(HqCriteria, ADivergedLoopIsWorseThanEveryLevelNotACrash) {
   EXPECT_EQ(e.bandwidth_level.Name(), "worse than 2");
   EXPECT_EQ(e.dropback_level.Name(), "worse than 1");
   EXPECT_EQ(e.cap_level.reason, "the run diverged");
-  const Json j = ToJson(e, ReadHqParams(PaperCase()));
+  const Json j = ToJson(e);
   EXPECT_EQ(j["chirp"]["status"], "diverged");
   EXPECT_EQ(j["loes"]["status"], "insufficient_data");
   EXPECT_EQ(j["criteria"]["cap"]["level"], 4);
@@ -274,17 +274,41 @@ TEST(HqCli, WritesJsonCsvAndChartsWithTheIssueKeys) {
   EXPECT_TRUE(j["provenance"]["config"].contains("hq_criteria"));
   const std::string csv = testing::ReadText(out + "/hq.csv");
   EXPECT_EQ(csv.substr(0, csv.find(',')), "controller");
-  for (const char* f :
-       {"cap_zeta.png", "cap_zeta.svg", "bandwidth_phase_delay.png", "bandwidth_phase_delay.svg"})
+  const std::string loes = testing::ReadText(out + "/loes.csv");
+  EXPECT_EQ(loes.substr(0, loes.find('\n')),
+            "controller,omega_rad_s,q_r_db,q_r_deg,loes_db,loes_deg");
+  for (const char* f : {"cap_zeta.png", "cap_zeta.svg", "bandwidth_phase_delay.png",
+                        "bandwidth_phase_delay.svg", "loes_fit.png", "loes_fit.svg"})
     EXPECT_TRUE(std::filesystem::is_regular_file(out + "/" + f)) << f;
+}
+
+TEST(HqCli, AFitRangeWithoutDataIsAStatusInTheOutput) {
+  // 20-30 rad/s lies above the chirp's 10 rad/s: no point to fit. Not an error: hq.json says so
+  // for each fit and each criterion that needs it, and the dropback is still evaluated.
+  TempDir tmp("hq-range");
+  const std::string out = tmp / "hq";
+  const auto r = RunCli("hq --config " + testing::PaperConfigPath() +
+                        " --controllers baseline --set hq_criteria.loes.omega_min=20 --set "
+                        "hq_criteria.loes.omega_max=30 --no-plot --out " +
+                        out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json c = ReadJsonFile(out + "/hq.json")["controllers"]["baseline"];
+  EXPECT_EQ(c["loes"]["status"], "insufficient_data");
+  EXPECT_EQ(c["loes"]["message"], "q/r: 0 usable points in [20, 30] rad/s, the fit needs 10");
+  EXPECT_TRUE(c["loes"]["omega_sp_rad_s"].is_null());
+  EXPECT_TRUE(c["criteria"]["cap"]["level"].is_null());
+  EXPECT_EQ(c["criteria"]["cap"]["level_name"], "not evaluated");
+  EXPECT_EQ(c["criteria"]["tau_e"]["reason"], c["loes"]["message"]);
+  EXPECT_TRUE(c["criteria"]["dropback"]["level"].is_number());
 }
 
 TEST(HqCli, BadInputExitsTwoAndWritesNothing) {
   TempDir tmp("hq-bad");
   const std::string out = tmp / "hq";
   for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
-           {"--delays -0.1", "0 <= --delays <= tdm.max_delay = 2"},
-           {"--delays 0.1,x", "--delays: \"x\" is not a number"},
+           {"--delays -0.1", "--delays"},
+           {"--delays 2.5", "--delays = 2.5 violates --delays <= tdm.max_delay = 2"},
+           {"--delays 0.1,x", "--delays"},
            {"--controllers desired", "\"desired\" ignores the plant"},
            {"--set hq_criteria.loes.min_points=2", "hq_criteria.loes.min_points = 2 violates"}}) {
     const auto r =

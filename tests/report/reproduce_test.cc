@@ -206,13 +206,13 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     EXPECT_TRUE(fs::is_regular_file(out + "/" + (*it)[1].str())) << (*it)[1].str();
   // Bode, a convergence figure and a strip per tuned controller, 4 histories, the maps' SVG
   // figures (a level map per mapped controller, the lambda metrics), 2 frequency-response
-  // figures, the CAP and the bandwidth charts.
+  // figures, the CAP and bandwidth charts and the LOES fits.
   size_t map_figures = 0;
   for (const char* m : {"map_malpha_mq", "map_lambda"}) {
     const Json map = ReadJsonFile(out + "/" + m + "/map.json");
     for (const auto& f : map["figures"]) map_figures += f.get<std::string>().ends_with(".svg");
   }
-  EXPECT_EQ(embedded, 1 + 2 * tuned.size() + 4 + map_figures + 2 + 2);
+  EXPECT_EQ(embedded, 1 + 2 * tuned.size() + 4 + map_figures + 2 + 3);
   EXPECT_EQ(md_links, embedded);
   // Self-contained: no resource fetched from anywhere.
   EXPECT_EQ(Count(html, "src=\"http"), 0u);
