@@ -1,10 +1,12 @@
 // adaptune hq: the handling-qualities criteria of MIL-STD-1797A / MIL-HDBK-1797 for each
 // controller (docs/model.md section 19): LOES fits of q/r and nz/r, CAP, equivalent time delay,
 // bandwidth and phase delay, Gibson's dropback; nominal and at given delays or at each
-// controller's HQ delay margins. Writes hq.json, hq.csv and the CAP and bandwidth charts.
+// controller's HQ delay margins. Writes hq.json, hq.csv, loes.csv and the CAP, bandwidth and
+// LOES-fit charts.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <iostream>
@@ -255,6 +257,9 @@ int Run(const HqOptions& o) {
           }
         if (!merged) at.push_back({*m, what});
       }
+    // Nominal first, then the delays in ascending order (the charts join them in this order).
+    std::stable_sort(at.begin() + 1, at.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
     for (const auto& [d, label] : at) {
       items.push_back({kinds[i], d, label});
       owner.push_back(i);

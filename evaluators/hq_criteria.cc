@@ -11,7 +11,6 @@ namespace adaptune {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kDeg = 180.0 / M_PI;
 
 // The array of level objects at `key`, each read by `read` (which must Finish its reader).
 template <class T, class Read>
@@ -215,21 +214,19 @@ HqEvaluation EvaluateHq(const CaseConfig& cfg, const HqParams& hp, const FrfPara
     // exact phase. theta/r = (q/r) / (j omega): 20 log10 omega less, 90 deg more lag.
     const std::vector<std::complex<double>> q_des =
         ExactResponse(DesiredLoopPitchRateModel(cfg), e.omega);
-    const std::vector<double> des_deg = UnwrappedPhaseDeg(q_des);
-    bool first = true;
-    double prev = 0.0;
+    std::vector<std::complex<double>> ratio(n, nan);
     for (size_t i = 0; i < n; ++i) {
-      const bool trusted_q = m.q.resolved(i) && m.q.coherence[i] >= fp.coherence_min;
-      const bool trusted_nz = m.nz.resolved(i) && m.nz.coherence[i] >= fp.coherence_min;
-      if (trusted_nz) e.nz_r[i] = m.nz.H[i];
-      if (!trusted_q) continue;
+      if (m.nz.resolved(i) && m.nz.coherence[i] >= fp.coherence_min) e.nz_r[i] = m.nz.H[i];
+      if (!m.q.resolved(i) || m.q.coherence[i] < fp.coherence_min) continue;
       e.q_r[i] = m.q.H[i];
-      double dev = std::arg(m.q.H[i] / q_des[i]) * kDeg;
-      if (!first) dev += 360.0 * std::round((prev - dev) / 360.0);
-      first = false;
-      prev = dev;
-      e.theta_db[i] = 20.0 * std::log10(std::abs(m.q.H[i]) / e.omega[i]);
-      e.theta_deg[i] = des_deg[i] + dev - 90.0;
+      ratio[i] = m.q.H[i] / q_des[i];
+    }
+    const std::vector<double> des_deg = UnwrappedPhaseDeg(q_des),
+                              dev_deg = UnwrappedPhaseDeg(ratio);
+    for (size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(dev_deg[i])) continue;
+      e.theta_db[i] = 20.0 * std::log10(std::abs(e.q_r[i]) / e.omega[i]);
+      e.theta_deg[i] = des_deg[i] + dev_deg[i] - 90.0;
     }
     e.loes_q = FitLoes(e.omega, e.q_r, LoesForm::kPitchRate, hp.loes);
     e.loes_nz = FitLoes(e.omega, e.nz_r, LoesForm::kLoadFactor, hp.loes);
