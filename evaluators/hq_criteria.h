@@ -76,10 +76,10 @@ HqEvaluation EvaluateHq(const CaseConfig& cfg, const HqParams& hp, const FrfPara
 /// The level and the value of one criterion in an evaluation.
 CriterionOutcome OutcomeOf(const HqEvaluation& e, HqCriterion c);
 
-/// Every controller of `kinds` on the map's nominal truth plant (map section: the case's plant
-/// with map.pitch_break) at each delay of delays[i] (the first one labelled by labels[i]), in
-/// parallel over (controller, delay) with oneTBB; each evaluation is serial, so the numbers do
-/// not depend on the thread count.
+/// Each item's controller with its pure delay on the map's nominal truth plant (the case's plant
+/// with map.pitch_break), chirp and pulse, in parallel over the items with oneTBB; each
+/// evaluation is serial, so the numbers do not depend on the thread count.
+/// @throws ConfigError if the frf or map section is invalid or the pulse run too long.
 struct HqStudyItem {
   ControllerKind kind;
   double delay_s;
