@@ -14,6 +14,13 @@ namespace adaptune::cli {
 
 namespace fs = std::filesystem;
 
+const char* ControllerColour(ControllerKind k) {
+  static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",
+                                        "#9467bd", "#ff7f0e", "#8c564b"};
+  if (k.desired()) return "black";
+  return palette[k.id() % (sizeof palette / sizeof palette[0])];
+}
+
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {
   app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
   app->add_option("--set", o->sets,

@@ -6,6 +6,7 @@
 
 #include "report/output.h"
 #include "src/config.h"
+#include "src/controllers/registry.h"
 
 namespace adaptune::cli {
 
@@ -32,6 +33,10 @@ CLI::Validator IntegerIn(long long lo, long long hi);
 /// with one message on stderr, any other exception to exit code 1 (out of memory and library
 /// errors with a message that says what they mean).
 int Guarded(const std::function<int()>& body);
+
+/// A controller's colour in every figure: black for the desired loop, the registered controllers
+/// in registry order from a fixed palette.
+const char* ControllerColour(ControllerKind k);
 
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file. The
 /// subcommand's callback stores its exit code in `*exit_code` (main's, no process-wide state).
