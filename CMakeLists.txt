@@ -35,8 +35,11 @@ find_package(NLopt REQUIRED)
 find_package(TBB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(GTest REQUIRED)
 find_package(benchmark QUIET)
+include(GNUInstallDirs)
+# Tests (and GoogleTest) only with BUILD_TESTING (on by default); the tool and the libraries
+# build without them.
+option(BUILD_TESTING "Build the tests (needs GoogleTest)" ON)
 
 # Program version: the project version plus the git commit the build was configured from.
 execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} describe --always --dirty --abbrev=12
@@ -64,26 +67,30 @@ file(GLOB ADAPTUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc
      ${CMAKE_SOURCE_DIR}/src/controllers/*.cc)
 adaptune_layer(adaptune_core src)
 add_library(adaptune_core STATIC ${ADAPTUNE_CORE_SOURCES})
-target_include_directories(adaptune_core PUBLIC ${ADAPTUNE_LAYERS}/adaptune_core
-                                                ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(
+  adaptune_core PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_core>
+                       $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>
+                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(adaptune_core PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)
+target_compile_features(adaptune_core PUBLIC cxx_std_20)
 
 file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
 adaptune_layer(adaptune_evaluators evaluators)
 add_library(adaptune_evaluators STATIC ${ADAPTUNE_EVAL_SOURCES})
-target_include_directories(adaptune_evaluators PUBLIC ${ADAPTUNE_LAYERS}/adaptune_evaluators)
+target_include_directories(adaptune_evaluators PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_evaluators>)
 target_link_libraries(adaptune_evaluators PUBLIC adaptune_core NLopt::nlopt)
 
 file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
 adaptune_layer(adaptune_tuner tuner)
 add_library(adaptune_tuner STATIC ${ADAPTUNE_TUNER_SOURCES})
-target_include_directories(adaptune_tuner PUBLIC ${ADAPTUNE_LAYERS}/adaptune_tuner)
+target_include_directories(adaptune_tuner PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_tuner>)
 target_link_libraries(adaptune_tuner PUBLIC adaptune_evaluators NLopt::nlopt)
 
 file(GLOB ADAPTUNE_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/report/*.cc)
 adaptune_layer(adaptune_report report)
 add_library(adaptune_report STATIC ${ADAPTUNE_REPORT_SOURCES})
-target_include_directories(adaptune_report PUBLIC ${ADAPTUNE_LAYERS}/adaptune_report)
+target_include_directories(adaptune_report PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_report>)
 target_link_libraries(adaptune_report PUBLIC adaptune_tuner)
 
 # The application: main, one file per subcommand, the pipeline. Its main is thin.
@@ -92,6 +99,11 @@ adaptune_layer(adaptune app)
 add_executable(adaptune ${ADAPTUNE_APP_SOURCES})
 target_include_directories(adaptune PRIVATE ${ADAPTUNE_LAYERS}/adaptune)
 target_link_libraries(adaptune PRIVATE adaptune_report CLI11::CLI11)
+# The installed default case (app/common.cc, DefaultConfigPath): share/adaptune/configs relative
+# to the installed bin/.
+file(RELATIVE_PATH ADAPTUNE_SHARE_FROM_BIN /prefix/${CMAKE_INSTALL_BINDIR}
+     /prefix/${CMAKE_INSTALL_DATADIR}/adaptune/configs)
+target_compile_definitions(adaptune PRIVATE ADAPTUNE_SHARE_FROM_BIN="${ADAPTUNE_SHARE_FROM_BIN}")
 
 if(benchmark_FOUND)
   file(GLOB ADAPTUNE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cc)
@@ -101,5 +113,17 @@ if(benchmark_FOUND)
   endif()
 endif()
 
-enable_testing()
-add_subdirectory(tests)
+# One namespaced name per layer, the same inside this build (add_subdirectory) and for an
+# installed package (find_package(adaptune)): adaptune::core, ::evaluators, ::tuner, ::report.
+foreach(layer core evaluators tuner report)
+  set_target_properties(adaptune_${layer} PROPERTIES EXPORT_NAME ${layer})
+  add_library(adaptune::${layer} ALIAS adaptune_${layer})
+endforeach()
+
+# The installed package: cmake --install build --prefix PREFIX (cmake/install.cmake).
+include(cmake/install.cmake)
+
+if(BUILD_TESTING)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

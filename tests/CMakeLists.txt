@@ -1,3 +1,4 @@
+find_package(GTest REQUIRED)
 include(GoogleTest)
 # The tests see every layer (through the library targets) and their own folder.
 adaptune_layer(tests tests)
@@ -30,3 +31,18 @@ foreach(pair "adaptune_core;src/plant.h;evaluators/step_metrics.h"
                    -DGENERATED=${CMAKE_BINARY_DIR}/generated -P
                    ${CMAKE_CURRENT_SOURCE_DIR}/check_layer.cmake)
 endforeach()
+
+# The installed package, used as a user's project would (tests/consumer/run.cmake): install into
+# a temporary prefix, build and run tests/consumer against it with find_package(adaptune) and
+# with pkg-config, run the installed adaptune from an empty directory. Not in the sanitizer
+# build: its libraries need the sanitizer runtime, which a consumer does not link.
+if(NOT ADAPTUNE_SANITIZE)
+  add_test(NAME Package.ConsumerBuildsAgainstTheInstalledTree
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -DCXX=${CMAKE_CXX_COMPILER}
+                   -DGENERATOR=${CMAKE_GENERATOR} -DBINDIR=${CMAKE_INSTALL_BINDIR}
+                   -DLIBDIR=${CMAKE_INSTALL_LIBDIR} -DINCLUDEDIR=${CMAKE_INSTALL_INCLUDEDIR}
+                   -DDATADIR=${CMAKE_INSTALL_DATADIR} -P
+                   ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+  set_tests_properties(Package.ConsumerBuildsAgainstTheInstalledTree PROPERTIES TIMEOUT 600)
+endif()
