@@ -18,6 +18,7 @@ struct BenchOptions {
   std::string what = "sim";
   int runs = 20;
   int threads = 1;
+  CommonFlags f;
 };
 
 int Run(const BenchOptions& o) {
@@ -93,6 +94,7 @@ void RegisterBench(CLI::App& app, int* exit_code) {
                   "threads for the margin searches' delayed runs (sim and cost use one)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
+  AddCommonFlags(sub, &o->f, false, "", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

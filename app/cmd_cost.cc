@@ -12,6 +12,7 @@ struct CostOptions {
   CaseOptions c;
   std::string controller = "mrac";
   std::string out;
+  CommonFlags f;
 };
 
 int Run(const CostOptions& o) {
@@ -31,8 +32,8 @@ int Run(const CostOptions& o) {
                   {"w_2", cfg.cost.w_2},
                   {"w_u", cfg.cost.w_u},
                   {"diverged_penalty", cfg.cost.diverged_penalty}};
-  j["wall_time_s"] = wall;
   j["provenance"] = Provenance(cfg);
+  StampResult(&j, "adaptune-cost-1", wall);
   out.Create();
   out.WriteJson("cost.json", j);
   std::cout << Name(kind) << ": J = " << c.J << " (linf " << c.linf << ", rms " << c.rms
@@ -51,7 +52,8 @@ void RegisterCost(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, false, "", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

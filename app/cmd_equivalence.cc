@@ -1,5 +1,6 @@
 // adaptune equivalence: the paper's three equivalence claims (docs/model.md section 8) measured on
 // the case (evaluators/equivalence.h), written as equivalence.json.
+#include <chrono>
 #include <iostream>
 
 #include "app/common.h"
@@ -12,6 +13,7 @@ struct EquivalenceOptions {
   CaseOptions c;
   std::string out;
   double horizon = -1.0;
+  CommonFlags f;
 };
 
 int RunEquivalence(const EquivalenceOptions& o) {
@@ -19,19 +21,24 @@ int RunEquivalence(const EquivalenceOptions& o) {
   const double horizon = o.horizon < 0 ? base.sim.horizon : o.horizon;
   base.sim.CheckHorizon(horizon, o.horizon < 0 ? "sim.horizon" : "--horizon");
   OutputDir out(o.out);
+  const auto t0 = std::chrono::steady_clock::now();
   const Json checks = EquivalenceChecks(base, horizon);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.Create();
   bool all = true;
   for (const auto& c : checks) all = all && c["holds"].get<bool>();
-  out.WriteJson("equivalence.json", Json{{"horizon_s", horizon},
-                                         {"checks", checks},
-                                         {"all_hold", all},
-                                         {"provenance", Provenance(base)}});
+  Json j{{"horizon_s", horizon},
+         {"checks", checks},
+         {"all_hold", all},
+         {"provenance", Provenance(base)}};
+  StampResult(&j, "adaptune-equivalence-1", wall);
+  out.WriteJson("equivalence.json", j);
   for (const auto& c : checks)
     std::cout << c["id"].get<std::string>() << ": " << (c["holds"].get<bool>() ? "holds" : "FAILS")
               << ", max |nz difference| " << c["max_abs_difference"]["nz"].get<double>() << " g\n";
   std::cout << "wrote " << out.Path("equivalence.json") << "\n";
-  return all ? 0 : kExitRuntime;
+  // A claim that does not hold is a failed verification (the file is written).
+  return all ? 0 : kExitInfeasible;
 }
 
 }  // namespace
@@ -43,7 +50,8 @@ void RegisterEquivalence(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--horizon", o->horizon, "run length in s (default sim.horizon)")
       ->check(FiniteIn(1e-9, 1e9));
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, false, "", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunEquivalence(*o); }); });
 }
 

@@ -2,6 +2,7 @@
 // deviation from the desired loop's exact response against the MUAD envelopes (Figs. 10-11).
 #include <tbb/task_arena.h>
 
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -19,6 +20,7 @@ struct FrfOptions {
   std::string controllers;  // not given: desired and every registered controller
   int threads = 0;
   std::string out;
+  CommonFlags f;
   CLI::App* sub = nullptr;
 };
 
@@ -165,15 +167,20 @@ int Run(const FrfOptions& o) {
 
   // A task arena of the requested size, not a process-wide limit.
   tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+  const auto t0 = std::chrono::steady_clock::now();
   const FrfResult res = arena.execute([&] { return FrequencyResponseStudy(cfg, p, kinds); });
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   out.Create();
   out.WriteText("frf.csv", FrfCsv(res));
   out.WriteText("chirp.csv", ChirpCsv(res));
   Json j = ToJson(res, p);
   j["provenance"] = Provenance(cfg);
+  StampResult(&j, "adaptune-frf-1", wall);
+  j["timing"]["threads"] = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   out.WriteJson("frf.json", j);
-  const std::vector<std::string> figs = WriteFigures(out, res, p);
+  const std::vector<std::string> figs =
+      WillPlot(o.f.plot, "frf") ? WriteFigures(out, res, p) : std::vector<std::string>{};
   std::cout << res.Brief() << "\nwrote " << out.Path("frf.json") << ", frf.csv, chirp.csv";
   for (const auto& f : figs) std::cout << ", " << f;
   std::cout << "\n";
@@ -193,7 +200,9 @@ void RegisterFrf(CLI::App& app, int* exit_code) {
   sub->add_option("--threads", o->threads, "worker threads (0: all cores)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, true, "fig10_chirp_response and fig11_muad_deviation (.png, .svg)",
+                 "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

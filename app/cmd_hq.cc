@@ -7,6 +7,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <complex>
 #include <iostream>
@@ -25,7 +26,7 @@ struct HqOptions {
   std::string controllers;     // not given: every registered controller
   std::vector<double> delays;  // extra delays (s)
   bool at_hq_margins = false;
-  bool plot = true;
+  CommonFlags f;
   int threads = 0;
   std::string out;
   CLI::App* sub = nullptr;
@@ -232,6 +233,7 @@ int Run(const HqOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 
+  const auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
   // The HQ delay margins first (each a scan of map steps), then every evaluation.
   std::vector<HqDelayMargin> margins(o.at_hq_margins ? kinds.size() : 0);
@@ -302,6 +304,9 @@ int Run(const HqOptions& o) {
          {"hq_criteria", ToJson(hp)},
          {"frf", ToJson(fp)},
          {"provenance", Provenance(cfg)}};
+  StampResult(&j, "adaptune-hq-1",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  j["timing"]["threads"] = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   out.WriteJson("hq.json", j);
   out.WriteText("hq.csv", HqCsv(rows));
   std::vector<const HqEvaluation*> nominal;
@@ -309,7 +314,7 @@ int Run(const HqOptions& o) {
     if (k == 0 || owner[k] != owner[k - 1]) nominal.push_back(&evals[k]);
   out.WriteText("loes.csv", LoesCsv(nominal));
   std::vector<std::string> figs;
-  if (o.plot) figs = WriteFigures(out, hp, rows, kinds);
+  if (WillPlot(o.f.plot, "hq")) figs = WriteFigures(out, hp, rows, kinds);
   for (const auto& e : evals) std::cout << e.Brief() << "\n";
   std::cout << "wrote " << out.Path("hq.json") << ", hq.csv, loes.csv";
   for (const auto& f : figs) std::cout << ", " << f;
@@ -335,11 +340,11 @@ void RegisterHq(CLI::App& app, int* exit_code) {
       ->check(FiniteIn(0.0, 1e6));
   sub->add_flag("--at-hq-margins", o->at_hq_margins,
                 "also evaluate each controller at its HQ delay margins (levels 1, 2, 3)");
-  sub->add_flag("--plot,!--no-plot", o->plot, "draw the CAP and bandwidth charts (default on)");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, true, "the CAP, bandwidth and LOES-fit charts (.png, .svg)", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

@@ -13,6 +13,7 @@ namespace {
 struct L1CondOptions {
   CaseOptions c;
   std::string out;
+  CommonFlags f;
   L1NormOptions norm;
 };
 
@@ -33,8 +34,8 @@ int Run(const L1CondOptions& o) {
                    {"max_step_s", o.norm.max_step},
                    {"rel_tol", o.norm.rel_tol},
                    {"max_time_s", o.norm.max_time}};
-  j["wall_time_s"] = wall;
   j["provenance"] = Provenance(cfg);
+  StampResult(&j, "adaptune-l1cond-1", wall);
   out.Create();
   out.WriteJson("l1cond.json", j);
 
@@ -68,7 +69,8 @@ void RegisterL1Cond(CLI::App& app, int* exit_code) {
   CLI::App* sub = app.add_subcommand(
       "l1cond", "L1 stability condition (eq. 16, 24) for MRAC's and L1's input dynamics");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, false, "", "");
   sub->add_option("--rel-tol", o->norm.rel_tol,
                   "stop each L1-norm integral when its rigorous tail bound is below this fraction")
       ->check(FiniteIn(1e-15, 0.5))

@@ -25,8 +25,7 @@ struct MapCliOptions {
   std::string grid;  // empty: map.default_grid
   int threads = 0;
   std::string out;
-  bool no_plot = false;
-  bool quiet = false;
+  CommonFlags f;
 };
 
 // Level colours (green, yellow, orange, red) for levels 1, 2, 3 and worse than 3.
@@ -340,7 +339,7 @@ Json OutcomeArrays(const MapResult& m, size_t c) {
   for (const CellOutcome& o : m.outcomes[c]) {
     level.push_back(o.level);
     status.push_back(Name(o.status));
-    os.push_back(o.metrics.overshoot);
+    os.push_back(100.0 * o.metrics.overshoot);
     r80.push_back(num(o.metrics.rise80_s));
     s5.push_back(num(o.metrics.settle5_s));
     s1.push_back(num(o.metrics.settle1_s));
@@ -350,7 +349,7 @@ Json OutcomeArrays(const MapResult& m, size_t c) {
   for (size_t v : n) fractions.push_back(static_cast<double>(v) / m.num_cells());
   Json j{{"level", level},
          {"status", status},
-         {"overshoot", os},
+         {"overshoot_pct", os},
          {"rise80_s", r80},
          {"settle5_s", s5},
          {"settle1_s", s1},
@@ -387,7 +386,7 @@ int Run(const MapCliOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   OutputDir out(o.out);
 
-  ProgressPrinter printer(o.quiet);
+  ProgressPrinter printer(o.f.quiet);
   MapOptions mo;
   mo.threads = o.threads;
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
@@ -408,7 +407,8 @@ int Run(const MapCliOptions& o) {
   std::ostringstream csv;
   csv << "controller";
   for (const auto& a : m.axes) csv << ',' << a.path;
-  csv << ",overshoot,rise80_s,settle5_s,settle1_s,level,status";
+  // Overshoot in percent, as on the console and in the figures.
+  csv << ",overshoot_pct,rise80_s,settle5_s,settle1_s,level,status";
   if (p.criterion) csv << ",criterion_value,criterion_level";
   csv << '\n';
   for (size_t c = 0; c < m.controllers.size(); ++c)
@@ -416,7 +416,7 @@ int Run(const MapCliOptions& o) {
       const CellOutcome& r = m.outcomes[c][k];
       csv << Name(m.controllers[c]);
       for (double v : m.Coordinates(k)) csv << ',' << Csv(v);
-      csv << ',' << Csv(r.metrics.overshoot) << ',' << Csv(r.metrics.rise80_s) << ','
+      csv << ',' << Csv(100.0 * r.metrics.overshoot) << ',' << Csv(r.metrics.rise80_s) << ','
           << Csv(r.metrics.settle5_s) << ',' << Csv(r.metrics.settle1_s) << ',' << r.level << ','
           << Name(r.status);
       // The criterion's level, empty when it was not evaluated.
@@ -430,7 +430,7 @@ int Run(const MapCliOptions& o) {
 
   // Figures: heat maps for 2-D grids, metric curves for 1-D grids.
   std::vector<std::string> figures;
-  if (!o.no_plot && (m.axes.size() == 1 || m.axes.size() == 2)) {
+  if ((m.axes.size() == 1 || m.axes.size() == 2) && WillPlot(o.f.plot, "map")) {
     std::vector<std::pair<std::string, std::string>> tmp, final_names;
     std::string script;
     if (m.axes.size() == 2) {
@@ -499,10 +499,10 @@ int Run(const MapCliOptions& o) {
       {"rerun", rerun},
       {"figures", figures},
       {"timing",
-       {{"elapsed_s", m.elapsed_s},
-        {"threads", threads},
+       {{"threads", threads},
         {"runs", m.num_cells() * m.controllers.size() + m.controllers.size() + 1}}},
       {"provenance", Provenance(cfg)}};
+  StampResult(&jmap, "adaptune-map-1", m.elapsed_s);
   out.WriteJson("map.json", jmap);
 
   // Summary.
@@ -576,7 +576,7 @@ int Run(const MapCliOptions& o) {
   s << "wrote " << out.Path("map.json") << ", " << out.Path("map.csv") << ", "
     << out.Path("config.json");
   for (const auto& f : figures) s << ", " << out.Path(f);
-  if (!o.no_plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
+  if (o.f.plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
   s << "\n";
   std::cout << s.str();
   return 0;
@@ -601,9 +601,10 @@ void RegisterMap(CLI::App& app, int* exit_code) {
   sub->add_option("--threads", o->threads, "worker threads (0: all cores, 1: serial)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
-  sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");
-  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, true,
+                 "the level heat maps (2-D grids) or metric curves (1-D grids), .png and .svg",
+                 "progress lines");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

@@ -18,7 +18,7 @@ struct MarginsOptions {
   std::string controller = "desired";
   std::string out;
   MarginOptions grid;
-  bool plot = false;
+  CommonFlags f;
   bool simulate = false;
 };
 
@@ -76,14 +76,14 @@ int Run(const MarginsOptions& o) {
   j["grid"] = {{"omega_min_rad_s", o.grid.omega_min},
                {"omega_max_rad_s", o.grid.omega_max},
                {"points_per_decade", o.grid.points_per_decade}};
-  j["wall_time_s"] = wall;
+  double sim_wall = 0.0;
   std::string sim_summary;
   if (o.simulate) {
     const auto s0 = std::chrono::steady_clock::now();
     const TdmResult r = TimeDelayMargin(cfg, kind);
     const double sw = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
     Json s = ToJson(r);
-    s["wall_time_s"] = sw;
+    sim_wall = sw;
     if (!r.at_least && std::isfinite(m.time_delay_margin_s))
       s["minus_analytic_s"] = r.margin_s - m.time_delay_margin_s;
     j["simulated"] = s;
@@ -96,11 +96,14 @@ int Run(const MarginsOptions& o) {
     sim_summary = ss.str();
   }
   j["provenance"] = Provenance(cfg);
+  StampResult(&j, "adaptune-margins-1", wall + sim_wall);
+  j["timing"]["margins_s"] = wall;
+  if (o.simulate) j["timing"]["simulate_s"] = sim_wall;
 
   out.Create();
   out.WriteJson("margins.json", j);
   std::string wrote = out.Path("margins.json");
-  if (o.plot) {
+  if (o.f.plot) {
     const FrequencyResponse fr =
         LoopFrequencyResponse(loop, o.grid.omega_min, o.grid.omega_max, 100);
     std::ostringstream csv;
@@ -109,6 +112,9 @@ int Run(const MarginsOptions& o) {
       csv << Csv(fr.omega[i]) << ',' << Csv(fr.magnitude_db[i]) << ',' << Csv(fr.phase_deg[i])
           << '\n';
     out.WriteText("loop_frequency_response.csv", csv.str());
+    wrote += ", " + out.Path("loop_frequency_response.csv");
+  }
+  if (WillPlot(o.f.plot, "margins")) {
     const std::string png = out.Path("bode.png");
     std::ostringstream title;
     title.precision(4);
@@ -117,7 +123,7 @@ int Run(const MarginsOptions& o) {
           << m.gain_margin_db << " dB at " << m.phase_crossover_rad_s << " rad/s";
     RunGnuplot(BodeScript(out.Path("loop_frequency_response.csv"), png + ".tmp", title.str(), m),
                out.dir(), {png});
-    wrote += ", " + out.Path("loop_frequency_response.csv") + ", " + out.Path("bode.png");
+    wrote += ", " + out.Path("bode.png");
   }
   std::cout << Name(kind) << ": " << m.Brief() << sim_summary << "\nwrote " << wrote << "\n";
   for (const auto& w : m.warnings) std::cout << "warning: " << w << "\n";
@@ -133,7 +139,7 @@ void RegisterMargins(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controller", o->controller, "desired or baseline (LTI loops only)")
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
   sub->add_option("--omega-min", o->grid.omega_min, "rad/s, low end of the search grid")
       ->check(FiniteIn(1e-9, 1e9))
       ->capture_default_str();
@@ -143,7 +149,8 @@ void RegisterMargins(CLI::App& app, int* exit_code) {
   sub->add_option("--points-per-decade", o->grid.points_per_decade, "search grid density")
       ->check(IntegerIn(10, 100000))
       ->capture_default_str();
-  sub->add_flag("--plot", o->plot, "also write bode.png and loop_frequency_response.csv");
+  AddCommonFlags(sub, &o->f, false,
+                 "bode.png (with --plot loop_frequency_response.csv is written too)", "");
   sub->add_flag("--simulate", o->simulate,
                 "also run the simulated margin search (adaptune tdm) and report the difference");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });

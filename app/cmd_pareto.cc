@@ -52,8 +52,7 @@ struct ParetoCliOptions {
   std::string resume;
   std::vector<std::string> tuned;
   int threads = 0;
-  bool quiet = false;
-  bool plot = true;
+  CommonFlags f;
   std::string values[kNumParetoFlags];
   CLI::App* sub = nullptr;
 };
@@ -188,7 +187,7 @@ int Run(const ParetoCliOptions& o) {
     states = std::move(cp.states);
     elapsed_before = cp.elapsed_s;
   } else {
-    config = ReadJsonFile(o.c.config);
+    config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
     for (int i = 0; i < kNumParetoFlags; ++i)
       if (o.sub->count(kParetoFlags[i].flag))
@@ -272,7 +271,7 @@ int Run(const ParetoCliOptions& o) {
     auto progress = [&](const Nsga2State& s) {
       states[c] = s;
       checkpoint(elapsed_before + now_s());
-      if (o.quiet) return;
+      if (o.f.quiet) return;
       std::vector<std::vector<double>> f;
       double mmin = 1e300, mmax = -1e300;
       for (int i : tuner::FirstFront(s.population)) {
@@ -394,8 +393,7 @@ int Run(const ParetoCliOptions& o) {
   Json ref = Json::object();
   for (size_t i = 0; i < opt.objectives.size(); ++i)
     ref[tuner::Column(opt.objectives[i])] = opt.reference_point[i];
-  Json res{{"format", "adaptune-pareto-front-1"},
-           {"objectives", ToJson(opt)["objectives"]},
+  Json res{{"objectives", ToJson(opt)["objectives"]},
            {"reference_point", ref},
            {"hypervolume_note",
             "area (volume) dominated by the front in (J, -margin[, -hq margin]) and bounded by "
@@ -407,14 +405,16 @@ int Run(const ParetoCliOptions& o) {
            {"options", ToJson(opt)},
            {"provenance", Provenance(cfg)},
            {"timing",
-            {{"wall_s", now_s()},
-             {"elapsed_total_s", elapsed_before + now_s()},
+            {{"elapsed_total_s", elapsed_before + now_s()},
              {"resumed", resuming},
              {"threads", threads}}}};
+  // Format 2: the invocation's wall time is timing.wall_time_s (format 1: timing.wall_s).
+  StampResult(&res, "adaptune-pareto-front-2", now_s());
   out.WriteText("front.csv", csv.str());
   out.WriteJson("front.json", res);
 
-  if (o.plot) {
+  const bool plot = WillPlot(o.f.plot, "pareto");
+  if (plot) {
     std::ostringstream g;
     const std::string png = out.Path("front.png"), svg = out.Path("front.svg");
     const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"};
@@ -460,7 +460,7 @@ int Run(const ParetoCliOptions& o) {
     std::cout << "\n";
   }
   std::cout << "wrote " << out.Path("front.csv") << ", " << out.Path("front.json")
-            << (o.plot ? ", " + out.Path("front.png") + ", " + out.Path("front.svg") : "") << " in "
+            << (plot ? ", " + out.Path("front.png") + ", " + out.Path("front.svg") : "") << " in "
             << Duration(now_s()) << "\n";
   return 0;
 }
@@ -479,10 +479,12 @@ void RegisterPareto(CLI::App& app, int* exit_code) {
   sub->add_option("--controllers", o->controllers,
                   "comma-separated tunable controllers, one front each (instead of --controller)");
   sub->add_option("--out", o->out,
-                  "output directory (front.csv, front.json, front.png/.svg, history.csv, "
-                  "checkpoint.json, config.json)");
+                  "REQUIRED unless --resume: output directory (front.csv, front.json, "
+                  "front.png/.svg, history.csv, checkpoint.json, config.json)")
+      ->type_name("DIR");
   sub->add_option("--resume", o->resume,
-                  "continue the run whose checkpoint.json is in DIR (writes there)");
+                  "continue the run whose checkpoint.json is in DIR (writes there)")
+      ->type_name("DIR");
   sub->add_option("--tuned", o->tuned,
                   "CONTROLLER=PATH: tune's result.json (or its directory) for that controller, "
                   "marked on the figure and checked against the front (repeatable)");
@@ -490,11 +492,22 @@ void RegisterPareto(CLI::App& app, int* exit_code) {
                   "evaluation threads (0: all cores); results do not depend on it")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
-  sub->add_flag("--plot,!--no-plot", o->plot, "draw front.png and front.svg (default on)");
-  for (int i = 0; i < kNumParetoFlags; ++i)
-    sub->add_option(kParetoFlags[i].flag, o->values[i],
-                    std::string(kParetoFlags[i].help) + " (pareto." + kParetoFlags[i].key + ")");
+  AddCommonFlags(sub, &o->f, true, "front.png and front.svg", "progress lines");
+  // Each flag's default is the config's pareto.<key>; --help shows the default case's.
+  Json defaults;
+  try {
+    defaults = ReadJsonFile(DefaultConfigPath()).at("pareto");
+  } catch (const std::exception&) {
+  }
+  for (int i = 0; i < kNumParetoFlags; ++i) {
+    CLI::Option* opt =
+        sub->add_option(kParetoFlags[i].flag, o->values[i],
+                        std::string(kParetoFlags[i].help) + " (default: the config's pareto." +
+                            kParetoFlags[i].key + ")");
+    opt->type_name(std::string(kParetoFlags[i].key) == "max_margin_s" ? "FLOAT" : "INT");
+    if (defaults.is_object() && defaults.contains(kParetoFlags[i].key))
+      opt->default_str(defaults.at(kParetoFlags[i].key).dump());
+  }
   sub->callback([o, exit_code] {
     *exit_code = Guarded([o] {
       RequireThat(!o->out.empty() || !o->resume.empty(), "--out",

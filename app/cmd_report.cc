@@ -10,6 +10,7 @@ namespace {
 
 struct ReportOptions {
   std::string in;
+  CommonFlags f;
 };
 
 int RunReport(const ReportOptions& o) {
@@ -17,7 +18,10 @@ int RunReport(const ReportOptions& o) {
   // The directory's lock: one writer at a time (another report --in, a reproduce replacing it).
   const OutputDir lock(o.in);
   lock.Create();
-  WriteReport(o.in);  // checks its inputs (ConfigError naming --in) before writing anything
+  WriteReport(
+      o.in,
+      WillPlot(o.f.plot,
+               "report"));  // checks its inputs (ConfigError naming --in) before writing anything
   std::cout << "wrote " << o.in << "/report.html and " << o.in << "/report.md\n";
   return 0;
 }
@@ -28,7 +32,12 @@ void RegisterReport(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<ReportOptions>();
   CLI::App* sub = app.add_subcommand(
       "report", "rebuild report.html and report.md of a reproduce directory from its results");
-  sub->add_option("--in", o->in, "a directory written by adaptune reproduce")->required();
+  sub->add_option("--in", o->in, "a directory written by adaptune reproduce")
+      ->type_name("DIR")
+      ->required();
+  AddCommonFlags(sub, &o->f, true,
+                 "the report's time-history figures anew (--no-plot: keep those in DIR/figures)",
+                 "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReport(*o); }); });
 }
 

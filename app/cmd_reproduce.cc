@@ -20,6 +20,7 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/version.h"
 #include "app/common.h"
 #include "evaluators/frequency_response.h"
 #include "evaluators/hq_criteria.h"
@@ -47,6 +48,7 @@ struct ReproduceOptions {
   std::string profile;
   std::string seed;
   int threads = 0;
+  bool quiet = false;
 };
 
 /// One profile of the `report` section: the budget of every stage.
@@ -139,14 +141,18 @@ std::string JoinCommand(const std::vector<std::string>& args) {
 struct Stage {
   std::string name;
   std::vector<std::string> args;  // after the program name
+  /// A tuning seed may end without a verified feasible point (exit 3): its files are written
+  /// and seeds.json ranks it below the verified seeds, so the pipeline goes on.
+  bool infeasible_ok = false;
 };
 
 class Pipeline {
  public:
   /// `lock_fd`: the output directory's lock, which every stage inherits (so that a stage left
   /// running keeps the directory locked).
-  Pipeline(std::string dir, size_t total, int lock_fd)
-      : dir_(std::move(dir)), total_(total), lock_fd_(lock_fd) {}
+  /// `quiet`: no progress lines on stderr (the stages' own warnings still appear).
+  Pipeline(std::string dir, size_t total, int lock_fd, bool quiet)
+      : dir_(std::move(dir)), total_(total), lock_fd_(lock_fd), quiet_(quiet) {}
 
   /// Runs `adaptune <args>` with DIR as working directory, stdout to logs/<name>.log,
   /// stderr passed through. @throws std::runtime_error if it fails.
@@ -195,7 +201,7 @@ class Pipeline {
                    : WIFEXITED(status) ? WEXITSTATUS(status)
                                        : 128 + WTERMSIG(status);
     End(s.name, s.args, rc, Seconds(t0), "logs/" + s.name + ".log");
-    if (rc != 0)
+    if (rc != 0 && !(rc == kExitInfeasible && s.infeasible_ok))
       throw std::runtime_error("stage " + s.name + " failed with exit code " + std::to_string(rc) +
                                " (see " + log + ")");
   }
@@ -211,7 +217,9 @@ class Pipeline {
   }
 
   Json ToJson(const std::string& profile, double total_s) const {
-    return Json{{"profile", profile}, {"stages", stages_}, {"wall_s", total_s}};
+    Json j{{"profile", profile}, {"stages", stages_}};
+    StampResult(&j, "adaptune-reproduce-pipeline-1", total_s);
+    return j;
   }
 
  private:
@@ -220,15 +228,18 @@ class Pipeline {
   }
   void Begin(const std::string& name, const std::string& what) {
     ++k_;
+    if (quiet_) return;
     std::cerr << "[reproduce " << k_ << "/" << total_ << ", " << std::fixed << std::setprecision(1)
               << Seconds(start_) << " s] " << name << ": " << what << "\n";
     std::cerr.unsetf(std::ios::fixed);
   }
   void End(const std::string& name, const std::vector<std::string>& args, int rc, double wall,
            const std::string& log) {
-    std::cerr << "[reproduce " << k_ << "/" << total_ << ", " << std::fixed << std::setprecision(1)
-              << Seconds(start_) << " s] " << name << (rc == 0 ? " done" : " FAILED") << " in "
-              << std::setprecision(2) << wall << " s\n";
+    if (!quiet_ || rc != 0)
+      std::cerr << "[reproduce " << k_ << "/" << total_ << ", " << std::fixed
+                << std::setprecision(1) << Seconds(start_) << " s] " << name
+                << (rc == 0 ? " done" : " FAILED") << " in " << std::setprecision(2) << wall
+                << " s\n";
     std::cerr.unsetf(std::ios::fixed);
     std::vector<std::string> argv{"adaptune"};
     argv.insert(argv.end(), args.begin(), args.end());
@@ -238,13 +249,14 @@ class Pipeline {
                        {"command", "adaptune " + JoinCommand(args)},
                        {"cwd", "."},
                        {"exit_code", rc},
-                       {"wall_s", wall},
+                       {"wall_time_s", wall},
                        {"stdout_log", log}});
   }
 
   std::string dir_;
   size_t total_;
   int lock_fd_;
+  bool quiet_;
   size_t k_ = 0;
   Json stages_ = Json::array();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -364,6 +376,7 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
     for (size_t j = i + 1; j < tuned.size(); ++j)
       pairs.push_back(RankTest(tuned[i], tuned[j], J[tuned[i]], J[tuned[j]]));
   Json out{{"format", "adaptune-seeds-2"},
+           {"version", kVersion},
            {"seeds", seeds},
            {"tuned", tuned},
            {"controllers", controllers},
@@ -504,7 +517,8 @@ int RunReproduce(const ReproduceOptions& o) {
         {"tune", "--config", "config.json", "--controller", k, "--seed", s, "--population",
          std::to_string(prof.population), "--max-generations", std::to_string(prof.max_generations),
          "--max-stall-generations", std::to_string(prof.max_stall_generations), "--threads",
-         threads, "--quiet", "--plot", "--out", dir}};
+         threads, "--quiet", "--plot", "--out", dir},
+        true};
   };
   const auto tdm = [&](const std::string& k, bool strip) {
     std::vector<std::string> a{"tdm", "--config", tuned, "--controller", k, "--out", "tdm_" + k};
@@ -561,7 +575,7 @@ int RunReproduce(const ReproduceOptions& o) {
   const bool run_pareto = cfg.resolved.contains("pareto");
   Pipeline p(out.dir(),
              tuned_names.size() * seeds.size() + 1 + after_merge.size() + (run_pareto ? 1 : 0) + 1,
-             out.lock_fd());
+             out.lock_fd(), o.quiet);
   std::cerr << "adaptune reproduce: profile " << profile_name << ", seeds " << seeds.front() << ".."
             << seeds.back() << " (" << seeds.size() << " per controller), population "
             << prof.population << " x " << prof.max_generations << " generations, into "
@@ -655,7 +669,9 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
                          "tune MRAC and L1, evaluate both (margins, histories, maps, frequency "
                          "responses, L1 condition, equivalence) and write the report");
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--out", o->out, "output directory (one subdirectory per stage)")->required();
+  sub->add_option("--out", o->out, "output directory (one subdirectory per stage)")
+      ->type_name("DIR")
+      ->required();
   sub->add_option("--profile", o->profile,
                   "a profile of report.profiles: quick or full (default report.default_profile)");
   sub->add_option("--seed", o->seed,
@@ -664,6 +680,7 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
+  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReproduce(*o); }); });
 }
 

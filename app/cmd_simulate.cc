@@ -1,4 +1,5 @@
 // adaptune simulate: one closed-loop run with its desired response, as CSV + JSON (+ PNG).
+#include <chrono>
 #include <sstream>
 
 #include "app/common.h"
@@ -15,7 +16,7 @@ struct SimulateOptions {
   double horizon = -1.0;
   int every = 1;
   std::string out;
-  bool plot = false;
+  CommonFlags f;
 };
 
 std::string PlotScript(const std::string& csv, const std::string& png, const std::string& title) {
@@ -60,6 +61,7 @@ int Run(const SimulateOptions& o) {
   Require(o.every >= 1, "--every", o.every, "--every >= 1");
   OutputDir out(o.out);
 
+  const auto t0 = std::chrono::steady_clock::now();
   const std::vector<double> r = command.Sample(cfg.sim.dt, StepsFor(horizon, cfg.sim.dt));
   const DesiredResponse des = ComputeDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
@@ -68,6 +70,7 @@ int Run(const SimulateOptions& o) {
   // A desired loop that diverges leaves nothing to track: the run is reported, the cost not.
   const CostTerms cost = des.diverged ? CostTerms{} : TrackingCost(run, des, cfg.cost);
 
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.Create();
   std::ostringstream csv;
   csv << "t,r,nz,q,alpha,eta,eta_rate,u_cmd,eta_hat,nz_m,q_m,nz_des,q_des,lambda_hat,theta_nz,"
@@ -105,8 +108,10 @@ int Run(const SimulateOptions& o) {
       {"desired", {{"status", des.diverged ? "diverged" : "ok"}, {"message", des.message}}},
       {"tracking_cost", des.diverged ? Json() : ToJson(cost)},
       {"provenance", Provenance(cfg)}};
+  StampResult(&summary, "adaptune-simulate-summary-1", wall);
   out.WriteJson("summary.json", summary);
-  if (o.plot) {
+  const bool plot = WillPlot(o.f.plot, "simulate");
+  if (plot) {
     const std::string png = out.Path("timeseries.png");
     RunGnuplot(PlotScript(out.Path("timeseries.csv"), png + ".tmp",
                           std::string(Name(kind)) + ": " + command.Describe()),
@@ -119,7 +124,7 @@ int Run(const SimulateOptions& o) {
     std::cout << "; J = " << cost.J << " (linf " << cost.linf << ", rms " << cost.rms
               << ", control " << cost.control << ")\n";
   std::cout << "wrote " << out.Path("timeseries.csv") << ", " << out.Path("summary.json")
-            << (o.plot ? ", " + out.Path("timeseries.png") : "") << "\n";
+            << (plot ? ", " + out.Path("timeseries.png") : "") << "\n";
   return 0;
 }
 
@@ -139,8 +144,8 @@ void RegisterSimulate(CLI::App& app, int* exit_code) {
   sub->add_option("--every", o->every, "write every N-th sample")
       ->check(IntegerIn(1, 1000000000))
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
-  sub->add_flag("--plot", o->plot, "also write timeseries.png (gnuplot)");
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  AddCommonFlags(sub, &o->f, false, "timeseries.png", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

@@ -19,7 +19,7 @@ struct TdmOptions {
   bool check = false;
   double required = std::numeric_limits<double>::quiet_NaN();  // s; NaN: tdm.required
   std::string strip;                                           // MIN:MAX:N, empty: none
-  bool plot = true;
+  CommonFlags f;
 };
 
 Json SearchSettings(const TdmParams& t) {
@@ -170,12 +170,12 @@ int Run(const TdmOptions& o) {
                         : std::string("case plant, pitch break ") +
                               (cfg.tdm.pitch_break ? "on" : "off") + " (tdm.pitch_break)";
   result["settings"] = SearchSettings(cfg.tdm);
-  result["wall_time_s"] = wall;
   result["provenance"] = Provenance(cfg);
+  StampResult(&result, "adaptune-tdm-1", wall);
   out.Create();
   if (!strip.empty()) {
     out.WriteText("strip.csv", StripCsv(strip));
-    if (o.plot) {
+    if (WillPlot(o.f.plot, "tdm")) {
       const std::string png = out.Path("strip.png"), svg = out.Path("strip.svg");
       RunGnuplot(StripScript(out.Path("strip.csv"), png, svg,
                              std::string(Name(kind)) + ": stability strip " + o.strip +
@@ -200,7 +200,7 @@ void RegisterTdm(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controller", o->controller, "one of " + ControllerNames())
       ->capture_default_str();
-  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
   sub->add_flag("--check", o->check,
                 "the tuner's cheaper question: stable for every scanned delay up to "
                 "tdm.required? (bisects only when it is not)");
@@ -210,7 +210,7 @@ void RegisterTdm(CLI::App& app, int* exit_code) {
   sub->add_option("--strip", o->strip,
                   "MIN:MAX:N: also run every one of N delays from MIN to MAX s and write "
                   "strip.csv and strip.png/.svg (the verdict and peak ratio against the delay)");
-  sub->add_flag("--plot,!--no-plot", o->plot, "draw the strip figures (default on)");
+  AddCommonFlags(sub, &o->f, true, "the --strip figures strip.png and strip.svg", "");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
 }
 

@@ -29,36 +29,42 @@ struct TunerFlag {
   const char* flag;
   const char* key;
   const char* help;
+  const char* type;  // CLI11's type name in --help
   bool allowed_on_resume;
 };
 constexpr TunerFlag kTunerFlags[] = {
-    {"--algorithm", "algorithm", "ga, isres or ga+cobyla", false},
-    {"--seed", "seed", "master seed of every random draw", false},
-    {"--population", "population", "population size (ISRES too)", false},
-    {"--max-generations", "max_generations", "stop after this many generations", true},
+    {"--algorithm", "algorithm", "ga, isres or ga+cobyla", "{ga,isres,ga+cobyla}", false},
+    {"--seed", "seed", "master seed of every random draw", "INT", false},
+    {"--population", "population", "population size (ISRES too)", "INT", false},
+    {"--max-generations", "max_generations", "stop after this many generations", "INT", true},
     {"--max-stall-generations", "max_stall_generations",
-     "stop after this many generations without improvement (0: never)", true},
+     "stop after this many generations without improvement (0: never)", "INT", true},
     {"--function-tolerance", "function_tolerance",
-     "relative improvement of the best that resets the stall count", false},
-    {"--max-evaluations", "max_evaluations", "evaluation budget (0: none)", true},
-    {"--max-time", "max_time_s", "wall-time limit in s (0: none; not reproducible)", true},
-    {"--elite-fraction", "elite_fraction", "elites = ceil(fraction * population)", false},
-    {"--crossover-fraction", "crossover_fraction", "share of crossover children", false},
-    {"--tournament-size", "tournament_size", "individuals per tournament", false},
-    {"--crossover", "crossover", "sbx or scattered", false},
-    {"--sbx-eta", "sbx_eta", "SBX distribution index", false},
-    {"--mutation", "mutation", "polynomial or uniform", false},
-    {"--mutation-eta", "mutation_eta", "polynomial-mutation distribution index", false},
-    {"--mutation-probability", "mutation_probability", "per-gene mutation probability", false},
+     "relative improvement of the best that resets the stall count", "FLOAT", false},
+    {"--max-evaluations", "max_evaluations", "evaluation budget (0: none)", "INT", true},
+    {"--max-time", "max_time_s", "wall-time limit in s (0: none; not reproducible)", "FLOAT", true},
+    {"--elite-fraction", "elite_fraction", "elites = ceil(fraction * population)", "FLOAT", false},
+    {"--crossover-fraction", "crossover_fraction", "share of crossover children", "FLOAT", false},
+    {"--tournament-size", "tournament_size", "individuals per tournament", "INT", false},
+    {"--crossover", "crossover", "sbx, scattered or heuristic (MATLAB's crossoverheuristic)",
+     "{sbx,scattered,heuristic}", false},
+    {"--sbx-eta", "sbx_eta", "SBX distribution index", "FLOAT", false},
+    {"--mutation", "mutation", "polynomial or uniform", "{polynomial,uniform}", false},
+    {"--mutation-eta", "mutation_eta", "polynomial-mutation distribution index", "FLOAT", false},
+    {"--mutation-probability", "mutation_probability", "per-gene mutation probability", "FLOAT",
+     false},
     {"--initial-from-config", "initial_from_config",
-     "true: the config's gains are individual 0 of the first population", false},
-    {"--polish-evaluations", "polish_evaluations", "ga+cobyla: COBYLA's evaluations", false},
-    {"--cobyla-initial-step", "cobyla_initial_step", "COBYLA's first step / gene range", false},
-    {"--cobyla-xtol", "cobyla_xtol", "COBYLA's x tolerance (gene units)", false},
+     "true: the config's gains are individual 0 of the first population", "BOOLEAN", false},
+    {"--polish-evaluations", "polish_evaluations", "ga+cobyla: COBYLA's evaluations", "INT", false},
+    {"--cobyla-initial-step", "cobyla_initial_step", "COBYLA's first step / gene range", "FLOAT",
+     false},
+    {"--cobyla-xtol", "cobyla_xtol", "COBYLA's x tolerance (gene units)", "FLOAT", false},
     {"--screen-scan-step", "screen_scan_step",
-     "scan step (s) of the margin check that screens individuals during the search", false},
+     "scan step (s) of the margin check that screens individuals during the search", "FLOAT",
+     false},
     {"--verification-grid", "verification_grid",
-     "delay grid (s) on which the reported best must be stable over [0, tdm.required]", false},
+     "delay grid (s) on which the reported best must be stable over [0, tdm.required]", "FLOAT",
+     false},
 };
 constexpr int kNumTunerFlags = sizeof(kTunerFlags) / sizeof(kTunerFlags[0]);
 
@@ -68,8 +74,7 @@ struct TuneOptions {
   std::string out;
   std::string resume;
   int threads = 0;
-  bool quiet = false;
-  bool plot = false;
+  CommonFlags f;
   std::string values[kNumTunerFlags];
   CLI::App* sub = nullptr;
 };
@@ -155,7 +160,7 @@ int Run(const TuneOptions& o) {
     elapsed_before = cp.state.elapsed_s;
     resume = std::move(cp.state);
   } else {
-    config = ReadJsonFile(o.c.config);
+    config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
   }
   for (int i = 0; i < kNumTunerFlags; ++i)
@@ -193,7 +198,7 @@ int Run(const TuneOptions& o) {
       out.WriteJson("checkpoint.json", tuner::SealCheckpoint(std::move(cp)));
     }
     out.WriteText("history.csv", tuning.HistoryCsv(log));
-    if (o.quiet) return;
+    if (o.f.quiet) return;
     const GenerationLog& g = log.back();
     const double run = now_s() - t_run;
     // At the rate of this invocation, up to the planned evaluations (a stall may end sooner).
@@ -208,13 +213,13 @@ int Run(const TuneOptions& o) {
   Json res = tuning.Result(result, summary);
   res["provenance"] = Provenance(cfg);
   res["timing"] = {
-      {"wall_s", now_s()},
       {"search_s", search_s},
       {"elapsed_total_s", elapsed_before + now_s()},
       {"resumed", resuming},
       {"threads", threads},
       {"evaluations_per_s",
        search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0}};
+  StampResult(&res, "adaptune-tune-result-1", now_s());
   out.WriteText("history.csv", tuning.HistoryCsv(result.log));
   if (result.ga) {
     Json cp = tuning.Checkpoint(*result.ga);
@@ -224,7 +229,8 @@ int Run(const TuneOptions& o) {
   Json tuned = tuning.TunedConfig(summary.best);
   out.WriteJson("tuned.json", tuned);
   out.WriteJson("result.json", res);
-  if (o.plot) {
+  const bool plot = WillPlot(o.f.plot, "tune");
+  if (plot) {
     const std::string png = out.Path("convergence.png");
     RunGnuplot(PlotScript(out.Path("history.csv"), png + ".tmp",
                           std::string(Name(kind)) + " " + tuner::Name(tuning.options().algorithm) +
@@ -259,8 +265,11 @@ int Run(const TuneOptions& o) {
             << (res["config_gains"]["feasible"].get<bool>() ? " (feasible)" : " (infeasible)")
             << "\nwrote " << out.Path("result.json") << ", " << out.Path("history.csv") << ", "
             << out.Path("tuned.json") << (result.ga ? ", " + out.Path("checkpoint.json") : "")
-            << (o.plot ? ", " + out.Path("convergence.png") : "") << " in " << Duration(now_s())
+            << (plot ? ", " + out.Path("convergence.png") : "") << " in " << Duration(now_s())
             << "\n";
+  // No feasible point, or a best that failed the verification grid: the files are written
+  // (to inspect), the exit code says the tuning did not deliver (MATLAB ga's exitflag < 0).
+  if (!v.passed || !b["feasible"].get<bool>()) return kExitInfeasible;
   return 0;
 }
 
@@ -275,20 +284,35 @@ void RegisterTune(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controller", o->controller, "mrac or l1")->capture_default_str();
   sub->add_option("--out", o->out,
-                  "output directory (result.json, history.csv, tuned.json, "
-                  "checkpoint.json)");
+                  "REQUIRED unless --resume: output directory (result.json, history.csv, "
+                  "tuned.json, checkpoint.json)")
+      ->type_name("DIR");
   sub->add_option("--resume", o->resume,
-                  "continue the run whose checkpoint.json is in DIR (writes there)");
+                  "continue the run whose checkpoint.json is in DIR (writes there)")
+      ->type_name("DIR");
   sub->add_option("--threads", o->threads,
                   "evaluation threads (0: all cores); results do not "
                   "depend on it")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
-  sub->add_flag("--plot", o->plot, "also write convergence.png (gnuplot) from history.csv");
-  for (int i = 0; i < kNumTunerFlags; ++i)
-    sub->add_option(kTunerFlags[i].flag, o->values[i],
-                    std::string(kTunerFlags[i].help) + " (tuner." + kTunerFlags[i].key + ")");
+  AddCommonFlags(sub, &o->f, false, "convergence.png from history.csv", "progress lines");
+  // Each flag's default is the config's tuner.<key>; --help shows the default case's.
+  Json defaults;
+  try {
+    defaults = ReadJsonFile(DefaultConfigPath()).at("tuner");
+  } catch (const std::exception&) {
+  }
+  for (int i = 0; i < kNumTunerFlags; ++i) {
+    CLI::Option* opt =
+        sub->add_option(kTunerFlags[i].flag, o->values[i],
+                        std::string(kTunerFlags[i].help) + " (default: the config's tuner." +
+                            kTunerFlags[i].key + ")");
+    opt->type_name(kTunerFlags[i].type);
+    if (defaults.is_object() && defaults.contains(kTunerFlags[i].key)) {
+      const Json& d = defaults.at(kTunerFlags[i].key);
+      opt->default_str(d.is_string() ? d.get<std::string>() : d.dump());
+    }
+  }
   sub->callback([o, exit_code] {
     *exit_code = Guarded([o] {
       RequireThat(!o->out.empty() || !o->resume.empty(), "--out",

@@ -1,5 +1,7 @@
 #include "app/common.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -21,15 +23,69 @@ const char* ControllerColour(ControllerKind k) {
   return palette[k.id() % (sizeof palette / sizeof palette[0])];
 }
 
+void AddCommonFlags(CLI::App* app, CommonFlags* f, bool plot_default, const std::string& figures,
+                    const std::string& progress) {
+  f->plot = plot_default;
+  app->add_flag("--plot,!--no-plot", f->plot,
+                figures.empty() ? std::string("accepted; this subcommand draws no figures")
+                                : "draw " + figures + " (gnuplot; default " +
+                                      (plot_default ? "on" : "off") + ")");
+  app->add_flag("--quiet", f->quiet,
+                progress.empty() ? std::string("accepted; this subcommand reports no progress")
+                                 : "no " + progress + " on stderr");
+}
+
+bool WillPlot(bool plot, const std::string& subcommand) {
+  if (!plot) return false;
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path ? path : "");
+  for (std::string d; std::getline(dirs, d, ':');) {
+    const fs::path exe = fs::path(d.empty() ? "." : d) / "gnuplot";
+    std::error_code ec;
+    if (fs::is_regular_file(exe, ec) && access(exe.c_str(), X_OK) == 0) return true;
+  }
+  std::cerr << "adaptune " << subcommand
+            << ": warning: gnuplot is not on PATH: figures skipped, the data files are written "
+               "(install gnuplot, or pass --no-plot to silence this)\n";
+  return false;
+}
+
+std::string DefaultConfigPath() {
+  // ADAPTUNE_SHARE_FROM_BIN: the installed share/adaptune/configs relative to the installed
+  // bin/ (GNUInstallDirs' layout, set by CMakeLists.txt on this target only).
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path() / ADAPTUNE_SHARE_FROM_BIN / "paper.json";
+    if (fs::is_regular_file(installed, ec)) return installed.lexically_normal().string();
+  }
+  return "configs/paper.json";
+}
+
+std::string ConfigPath(const CaseOptions& o) {
+  if (!o.config.empty()) return o.config;
+  const std::string path = DefaultConfigPath();
+  std::error_code ec;
+  RequireThat(fs::exists(path, ec), "--config",
+              "no --config given, and the default case " + path +
+                  " is not in the working directory (run from the checkout's root, give "
+                  "--config FILE, or use an installed adaptune, which finds its own)");
+  std::cerr << "adaptune: config: " << path
+            << " (the default case; --config FILE chooses another)\n";
+  return path;
+}
+
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {
-  app->add_option("--config", o->config, "case configuration (JSON)")->capture_default_str();
+  app->add_option("--config", o->config, "case configuration (JSON)")
+      ->type_name("FILE")
+      ->default_str(DefaultConfigPath());
   app->add_option("--set", o->sets,
                   "override a config value by dotted path: --set plant.Ma=-0.3 "
                   "--set mrac.gamma=[2e-6,1e-6,1e-6] (repeatable)")
       ->allow_extra_args(false);
 }
 
-CaseConfig LoadCase(const CaseOptions& o) { return LoadConfig(o.config, o.sets); }
+CaseConfig LoadCase(const CaseOptions& o) { return LoadConfig(ConfigPath(o), o.sets); }
 
 CLI::Validator FiniteIn(double lo, double hi) {
   const std::string range = "[" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]";

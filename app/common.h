@@ -10,17 +10,47 @@
 
 namespace adaptune::cli {
 
-/// Exit codes: 0 success, 1 runtime failure, 2 bad input (config, flags, values).
+/// Exit codes: 0 success, 1 internal or runtime failure, 2 bad input (config, flags, values),
+/// 3 no feasible point or a result that failed its verification (the files are written).
 inline constexpr int kExitRuntime = 1;
 inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitInfeasible = 3;
+/// The exit codes as the --help footer and the README state them.
+inline constexpr const char* kExitCodesHelp =
+    "Exit codes: 0 ok; 1 internal or runtime error; 2 bad input (the field is named on stderr, "
+    "nothing is written); 3 no feasible point, or a result that failed its verification (the "
+    "result files are written).";
+
+/// The flags every subcommand has, so that scripts can pass them to any of them:
+///   --plot / --no-plot  draw the subcommand's figures (gnuplot) or not; a subcommand without
+///                       figures accepts them and says so in its --help;
+///   --quiet             no progress lines on stderr (warnings and errors still appear).
+struct CommonFlags {
+  bool plot = false;
+  bool quiet = false;
+};
+/// Registers --plot,--no-plot (default `plot_default`; `figures` names what is drawn, empty:
+/// the subcommand draws nothing) and --quiet (`progress` names what it silences, empty: the
+/// subcommand reports no progress).
+void AddCommonFlags(CLI::App* app, CommonFlags* f, bool plot_default, const std::string& figures,
+                    const std::string& progress);
+/// True when figures are wanted (`plot`) and gnuplot is on PATH. Without gnuplot a warning
+/// says that the figures are skipped and the data files written (the run then exits 0).
+bool WillPlot(bool plot, const std::string& subcommand);
 
 /// --config and --set, shared by every subcommand that runs the case.
 struct CaseOptions {
-  std::string config = "configs/paper.json";
+  std::string config;  // empty: DefaultConfigPath()
   std::vector<std::string> sets;
 };
 void AddCaseOptions(CLI::App* app, CaseOptions* o);
-/// Loads and validates; @throws ConfigError.
+/// The case file used when no --config is given: an installed adaptune's
+/// PREFIX/share/adaptune/configs/paper.json (found from the executable's own path), else
+/// configs/paper.json of the working directory (the repository root, as from the build tree).
+std::string DefaultConfigPath();
+/// The --config file, or DefaultConfigPath() (named on stderr) when none was given.
+std::string ConfigPath(const CaseOptions& o);
+/// Loads and validates ConfigPath(o) with the --set overrides; @throws ConfigError.
 CaseConfig LoadCase(const CaseOptions& o);
 
 /// CLI11 check: a finite number in [lo, hi]; NaN, inf and text are refused with the flag named

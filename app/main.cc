@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
   RegisterEquivalence(app, &exit_code);
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
+  app.footer(kExitCodesHelp);
+  for (CLI::App* sub : app.get_subcommands({})) sub->footer(kExitCodesHelp);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

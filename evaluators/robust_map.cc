@@ -658,7 +658,7 @@ Json ToJson(const CellOutcome& c) {
   auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
   Json j{{"status", Name(c.status)},
          {"level", c.level},
-         {"overshoot", c.metrics.overshoot},
+         {"overshoot_pct", 100.0 * c.metrics.overshoot},
          {"rise80_s", num(c.metrics.rise80_s)},
          {"settle5_s", num(c.metrics.settle5_s)},
          {"settle1_s", num(c.metrics.settle1_s)},

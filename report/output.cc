@@ -35,6 +35,14 @@ Json Provenance(const CaseConfig& cfg) {
               {"config", cfg.resolved}};
 }
 
+void StampResult(Json* j, const std::string& format, double wall_time_s) {
+  (*j)["format"] = format;
+  (*j)["version"] = kVersion;
+  Json& timing = (*j)["timing"];
+  if (!timing.is_object()) timing = Json::object();
+  timing["wall_time_s"] = wall_time_s;
+}
+
 OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
   RequireThat(!dir_.empty(), "--out", "an output directory is required");
   std::error_code ec;

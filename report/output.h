@@ -13,6 +13,12 @@ namespace adaptune {
 /// The JSON every results file carries: program version, git commit, and the resolved config.
 Json Provenance(const CaseConfig& cfg);
 
+/// The keys every result file carries besides its provenance (docs/outputs.md): "format", the
+/// file's kind and format number ("adaptune-cost-2"; a reader refuses a format it does not
+/// know), "version", the program's (adaptune --version), and "timing" with "wall_time_s" (s,
+/// the wall time the result took), added to any other timing keys `j` already has.
+void StampResult(Json* j, const std::string& format, double wall_time_s);
+
 /// An output directory that is only created once the inputs are validated. Files are written
 /// to a temporary name and renamed, so a reader never sees half a file. Create() also takes the
 /// directory's lock (an flock on DIR/.adaptune.lock, held until this object is destroyed or the

@@ -705,7 +705,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
          "). Every number below is read "
          "from the result files of this directory (named with each table); `adaptune report "
          "--in DIR` rebuilds this page from them. Pipeline wall time " +
-         Fmt(pipeline.value("wall_s", 0.0), 3) + " s.");
+         Fmt(pipeline["timing"].value("wall_time_s", 0.0), 3) + " s.");
 
   // 1. The case.
   d.Heading(2, "1. The case", "case");
@@ -1335,7 +1335,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   rows.clear();
   for (const auto& s : pipeline["stages"].elements())
     rows.push_back({Num(s["stage"]), s["name"].get<std::string>(), s["command"].get<std::string>(),
-                    Num(s["exit_code"]), Fmt(s["wall_s"].get<double>(), 3)});
+                    Num(s["exit_code"]), Fmt(s["wall_time_s"].get<double>(), 3)});
   d.Table("Stages run by adaptune reproduce, from " + dir.substr(0, 0) +
               "the output directory (pipeline.json)",
           {"#", "stage", "command (cwd: the output directory)", "exit code", "wall time (s)"},
@@ -1348,7 +1348,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
            {"profile settings", pipeline["profile_settings"].dump()},
            {"seed", Num(pipeline["seed"])},
            {"threads (0: all cores)", Num(pipeline["threads"])},
-           {"total wall time (s)", Fmt(pipeline.value("wall_s", 0.0), 4)}});
+           {"total wall time (s)", Fmt(pipeline["timing"].value("wall_time_s", 0.0), 4)}});
   d.Pre("Resolved config with the tuned gains (tuned_config.json)", tuned.dump(2));
 
   // Every result file has been read and checked: now the figures, then the page.

@@ -65,7 +65,7 @@ field() {
   }
   echo "$v"
 }
-timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_s)"'
+timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_time_s)"'
 declare -A wall
 for rep in $(seq 1 "$reps"); do
   for c in mrac l1; do
@@ -73,7 +73,7 @@ for rep in $(seq 1 "$reps"); do
       dir="$out/$c-$th-$rep"
       "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
         --quiet --out "$dir" >&2
-      w=$(field "$dir/result.json" wall_s)
+      w=$(field "$dir/result.json" wall_time_s)
       if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
         wall[$c-$th]=$w
       fi

@@ -337,18 +337,20 @@ Json Tuning::Result(const TuneOutcome& out, const TuneSummary& summary) const {
 }
 
 std::string Tuning::HistoryCsv(const std::vector<GenerationLog>& log) const {
+  // Every number as the shortest text that reads back as the same double (0.3, not
+  // 0.29999999999999999): the same values as before, exactly.
   std::ostringstream os;
-  os.precision(17);
   os << "generation,evaluations,best_J,best_violation,best_feasible,feasible_fraction,stall";
   for (const auto& e : problem_.ExtraNames()) os << ",best_" << e;
   for (const auto& g : problem_.tuned()) os << "," << g.name;
   os << "\n";
   for (const auto& g : log) {
-    os << g.generation << ',' << g.evaluations << ',' << g.best.f.J << ',' << g.best.f.violation
-       << ',' << (g.best.f.feasible() ? 1 : 0) << ',' << g.feasible_fraction << ',' << g.stall;
-    for (double e : g.best.f.extras) os << ',' << e;
+    os << g.generation << ',' << g.evaluations << ',' << FormatNumber(g.best.f.J) << ','
+       << FormatNumber(g.best.f.violation) << ',' << (g.best.f.feasible() ? 1 : 0) << ','
+       << FormatNumber(g.feasible_fraction) << ',' << g.stall;
+    for (double e : g.best.f.extras) os << ',' << FormatNumber(e);
     for (size_t i = g.best.f.extras.size(); i < problem_.ExtraNames().size(); ++i) os << ",nan";
-    for (double v : problem_.Decode(g.best.x)) os << ',' << v;
+    for (double v : problem_.Decode(g.best.x)) os << ',' << FormatNumber(v);
     os << "\n";
   }
   return os.str();

@@ -114,7 +114,7 @@ TEST(EvaluatorsCli, TdmCheckWritesTheMarginAndEveryVerdict) {
   EXPECT_TRUE(j.at("satisfied").get<bool>());
   EXPECT_EQ(j.at("tried").size(), 31u);  // 0, 0.01, ..., 0.3 (case version 2)
   EXPECT_EQ(j.at("simulations").get<int>(), 31);
-  EXPECT_TRUE(j.at("wall_time_s").is_number());
+  EXPECT_TRUE(j.at("timing").at("wall_time_s").is_number());
   EXPECT_TRUE(j.at("provenance").at("config").is_object());
   EXPECT_NE(r.out.find("stable"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(out / "tdm.json.tmp"));

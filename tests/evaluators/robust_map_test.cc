@@ -595,7 +595,7 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
   const auto rows = ReadCsv(out + "/map.csv");
   ASSERT_EQ(rows.size(), 5u);
   EXPECT_EQ(rows[0],
-            (std::vector<std::string>{"controller", "plant.lambda", "overshoot", "rise80_s",
+            (std::vector<std::string>{"controller", "plant.lambda", "overshoot_pct", "rise80_s",
                                       "settle5_s", "settle1_s", "level", "status"}));
   EXPECT_EQ(rows[1][0], "baseline");
   EXPECT_EQ(rows[1][1], "0.5");
@@ -627,7 +627,7 @@ TEST_F(MapCli, WritesMapAndReRunsACellWithSimulate) {
   }
   const StepMetrics sm = ComputeStepMetrics(t, nz, 1.0, 1.0);
   // timeseries.csv keeps 10 significant digits, so agreement to that precision.
-  EXPECT_NEAR(sm.overshoot, std::stod(rows[3][2]), 1e-8);
+  EXPECT_NEAR(100.0 * sm.overshoot, std::stod(rows[3][2]), 1e-6);  // map.csv: percent
   EXPECT_NEAR(sm.rise80_s, std::stod(rows[3][3]), 1e-9);
   EXPECT_NEAR(sm.settle5_s, std::stod(rows[3][4]), 1e-9);
   EXPECT_NEAR(sm.settle1_s, std::stod(rows[3][5]), 1e-9);

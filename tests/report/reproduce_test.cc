@@ -102,7 +102,7 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
       EXPECT_FALSE(ReadText(log).empty()) << log << ": every stage prints what it wrote";
     }
     EXPECT_EQ(s["exit_code"], 0) << s.dump();
-    EXPECT_GE(s["wall_s"].get<double>(), 0.0);
+    EXPECT_GE(s["wall_time_s"].get<double>(), 0.0);
     EXPECT_FALSE(s["command"].get<std::string>().empty());
   }
   std::vector<std::string> expected{"merge",      "tdm_baseline", "cost_mrac_at_l1_gains",
