@@ -18,10 +18,9 @@ int RunReport(const ReportOptions& o) {
   // The directory's lock: one writer at a time (another report --in, a reproduce replacing it).
   const OutputDir lock(o.in);
   lock.Create();
-  WriteReport(
-      o.in,
-      WillPlot(o.f.plot,
-               "report"));  // checks its inputs (ConfigError naming --in) before writing anything
+  // Checks its inputs (ConfigError naming --in) before writing anything; --no-plot (or no
+  // gnuplot) rewrites the page with the figures already drawn in DIR/figures.
+  WriteReport(o.in, WillPlot(o.f.plot, "report"));
   std::cout << "wrote " << o.in << "/report.html and " << o.in << "/report.md\n";
   return 0;
 }
