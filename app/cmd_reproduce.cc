@@ -48,7 +48,7 @@ struct ReproduceOptions {
   std::string profile;
   std::string seed;
   int threads = 0;
-  bool quiet = false;
+  CommonFlags f;
 };
 
 /// One profile of the `report` section: the budget of every stage.
@@ -150,13 +150,23 @@ class Pipeline {
  public:
   /// `lock_fd`: the output directory's lock, which every stage inherits (so that a stage left
   /// running keeps the directory locked).
-  /// `quiet`: no progress lines on stderr (the stages' own warnings still appear).
-  Pipeline(std::string dir, size_t total, int lock_fd, bool quiet)
-      : dir_(std::move(dir)), total_(total), lock_fd_(lock_fd), quiet_(quiet) {}
+  /// `quiet`: no progress lines on stderr (the stages' own warnings still appear). `plot`
+  /// false: every stage runs with --no-plot (in place of a --plot).
+  Pipeline(std::string dir, size_t total, int lock_fd, bool quiet, bool plot)
+      : dir_(std::move(dir)), total_(total), lock_fd_(lock_fd), quiet_(quiet), plot_(plot) {}
 
   /// Runs `adaptune <args>` with DIR as working directory, stdout to logs/<name>.log,
   /// stderr passed through. @throws std::runtime_error if it fails.
-  void Run(const Stage& s) {
+  void Run(Stage s) {
+    if (!plot_) {
+      bool said = false;
+      for (auto& a : s.args)
+        if (a == "--plot" || a == "--no-plot") {
+          a = "--no-plot";
+          said = true;
+        }
+      if (!said) s.args.push_back("--no-plot");
+    }
     Begin(s.name, "adaptune " + JoinCommand(s.args));
     const std::string log = (fs::path(dir_) / "logs" / (s.name + ".log")).string();
     // Opened here, not in the child: the child changes directory first, and a relative --out
@@ -257,6 +267,7 @@ class Pipeline {
   size_t total_;
   int lock_fd_;
   bool quiet_;
+  bool plot_;
   size_t k_ = 0;
   Json stages_ = Json::array();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -571,11 +582,13 @@ int RunReproduce(const ReproduceOptions& o) {
        {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}});
   std::vector<std::string> seeds;
   for (int i = 0; i < prof.seeds; ++i) seeds.push_back(std::to_string(std::stoull(seed) + i));
+  // Without gnuplot: the same as --no-plot, after a warning.
+  const bool plot = WillPlot(o.f.plot, "reproduce");
   const auto t0 = std::chrono::steady_clock::now();
   const bool run_pareto = cfg.resolved.contains("pareto");
   Pipeline p(out.dir(),
              tuned_names.size() * seeds.size() + 1 + after_merge.size() + (run_pareto ? 1 : 0) + 1,
-             out.lock_fd(), o.quiet);
+             out.lock_fd(), o.f.quiet, plot);
   std::cerr << "adaptune reproduce: profile " << profile_name << ", seeds " << seeds.front() << ".."
             << seeds.back() << " (" << seeds.size() << " per controller), population "
             << prof.population << " x " << prof.max_generations << " generations, into "
@@ -631,6 +644,7 @@ int RunReproduce(const ReproduceOptions& o) {
     j["seeds"] = seeds;
     j["tuned"] = tuned_names;
     j["threads"] = o.threads;
+    j["figures"] = plot;  // false: drawn by no stage, and the report says so
     j["profile_settings"] = cfg.report["profiles"][profile_name];
     j["provenance"] = Provenance(cfg);
     out.WriteJson("pipeline.json", j);
@@ -680,7 +694,9 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
-  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
+  AddCommonFlags(sub, &o->f, true,
+                 "every stage's figures and the report's (--no-plot: a report without figures)",
+                 "progress lines");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunReproduce(*o); }); });
 }
 

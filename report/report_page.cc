@@ -202,6 +202,12 @@ class Doc {
   /// when the page is rendered (Html), so that every result file is read and checked before any
   /// figure is drawn.
   void Figure(const std::string& rel, const std::string& caption) {
+    if (!figures_on_) {
+      const std::string note = caption + ": not drawn (reproduce --no-plot, or no gnuplot)";
+      html_ << "<p><em>" << Esc(note) << "</em></p>\n";
+      md_ << "*" << note << "*\n\n";
+      return;
+    }
     html_ << kFigureMark << figures_.size() << kFigureMark;
     figures_.push_back({rel, caption});
     md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "* (`" << rel << "`)\n\n";
@@ -255,6 +261,9 @@ class Doc {
   }
   std::string Markdown() const { return md_.str(); }
   const std::vector<std::string>& linked() const { return linked_; }
+  /// A directory whose stages drew no figures (pipeline.json "figures": false): each Figure is
+  /// a note instead.
+  void NoFigures() { figures_on_ = false; }
 
  private:
   static constexpr char kFigureMark = '\x01';  // never in escaped text
@@ -282,7 +291,23 @@ class Doc {
   std::ostringstream html_, md_;
   std::vector<std::pair<std::string, std::string>> figures_;  // rel, caption
   std::vector<std::string> linked_;
+  bool figures_on_ = true;
 };
+
+// pipeline.json's "figures" (false: reproduce --no-plot, or no gnuplot); true when absent.
+bool DrawsFigures(const std::string& dir) {
+  const fs::path p = fs::path(dir) / "pipeline.json";
+  if (!fs::is_regular_file(p)) return true;
+  return JsonView(ReadJsonFile(p.string()), "pipeline.json").value("figures", true);
+}
+
+bool IsFigure(const std::string& rel) {
+  const auto ends = [&](const char* e) {
+    const std::string x(e);
+    return rel.size() >= x.size() && rel.compare(rel.size() - x.size(), x.size(), x) == 0;
+  };
+  return ends(".png") || ends(".svg");
+}
 
 /// A CSV with a header, as columns; a missing column, a ragged row or a cell that is not a
 /// number is a ConfigError naming the file (relative to --in), the line and the column.
@@ -626,8 +651,9 @@ void CheckReportInputs(const std::string& dir) {
       }
     }
   }
+  const bool figures = DrawsFigures(dir);
   for (const auto& f : files)
-    if (!fs::is_regular_file(fs::path(dir) / f))
+    if ((figures || !IsFigure(f)) && !fs::is_regular_file(fs::path(dir) / f))
       throw ConfigError("--in", "--in: " + dir + " lacks " + f +
                                     " (not a complete adaptune reproduce directory)");
 }
@@ -692,6 +718,8 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   const auto& ts_l = tl.ts;
 
   Doc d(dir);
+  const bool figures = pipeline.value("figures", true);
+  if (!figures) d.NoFigures();
   const std::string title =
       "MRAC with hedging vs L1 adaptive control: reproduction of Bierling "
       "et al., \"Similarities of Hedging and L1 Adaptive Control\"";
@@ -1352,7 +1380,7 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   d.Pre("Resolved config with the tuned gains (tuned_config.json)", tuned.dump(2));
 
   // Every result file has been read and checked: now the figures, then the page.
-  if (draw_figures) DrawTimeHistories(dir, tuned_names);
+  if (draw_figures && figures) DrawTimeHistories(dir, tuned_names);
   WriteFileAtomic((fs::path(dir) / "report.html").string(), d.Html(title));
   WriteFileAtomic((fs::path(dir) / "report.md").string(), d.Markdown());
 }

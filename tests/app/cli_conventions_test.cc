@@ -7,7 +7,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -54,9 +53,6 @@ bool Has(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
-// reproduce's product is the report page with its figures: it has --quiet, not --no-plot.
-const std::set<std::string> kAlwaysDraws = {"reproduce"};
-
 TEST(CliConventions, HelpListsTheSubcommands) {
   const auto subs = Subcommands();
   EXPECT_GE(subs.size(), 14u);
@@ -69,7 +65,7 @@ TEST(CliConventions, EverySubcommandListsPlotNoPlotQuietAndTheExitCodes) {
     SCOPED_TRACE(sub);
     const std::string h = Help(sub);
     EXPECT_TRUE(Has(h, "--quiet")) << h;
-    if (!kAlwaysDraws.count(sub)) EXPECT_TRUE(Has(h, "--plot,--no-plot")) << h;
+    EXPECT_TRUE(Has(h, "--plot,--no-plot")) << h;
     EXPECT_TRUE(Has(h, "Exit codes: 0 ok; 1 internal or runtime error; 2 bad input")) << h;
     EXPECT_TRUE(Has(h, "3 no feasible point")) << h;
     // Every --out is typed DIR and marked REQUIRED (tune and pareto: unless --resume).
@@ -89,8 +85,7 @@ TEST(CliConventions, EverySubcommandAcceptsNoPlotAndQuiet) {
   for (const auto& sub : Subcommands()) {
     SCOPED_TRACE(sub);
     const std::string h = Help(sub);
-    std::vector<std::string> args{sub, "--quiet"};
-    if (!kAlwaysDraws.count(sub)) args.push_back("--no-plot");
+    std::vector<std::string> args{sub, "--quiet", "--no-plot"};
     if (Has(h, "--config ")) args.insert(args.end(), {"--config", missing});
     if (Has(h, "--out ")) args.insert(args.end(), {"--out", tmp / (sub + "-out")});
     if (Has(h, "--in ")) args.insert(args.end(), {"--in", tmp / "no-such-dir"});
