@@ -120,7 +120,8 @@ if(PKG_CONFIG)
     message(FATAL_ERROR "the pkg-config consumer's J = ${pc_J}, the installed adaptune's = ${cli_J}")
   endif()
 else()
-  message(STATUS "no pkg-config: step 5 skipped")
+  message(FATAL_ERROR "no pkg-config to check adaptune.pc with (scripts/install-deps.sh installs "
+                      "pkgconf)")
 endif()
 # 6. Without tests, GoogleTest is not looked for.
 run(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK}/no-tests -G ${GENERATOR}
