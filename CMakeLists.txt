@@ -78,19 +78,22 @@ target_compile_features(adaptune_core PUBLIC cxx_std_20)
 file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
 adaptune_layer(adaptune_evaluators evaluators)
 add_library(adaptune_evaluators STATIC ${ADAPTUNE_EVAL_SOURCES})
-target_include_directories(adaptune_evaluators PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_evaluators>)
+target_include_directories(adaptune_evaluators
+                           PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_evaluators>)
 target_link_libraries(adaptune_evaluators PUBLIC adaptune_core NLopt::nlopt)
 
 file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
 adaptune_layer(adaptune_tuner tuner)
 add_library(adaptune_tuner STATIC ${ADAPTUNE_TUNER_SOURCES})
-target_include_directories(adaptune_tuner PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_tuner>)
+target_include_directories(adaptune_tuner
+                           PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_tuner>)
 target_link_libraries(adaptune_tuner PUBLIC adaptune_evaluators NLopt::nlopt)
 
 file(GLOB ADAPTUNE_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/report/*.cc)
 adaptune_layer(adaptune_report report)
 add_library(adaptune_report STATIC ${ADAPTUNE_REPORT_SOURCES})
-target_include_directories(adaptune_report PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_report>)
+target_include_directories(adaptune_report
+                           PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_report>)
 target_link_libraries(adaptune_report PUBLIC adaptune_tuner)
 
 # The application: main, one file per subcommand, the pipeline. Its main is thin.

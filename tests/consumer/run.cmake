@@ -111,13 +111,15 @@ if(PKG_CONFIG)
   run(COMMAND ${PKG_CONFIG} --cflags --libs adaptune OUTPUT flags)
   string(STRIP "${flags}" flags)
   separate_arguments(flags UNIX_COMMAND "${flags}")
-  run(COMMAND ${CXX} -std=c++20 -O1 -DADAPTUNE_CASE="${prefix}/${DATADIR}/adaptune/configs/paper.json"
-              ${SOURCE_DIR}/tests/consumer/main.cc ${flags} -o ${WORK}/pc_consumer)
+  set(case "${prefix}/${DATADIR}/adaptune/configs/paper.json")
+  run(COMMAND ${CXX} -std=c++20 -O1 -DADAPTUNE_CASE="${case}" ${SOURCE_DIR}/tests/consumer/main.cc
+              ${flags} -o ${WORK}/pc_consumer)
   run(COMMAND ${WORK}/pc_consumer ${WORK}/pc_out)
   file(READ ${WORK}/pc_out/cost.json pc_json)
   string(JSON pc_J GET "${pc_json}" J)
   if(NOT pc_J STREQUAL cli_J)
-    message(FATAL_ERROR "the pkg-config consumer's J = ${pc_J}, the installed adaptune's = ${cli_J}")
+    message(FATAL_ERROR "the pkg-config consumer's J = ${pc_J}, "
+                        "the installed adaptune's = ${cli_J}")
   endif()
 else()
   message(FATAL_ERROR "no pkg-config to check adaptune.pc with (scripts/install-deps.sh installs "
