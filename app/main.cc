@@ -46,7 +46,25 @@ int main(int argc, char** argv) {
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
   app.footer(kExitCodesHelp);
-  for (CLI::App* sub : app.get_subcommands({})) sub->footer(kExitCodesHelp);
+  // Text flags get the name of what they take instead of CLI11's TEXT.
+  const std::pair<const char*, const char*> kTextTypes[] = {{"--controller", "NAME"},
+                                                            {"--controllers", "LIST"},
+                                                            {"--set", "PATH=VALUE"},
+                                                            {"--axis", "PATH=SPEC"},
+                                                            {"--grid", "NAME"},
+                                                            {"--strip", "MIN:MAX:N"},
+                                                            {"--command", "SPEC"},
+                                                            {"--profile", "NAME"},
+                                                            {"--seed", "INT"},
+                                                            {"--tuned", "CONTROLLER=PATH"},
+                                                            {"--what", "{sim,cost,tdm_check,tdm}"}};
+  for (CLI::App* sub : app.get_subcommands({})) {
+    sub->footer(kExitCodesHelp);
+    for (CLI::Option* opt : sub->get_options())
+      for (const auto& [flag, type] : kTextTypes)
+        if (opt->check_lname(std::string(flag).substr(2)) && opt->get_type_name() == "TEXT")
+          opt->type_name(type);
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -74,6 +74,8 @@ TEST(CliConventions, EverySubcommandListsPlotNoPlotQuietAndTheExitCodes) {
       EXPECT_TRUE(Has(h, "--out DIR REQUIRED") || Has(h, "REQUIRED unless --resume")) << h;
     }
     if (Has(h, "--config ")) EXPECT_TRUE(Has(h, "--config FILE=")) << h;
+    // Every flag that takes a value names what it takes: no bare TEXT.
+    EXPECT_FALSE(Has(h, " TEXT")) << h;
   }
 }
 
@@ -108,11 +110,6 @@ TEST(CliConventions, TuneFlagsAreTypedWithTheirDefaults) {
   EXPECT_TRUE(Has(h, "--population INT=50")) << h;
   EXPECT_TRUE(Has(h, "--function-tolerance FLOAT=1e-06")) << h;
   EXPECT_TRUE(Has(h, "--initial-from-config BOOLEAN=true")) << h;
-  // No tuner flag is left as an untyped TEXT.
-  std::istringstream in(h);
-  for (std::string line; std::getline(in, line);)
-    if (Has(line, "--") && !Has(line, "--set") && !Has(line, "--controller"))
-      EXPECT_FALSE(Has(line, " TEXT")) << line;
 }
 
 // Version, format and timing: one place, the same keys, in every result file.
