@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "app/common.h"
+#include "app/map_output.h"
 #include "evaluators/robust_map.h"
 
 namespace adaptune::cli {
@@ -25,6 +26,7 @@ struct MapCliOptions {
   std::string grid;  // empty: map.default_grid
   int threads = 0;
   std::string out;
+  std::optional<std::string> shard;  // --shard I/N
   bool no_plot = false;
   bool quiet = false;
 };
@@ -392,9 +394,39 @@ int Run(const MapCliOptions& o) {
   mo.threads = o.threads;
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
+  std::optional<std::pair<size_t, size_t>> shard;
+  if (o.shard) {
+    shard = ParseShardSpec(*o.shard, "--shard");
+    MapResult probe;
+    probe.axes = axes;
+    const ShardRange r = ShardOf(probe.num_cells(), shard->first, shard->second);
+    mo.cell_begin = r.begin;
+    mo.cell_end = r.end;
+  }
   const MapResult m = EvaluateMap(cfg, p, axes, controllers, mo);
+  const size_t runs = (m.cell_end - m.cell_begin) * m.controllers.size() + m.controllers.size() + 1;
+  const Json timing = {{"elapsed_s", m.elapsed_s}, {"threads", threads}, {"runs", runs}};
+  if (shard) {
+    WriteMapShard(out, cfg, grid_name, m, shard->first, shard->second, timing);
+    if (!o.quiet)
+      std::cerr << "map: shard " << shard->first << "/" << shard->second << ": cells ["
+                << m.cell_begin << ", " << m.cell_end << ") of " << m.num_cells() << ", " << runs
+                << " runs in " << FormatNumber(m.elapsed_s) << " s; wrote "
+                << out.Path(kMapShardFile) << " (adaptune merge combines the shards)\n";
+    return 0;
+  }
+  const std::string threads_text =
+      std::to_string(threads) + (threads == 1 ? " thread" : " threads");
+  return WriteMapResults(out, cfg, p, m, grid_name, o.no_plot, timing, threads_text);
+}
+
+}  // namespace
+
+int WriteMapResults(const OutputDir& out, const CaseConfig& cfg, const MapParams& p,
+                    const MapResult& m, const std::string& grid_name, bool no_plot,
+                    const Json& timing, const std::string& threads_text) {
   const MapCell nominal = MakeCell(cfg, p, {}, {});
-  const std::vector<double> nominal_coords = NominalCoordinates(cfg, p, axes);
+  const std::vector<double> nominal_coords = NominalCoordinates(cfg, p, m.axes);
   const std::vector<Regression> worse = m.WorseThanBaseline();
 
   out.Create();
@@ -430,7 +462,7 @@ int Run(const MapCliOptions& o) {
 
   // Figures: heat maps for 2-D grids, metric curves for 1-D grids.
   std::vector<std::string> figures;
-  if (!o.no_plot && (m.axes.size() == 1 || m.axes.size() == 2)) {
+  if (!no_plot && (m.axes.size() == 1 || m.axes.size() == 2)) {
     std::vector<std::pair<std::string, std::string>> tmp, final_names;
     std::string script;
     if (m.axes.size() == 2) {
@@ -498,10 +530,7 @@ int Run(const MapCliOptions& o) {
       {"worse_than_baseline", jworse},
       {"rerun", rerun},
       {"figures", figures},
-      {"timing",
-       {{"elapsed_s", m.elapsed_s},
-        {"threads", threads},
-        {"runs", m.num_cells() * m.controllers.size() + m.controllers.size() + 1}}},
+      {"timing", timing},
       {"provenance", Provenance(cfg)}};
   out.WriteJson("map.json", jmap);
 
@@ -515,8 +544,7 @@ int Run(const MapCliOptions& o) {
   s << "), " << ScenarioText(p) << ", " << FormatNumber(p.horizon()) << " s runs\n";
   const size_t runs = m.num_cells() * m.controllers.size() + m.controllers.size() + 1;
   s << std::fixed << std::setprecision(2) << "evaluated " << runs << " runs in " << m.elapsed_s
-    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, " << threads
-    << (threads == 1 ? " thread" : " threads") << ")\n";
+    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, " << threads_text << ")\n";
   s << "fraction of cells at level     1      2      3  worse  (diverged)\n";
   for (size_t c = 0; c < m.controllers.size(); ++c) {
     const auto n = m.LevelCounts(c);
@@ -576,13 +604,45 @@ int Run(const MapCliOptions& o) {
   s << "wrote " << out.Path("map.json") << ", " << out.Path("map.csv") << ", "
     << out.Path("config.json");
   for (const auto& f : figures) s << ", " << out.Path(f);
-  if (!o.no_plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
+  if (!no_plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
   s << "\n";
   std::cout << s.str();
   return 0;
 }
 
-}  // namespace
+void WriteMapShard(const OutputDir& out, const CaseConfig& cfg, const std::string& grid_name,
+                   const MapResult& m, size_t index, size_t count, const Json& timing) {
+  Json jaxes = Json::array();
+  for (const auto& a : m.axes) jaxes.push_back(ToJson(a));
+  Json names = Json::array(), outcomes = Json::object(), nominal = Json::object();
+  for (size_t c = 0; c < m.controllers.size(); ++c) {
+    const std::string name = Name(m.controllers[c]);
+    names.push_back(name);
+    Json cells = Json::array();
+    for (size_t k = m.cell_begin; k < m.cell_end; ++k)
+      cells.push_back(ToExactJson(m.outcomes[c][k]));
+    outcomes[name] = cells;
+    nominal[name] = ToExactJson(m.nominal[c]);
+  }
+  const Json shard = {{"format", {{"name", kMapShardFormat}, {"version", 1}}},
+                      {"shard",
+                       {{"index", index},
+                        {"count", count},
+                        {"cell_begin", m.cell_begin},
+                        {"cell_end", m.cell_end},
+                        {"num_cells", m.num_cells()}}},
+                      {"grid", grid_name.empty() ? Json(nullptr) : Json(grid_name)},
+                      {"axes", jaxes},
+                      {"controllers", names},
+                      {"outcomes", outcomes},
+                      {"nominal", nominal},
+                      {"desired", ToExactJson(m.desired)},
+                      {"timing", timing},
+                      {"provenance", Provenance(cfg)}};
+  out.Create();
+  out.WriteJson("config.json", cfg.resolved);
+  out.WriteJson(kMapShardFile, shard);
+}
 
 void RegisterMap(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MapCliOptions>();
@@ -602,6 +662,10 @@ void RegisterMap(CLI::App& app, int* exit_code) {
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_option("--shard", o->shard,
+                  "compute only shard I of N (cells by index, 0 <= I < N) into --out, for "
+                  "`adaptune merge` to combine")
+      ->type_name("I/N");
   sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");
   sub->add_flag("--quiet", o->quiet, "no progress on stderr");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });

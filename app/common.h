@@ -54,5 +54,6 @@ void RegisterReport(CLI::App& app, int* exit_code);
 void RegisterEquivalence(CLI::App& app, int* exit_code);
 void RegisterPareto(CLI::App& app, int* exit_code);
 void RegisterHq(CLI::App& app, int* exit_code);
+void RegisterMerge(CLI::App& app, int* exit_code);
 
 }  // namespace adaptune::cli

@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   RegisterEquivalence(app, &exit_code);
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
+  RegisterMerge(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -6,11 +6,13 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iomanip>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -584,7 +586,10 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   res.nominal.resize(nc);
   // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
   // loop. Each writes only its own slot.
-  const size_t grid_tasks = nc * ncell;
+  res.cell_begin = std::min(options.cell_begin, ncell);
+  res.cell_end = std::min(std::max(options.cell_end, res.cell_begin), ncell);
+  const size_t nrange = res.cell_end - res.cell_begin;
+  const size_t grid_tasks = nc * nrange;
   const size_t total = grid_tasks + nc + 1;
   const MapCell nominal = MakeCell(cfg, p, {}, {});
   // Shared, read-only inputs of every run: the sample times and the command per amplitude.
@@ -622,7 +627,7 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   std::atomic<size_t> done{0};
   auto run = [&](size_t task) {
     if (task < grid_tasks) {
-      const size_t c = task / ncell, k = task % ncell;
+      const size_t c = task / nrange, k = res.cell_begin + task % nrange;
       const MapCell cell = MakeCell(cfg, p, axes, res.Coordinates(k));
       res.outcomes[c][k] = evaluate(controllers[c], cell);
     } else if (task < grid_tasks + nc) {
@@ -665,6 +670,127 @@ Json ToJson(const CellOutcome& c) {
          {"t_end_s", c.t_end}};
   if (c.criterion) j["criterion"] = ToJson(*c.criterion);
   return j;
+}
+
+namespace {
+
+// A ConfigError in RequireThat's form, "path: message".
+[[noreturn]] void Bad(const std::string& path, const std::string& message) {
+  throw ConfigError(path, path + ": " + message);
+}
+
+}  // namespace
+
+ShardRange ShardOf(size_t n, size_t index, size_t count) {
+  // 128-bit products: index * n cannot overflow for any size_t n.
+  const auto at = [&](size_t i) {
+    return static_cast<size_t>(static_cast<unsigned __int128>(i) * n / count);
+  };
+  return {at(index), at(index + 1)};
+}
+
+std::pair<size_t, size_t> ParseShardSpec(const std::string& spec, const std::string& field) {
+  const auto fail = [&](const std::string& why) {
+    Bad(field, "\"" + spec + "\" is not a shard I/N (" + why + ")");
+  };
+  const size_t slash = spec.find('/');
+  if (slash == std::string::npos) fail("no '/'");
+  const auto number = [&](const std::string& text, const char* what) -> size_t {
+    if (text.empty() || text.size() > 6 ||
+        !std::all_of(text.begin(), text.end(), [](unsigned char ch) { return std::isdigit(ch); }))
+      fail(std::string(what) + " must be a whole number of at most 6 digits");
+    return std::stoul(text);
+  };
+  const size_t i = number(spec.substr(0, slash), "I");
+  const size_t n = number(spec.substr(slash + 1), "N");
+  if (n < 1 || n > 100000) fail("N must be in [1, 100000]");
+  if (i >= n) fail("I must be in [0, N - 1]");
+  return {i, n};
+}
+
+namespace {
+
+Json ExactNumber(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+
+double ExactNumberFrom(const Json& j, const std::string& where) {
+  if (j.is_number()) return j.get<double>();
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (s == "nan") return std::numeric_limits<double>::quiet_NaN();
+    if (s == "inf") return std::numeric_limits<double>::infinity();
+    if (s == "-inf") return -std::numeric_limits<double>::infinity();
+  }
+  Bad(where, "expected a number, \"inf\", \"-inf\" or \"nan\", got " + j.dump());
+}
+
+}  // namespace
+
+Json ToExactJson(const CellOutcome& c) {
+  Json j{{"status", Name(c.status)},
+         {"t_end_s", ExactNumber(c.t_end)},
+         {"diverged", c.metrics.diverged},
+         {"overshoot", ExactNumber(c.metrics.overshoot)},
+         {"rise80_s", ExactNumber(c.metrics.rise80_s)},
+         {"settle5_s", ExactNumber(c.metrics.settle5_s)},
+         {"settle1_s", ExactNumber(c.metrics.settle1_s)},
+         {"level", c.level}};
+  if (c.criterion)
+    j["criterion"] = {{"name", Name(c.criterion->criterion)},
+                      {"value", ExactNumber(c.criterion->value)},
+                      {"level", c.criterion->verdict.level},
+                      {"defined", c.criterion->verdict.defined},
+                      {"reason", c.criterion->verdict.reason}};
+  return j;
+}
+
+CellOutcome CellOutcomeFromExactJson(const Json& j, const std::string& where) {
+  const auto field = [&](const Json& o, const char* key, const std::string& at) -> const Json& {
+    if (!o.is_object() || !o.contains(key)) Bad(at + "." + key, "missing");
+    return o.at(key);
+  };
+  const auto integer = [&](const Json& o, const char* key, const std::string& at) {
+    const Json& v = field(o, key, at);
+    if (!v.is_number_integer()) Bad(at + "." + key, "expected an integer");
+    return v.get<int>();
+  };
+  CellOutcome c;
+  const Json& status = field(j, "status", where);
+  if (status == "ok")
+    c.status = SimStatus::kOk;
+  else if (status == "diverged")
+    c.status = SimStatus::kDiverged;
+  else
+    Bad(where + ".status", "expected \"ok\" or \"diverged\"");
+  c.t_end = ExactNumberFrom(field(j, "t_end_s", where), where + ".t_end_s");
+  const Json& diverged = field(j, "diverged", where);
+  if (!diverged.is_boolean()) Bad(where + ".diverged", "expected true or false");
+  c.metrics.diverged = diverged.get<bool>();
+  c.metrics.overshoot = ExactNumberFrom(field(j, "overshoot", where), where + ".overshoot");
+  c.metrics.rise80_s = ExactNumberFrom(field(j, "rise80_s", where), where + ".rise80_s");
+  c.metrics.settle5_s = ExactNumberFrom(field(j, "settle5_s", where), where + ".settle5_s");
+  c.metrics.settle1_s = ExactNumberFrom(field(j, "settle1_s", where), where + ".settle1_s");
+  c.level = integer(j, "level", where);
+  if (c.level < 1 || c.level > 4) Bad(where + ".level", "expected 1 to 4");
+  if (j.contains("criterion")) {
+    const Json& k = j.at("criterion");
+    const std::string at = where + ".criterion";
+    CriterionOutcome o;
+    const Json& name = field(k, "name", at);
+    if (!name.is_string()) Bad(at + ".name", "expected a string");
+    o.criterion = ParseHqCriterion(name.get<std::string>(), at + ".name");
+    o.value = ExactNumberFrom(field(k, "value", at), at + ".value");
+    o.verdict.level = integer(k, "level", at);
+    o.verdict.defined = integer(k, "defined", at);
+    const Json& reason = field(k, "reason", at);
+    if (!reason.is_string()) Bad(at + ".reason", "expected a string");
+    o.verdict.reason = reason.get<std::string>();
+    c.criterion = o;
+  }
+  return c;
 }
 
 }  // namespace adaptune

@@ -151,6 +151,8 @@ struct MapResult {
   CellOutcome desired;                             // the desired loop on the same step
   double elapsed_s = 0.0;
   int threads = 0;  // as requested (0: oneTBB's default)
+  /// The cells that were run ([0, num_cells()) unless MapOptions asked for a shard).
+  size_t cell_begin = 0, cell_end = 0;
 
   size_t num_cells() const;
   std::vector<size_t> shape() const;
@@ -175,7 +177,22 @@ using MapProgress = std::function<void(size_t done, size_t total)>;
 struct MapOptions {
   int threads = 0;  // 0: oneTBB's default, 1: a serial loop, N: a task arena of N threads
   MapProgress progress;
+  /// Only the cells [cell_begin, cell_end) of the grid are run (a shard, ShardRange); the
+  /// others keep a default CellOutcome that is not a result. The nominal cell and the desired
+  /// loop are always run. The default is the whole grid.
+  size_t cell_begin = 0;
+  size_t cell_end = static_cast<size_t>(-1);
 };
+
+/// Shard `index` of `count` of `n` items (cells, samples) by index: the contiguous range
+/// [index * n / count, (index + 1) * n / count). The shards partition [0, n); a shard may be
+/// empty when count > n.
+struct ShardRange {
+  size_t begin = 0, end = 0;
+};
+ShardRange ShardOf(size_t n, size_t index, size_t count);
+/// Parses `I/N` (0 <= I < N, 1 <= N <= 100000). @throws ConfigError naming `field`.
+std::pair<size_t, size_t> ParseShardSpec(const std::string& spec, const std::string& field);
 
 /// Evaluates every controller on every cell (and the nominal cell, and the desired loop) in
 /// parallel with oneTBB. Each run is independent and writes only its own slot, so the result
@@ -186,5 +203,13 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
 
 /// Outcome as JSON: status, metrics (null when never reached), level.
 Json ToJson(const CellOutcome& c);
+
+/// Every field of an outcome, losslessly (the doubles as JSON numbers of 17 significant digits,
+/// which read back to the same bits; non-finite values as the strings "inf", "-inf", "nan"):
+/// what a map shard stores so that merged shards give the unsharded result bit for bit.
+Json ToExactJson(const CellOutcome& c);
+/// The inverse of ToExactJson. @throws ConfigError naming `where` and the key on a malformed
+/// record.
+CellOutcome CellOutcomeFromExactJson(const Json& j, const std::string& where);
 
 }  // namespace adaptune

@@ -1,0 +1,219 @@
+// adaptune merge: combines the shards of a `map --shard I/N` run (one directory each, in any
+// order) into the result of the unsharded run.
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "app/common.h"
+#include "app/map_output.h"
+#include "evaluators/robust_map.h"
+
+namespace adaptune::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MergeOptions {
+  std::vector<std::string> in;
+  std::string out;
+  bool no_plot = false;
+  bool quiet = false;
+};
+
+// One shard as read from its directory.
+struct Shard {
+  std::string dir;
+  Json j;
+  size_t index = 0, count = 0;
+};
+
+// A ConfigError in RequireThat's form, "path: message".
+[[noreturn]] void Bad(const std::string& path, const std::string& message) {
+  throw ConfigError(path, path + ": " + message);
+}
+
+// Names the first key whose values differ between two JSON objects (or "" when equal), so
+// that a refusal says what differs (a plant coefficient, the program version, ...).
+std::string FirstDifference(const Json& a, const Json& b, const std::string& path) {
+  if (a == b) return "";
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      if (!b.contains(k)) return path + "." + k;
+      const std::string d = FirstDifference(v, b.at(k), path + "." + k);
+      if (!d.empty()) return d;
+    }
+    for (const auto& [k, v] : b.items())
+      if (!a.contains(k)) return path + "." + k;
+  }
+  if (a.is_array() && b.is_array() && a.size() == b.size()) {
+    for (size_t i = 0; i < a.size(); ++i) {
+      const std::string d = FirstDifference(a[i], b[i], path + "[" + std::to_string(i) + "]");
+      if (!d.empty()) return d;
+    }
+  }
+  return path;
+}
+
+const Json& Key(const Json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) Bad(where + "." + key, "missing");
+  return j.at(key);
+}
+
+size_t Count(const Json& j, const char* key, const std::string& where) {
+  const Json& v = Key(j, key, where);
+  if (!v.is_number_unsigned()) Bad(where + "." + key, "expected a whole number");
+  return v.get<size_t>();
+}
+
+Shard ReadShard(const std::string& dir) {
+  const std::string file = (fs::path(dir) / kMapShardFile).string();
+  RequireThat(fs::is_regular_file(file), "--in",
+              "\"" + dir + "\" has no " + kMapShardFile + " (not a `map --shard I/N` output)");
+  Shard s;
+  s.dir = dir;
+  s.j = ReadJsonFile(file);
+  const Json& format = Key(s.j, "format", file);
+  RequireThat(Key(format, "name", file + ".format") == kMapShardFormat, file + ".format.name",
+              "expected \"" + std::string(kMapShardFormat) + "\"");
+  RequireThat(Key(format, "version", file + ".format") == 1, file + ".format.version",
+              "this program reads version 1");
+  const Json& shard = Key(s.j, "shard", file);
+  s.index = Count(shard, "index", file + ".shard");
+  s.count = Count(shard, "count", file + ".shard");
+  RequireThat(s.count >= 1 && s.index < s.count, file + ".shard",
+              "index must be in [0, count - 1]");
+  return s;
+}
+
+int RunMerge(const MergeOptions& o) {
+  RequireThat(!o.in.empty(), "--in", "no shard directory given");
+  OutputDir out(o.out);
+  std::vector<Shard> shards;
+  for (const auto& dir : o.in) shards.push_back(ReadShard(dir));
+  // Same program, same config, same grid and controllers, same number of shards.
+  const Shard& first = shards.front();
+  const size_t count = first.count;
+  for (const Shard& s : shards) {
+    RequireThat(s.count == count, "--in",
+                "\"" + s.dir + "\" is shard " + std::to_string(s.index) + " of " +
+                    std::to_string(s.count) + ", \"" + first.dir + "\" one of " +
+                    std::to_string(count));
+    for (const char* key : {"provenance", "grid", "axes", "controllers", "desired", "nominal"}) {
+      const std::string d =
+          FirstDifference(Key(first.j, key, first.dir), Key(s.j, key, s.dir), key);
+      RequireThat(d.empty(), "--in",
+                  "\"" + s.dir + "\" and \"" + first.dir +
+                      "\" are shards of different runs: they differ in " + d +
+                      (std::string(key) == "provenance" ? " (program version or config)" : ""));
+    }
+  }
+  std::vector<const Shard*> by_index(count, nullptr);
+  for (const Shard& s : shards) {
+    if (by_index[s.index] != nullptr)
+      Bad("--in", "shard " + std::to_string(s.index) + " given twice (\"" + by_index[s.index]->dir +
+                      "\" and \"" + s.dir + "\")");
+    by_index[s.index] = &s;
+  }
+  std::string missing;
+  size_t n_missing = 0;
+  for (size_t i = 0; i < count; ++i)
+    if (!by_index[i] && n_missing++ < 20)
+      missing += (missing.empty() ? "" : ", ") + std::to_string(i);
+  RequireThat(n_missing == 0, "--in",
+              std::to_string(n_missing) + " of " + std::to_string(count) +
+                  " shards missing: " + missing + (n_missing > 20 ? ", ..." : ""));
+
+  // The case and the grid, as the shards ran them.
+  const Json& prov = Key(first.j, "provenance", first.dir);
+  const CaseConfig cfg = ParseConfig(Key(prov, "config", first.dir + ".provenance"));
+  const MapParams p = ReadMapParams(cfg);
+  const std::string where0 = first.dir + "/" + kMapShardFile;
+  MapResult m;
+  const Json& jaxes = Key(first.j, "axes", first.dir);
+  // Each axis from its CLI form, which rebuilds the same values (checked).
+  for (size_t i = 0; i < jaxes.size(); ++i) {
+    const std::string at = where0 + ".axes[" + std::to_string(i) + "]";
+    const Json& spec = Key(jaxes[i], "spec", at);
+    RequireThat(spec.is_string(), at + ".spec", "expected a string");
+    m.axes.push_back(ParseAxisSpec(spec.get<std::string>()));
+    RequireThat(ToJson(m.axes.back()) == jaxes[i], at, "does not rebuild from its spec");
+  }
+  std::string names;
+  for (const auto& n : Key(first.j, "controllers", first.dir))
+    names += (names.empty() ? "" : ",") + n.get<std::string>();
+  m.controllers = ParseControllerList(names, first.dir + "/shard.json controllers");
+  const size_t ncell = m.num_cells();
+  m.outcomes.assign(m.controllers.size(), std::vector<CellOutcome>(ncell));
+  m.cell_begin = 0;
+  m.cell_end = ncell;
+  size_t shard_runs = 0;
+  for (const Shard* s : by_index) {
+    const std::string where = s->dir + "/" + kMapShardFile;
+    const Json& js = Key(s->j, "shard", where);
+    const ShardRange r = ShardOf(ncell, s->index, count);
+    RequireThat(Count(js, "num_cells", where + ".shard") == ncell &&
+                    Count(js, "cell_begin", where + ".shard") == r.begin &&
+                    Count(js, "cell_end", where + ".shard") == r.end,
+                where + ".shard",
+                "cells do not match shard " + std::to_string(s->index) + " of " +
+                    std::to_string(count) + " of a " + std::to_string(ncell) + "-cell grid");
+    const Json& outcomes = Key(s->j, "outcomes", where);
+    for (size_t c = 0; c < m.controllers.size(); ++c) {
+      const std::string name = Name(m.controllers[c]);
+      const Json& cells = Key(outcomes, name.c_str(), where + ".outcomes");
+      RequireThat(cells.is_array() && cells.size() == r.end - r.begin, where + ".outcomes." + name,
+                  "expected " + std::to_string(r.end - r.begin) + " outcomes");
+      for (size_t k = r.begin; k < r.end; ++k)
+        m.outcomes[c][k] =
+            CellOutcomeFromExactJson(cells[k - r.begin], where + ".outcomes." + name + "[" +
+                                                             std::to_string(k - r.begin) + "]");
+    }
+    const Json& timing = Key(s->j, "timing", where);
+    m.elapsed_s += Key(timing, "elapsed_s", where + ".timing").get<double>();
+    shard_runs += Count(timing, "runs", where + ".timing");
+  }
+  for (size_t c = 0; c < m.controllers.size(); ++c) {
+    const std::string name = Name(m.controllers[c]);
+    m.nominal.push_back(CellOutcomeFromExactJson(
+        Key(Key(first.j, "nominal", where0), name.c_str(), where0 + ".nominal"),
+        where0 + ".nominal." + name));
+  }
+  m.desired = CellOutcomeFromExactJson(Key(first.j, "desired", where0), where0 + ".desired");
+  const Json& grid = Key(first.j, "grid", where0);
+  const std::string grid_name = grid.is_string() ? grid.get<std::string>() : "";
+  // The timing of a merged map: the shards' run time summed (their wall times may overlap),
+  // the runs of the unsharded map, and what the shards ran (each runs the nominal cell and the
+  // desired loop once more).
+  const Json timing = {
+      {"elapsed_s", m.elapsed_s},
+      {"threads", Key(Key(first.j, "timing", where0), "threads", where0 + ".timing")},
+      {"runs", ncell * m.controllers.size() + m.controllers.size() + 1},
+      {"shards", count},
+      {"shard_runs", shard_runs},
+      {"merged", "elapsed_s is the sum over the shards"}};
+  if (!o.quiet)
+    std::cerr << "merge: " << count << " shards of a " << ncell << "-cell map, "
+              << m.controllers.size() << " controllers\n";
+  return WriteMapResults(
+      out, cfg, p, m, grid_name, o.no_plot, timing,
+      std::to_string(count) + (count == 1 ? " shard" : " shards") + ", time summed over them");
+}
+
+}  // namespace
+
+void RegisterMerge(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<MergeOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "merge", "combine the shards of `map --shard I/N` into the unsharded result");
+  sub->add_option("--in", o->in, "the shards' output directories (all N, any order)")
+      ->required()
+      ->type_name("DIR ...");
+  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunMerge(*o); }); });
+}
+
+}  // namespace adaptune::cli
