@@ -92,6 +92,13 @@ adaptune_layer(adaptune app)
 add_executable(adaptune ${ADAPTUNE_APP_SOURCES})
 target_include_directories(adaptune PRIVATE ${ADAPTUNE_LAYERS}/adaptune)
 target_link_libraries(adaptune PRIVATE adaptune_report CLI11::CLI11)
+# Optional: distribution over the ranks of an MPI job (app/mpi.h; Debian libopenmpi-dev).
+option(ADAPTUNE_WITH_MPI "Build adaptune with MPI (mpirun -np N adaptune tune|map ...)" OFF)
+if(ADAPTUNE_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(adaptune PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(adaptune PRIVATE ADAPTUNE_WITH_MPI)
+endif()
 
 if(benchmark_FOUND)
   file(GLOB ADAPTUNE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cc)

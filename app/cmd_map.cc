@@ -14,6 +14,7 @@
 
 #include "app/common.h"
 #include "app/map_output.h"
+#include "app/mpi.h"
 #include "evaluators/robust_map.h"
 
 namespace adaptune::cli {
@@ -389,8 +390,13 @@ int Run(const MapCliOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   OutputDir out(o.out);
 
+  if (mpi::IsWorker()) {
+    const MapRunner runner(cfg, p, axes, controllers);
+    return mpi::Serve([&](const std::string& task) { return runner.RunTask(task); });
+  }
   ProgressPrinter printer(o.quiet);
   MapOptions mo;
+  mo.remote = mpi::Distributor();
   mo.threads = o.threads;
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
@@ -405,7 +411,8 @@ int Run(const MapCliOptions& o) {
   }
   const MapResult m = EvaluateMap(cfg, p, axes, controllers, mo);
   const size_t runs = (m.cell_end - m.cell_begin) * m.controllers.size() + m.controllers.size() + 1;
-  const Json timing = {{"elapsed_s", m.elapsed_s}, {"threads", threads}, {"runs", runs}};
+  Json timing = {{"elapsed_s", m.elapsed_s}, {"threads", threads}, {"runs", runs}};
+  if (mpi::Size() > 1) timing["ranks"] = mpi::Size();
   if (shard) {
     WriteMapShard(out, cfg, grid_name, m, shard->first, shard->second, timing);
     if (!o.quiet)

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "app/common.h"
+#include "app/mpi.h"
 #include "tuner/checkpoint.h"
 #include "tuner/tune.h"
 
@@ -175,9 +176,16 @@ int Run(const TuneOptions& o) {
   // an arena of the same size. No process-wide limit.
   const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
   oneapi::tbb::task_arena arena(threads);
-  const Tuning tuning(cfg, kind, threads);
+  // Under mpirun, rank 0 hands each batch's points to the other ranks (app/mpi.h).
+  const Tuning tuning(cfg, kind, threads, mpi::Distributor());
   if (resume)
     tuner::CheckResumable(*resume, tuning, (fs::path(o.resume) / "checkpoint.json").string());
+  if (mpi::IsWorker())
+    return mpi::Serve([&](const std::string& item) {
+      return arena.execute([&] {
+        return tuner::EncodeFitness(tuner::SafeFitness(tuning.problem(), tuner::DecodeGenes(item)));
+      });
+    });
   out.Create();
 
   const std::string what =
@@ -213,6 +221,7 @@ int Run(const TuneOptions& o) {
       {"elapsed_total_s", elapsed_before + now_s()},
       {"resumed", resuming},
       {"threads", threads},
+      {"ranks", mpi::Size()},
       {"evaluations_per_s",
        search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0}};
   out.WriteText("history.csv", tuning.HistoryCsv(result.log));

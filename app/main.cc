@@ -1,12 +1,15 @@
 // adaptune: one executable, one subcommand per capability. main only parses and dispatches;
 // every subcommand lives in its own cmd_*.cc and calls the library.
 #include <iostream>
+#include <set>
+#include <string>
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
 
 #include "adaptune/version.h"
 #include "app/common.h"
+#include "app/mpi.h"
 #include "report/interrupt.h"
 
 int main(int argc, char** argv) {
@@ -46,6 +49,19 @@ int main(int argc, char** argv) {
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
   RegisterMerge(app, &exit_code);
+  // Under mpirun (an MPI build): rank 0 runs the subcommand, the others serve its work items.
+  mpi::Session mpi_session(&argc, &argv);
+  if (mpi::Size() > 1) {
+    static const std::set<std::string> distributed = {"tune", "map"};
+    const std::string sub = argc > 1 ? argv[1] : "";
+    if (!distributed.count(sub)) {
+      if (mpi::Rank() == 0)
+        std::cerr << "adaptune: error: " << (sub.empty() ? "(no subcommand)" : sub)
+                  << " runs in one process; under mpirun with " << mpi::Size()
+                  << " ranks only tune and map distribute their work\n";
+      return mpi::Rank() == 0 ? kExitBadInput : 0;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -56,8 +72,11 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // One line, like every other bad input: the flag, the value and the rule.
+    // Every rank parsed the same command line: rank 0 says why, the others end quietly.
+    if (mpi::Rank() != 0) return 0;
     std::cerr << "adaptune: error: " << e.what() << " (see --help)\n";
     return kExitBadInput;
   }
+  mpi_session.SetExitCode(exit_code);
   return exit_code;
 }

@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "evaluators/hq_criteria.h"
+#include "src/remote_batch.h"
 
 namespace adaptune {
 namespace {
@@ -571,10 +572,85 @@ std::string MapResult::Brief() const {
   return os.str();
 }
 
-MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
-                      const std::vector<ControllerKind>& controllers, const MapOptions& options) {
+struct MapRunner::State {
+  CaseConfig cfg;
+  MapParams p;
+  std::vector<MapAxis> axes;
+  std::vector<ControllerKind> controllers;
+  MapResult grid;  // the axes only, for Coordinates
+  std::vector<double> times;
+  std::map<double, std::vector<double>> commands;
+  std::optional<HqParams> hq;
+  std::optional<FrfParams> frf;
+};
+
+MapRunner::MapRunner(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                     const std::vector<ControllerKind>& controllers) {
   ValidateAxes(cfg, p, axes, "axes");
   RequireThat(!controllers.empty(), "controllers", "no controller given");
+  auto s = std::make_shared<State>();
+  s->cfg = cfg;
+  s->p = p;
+  s->axes = axes;
+  s->controllers = controllers;
+  s->grid.axes = axes;
+  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
+  s->times = SampleTimes(cfg.sim.dt, steps);
+  auto add_command = [&](double a) {
+    if (!s->commands.count(a))
+      s->commands[a] = StepCommand(p.step_time, a).Sample(cfg.sim.dt, steps);
+  };
+  add_command(p.step_amplitude);
+  for (const MapAxis& a : axes)
+    if (a.path == kAmplitude)
+      for (double v : a.values) add_command(v);
+  // map.criterion: the hq_criteria section and the frf section are read before any run.
+  if (p.criterion) {
+    s->hq = ReadHqParams(cfg);
+    CheckPulseRun(cfg, *s->hq, p);
+    if (NeedsChirp(*p.criterion)) s->frf = ReadFrf(cfg);
+  }
+  s_ = std::move(s);
+}
+
+size_t MapRunner::num_cells() const { return s_->grid.num_cells(); }
+
+CellOutcome MapRunner::Run(ControllerKind kind, const MapCell& cell) const {
+  const State& s = *s_;
+  CellOutcome out = EvaluateOn(s.cfg, s.p, kind, cell, s.commands.at(cell.amplitude), s.times);
+  if (s.p.criterion && kind != ControllerKind::kDesired) {
+    MapParams pulse = s.p;
+    pulse.step_amplitude = cell.amplitude;
+    const bool chirp = NeedsChirp(*s.p.criterion);
+    const HqEvaluation e =
+        EvaluateHq(s.cfg, *s.hq, chirp ? *s.frf : FrfParams{}, pulse,
+                   ClosedLoop(s.cfg, kind, cell.truth, s.cfg.input.tau), cell.truth, chirp, !chirp);
+    out.criterion = OutcomeOf(e, *s.p.criterion);
+  }
+  return out;
+}
+
+CellOutcome MapRunner::RunCell(size_t controller, size_t k) const {
+  const State& s = *s_;
+  return Run(s.controllers.at(controller), MakeCell(s.cfg, s.p, s.axes, s.grid.Coordinates(k)));
+}
+
+std::string MapRunner::Task(size_t controller, size_t k) {
+  return ByteWriter().Put<uint64_t>(controller).Put<uint64_t>(k).str();
+}
+
+std::string MapRunner::RunTask(const std::string& task) const {
+  ByteReader r(task);
+  const auto c = r.Get<uint64_t>();
+  const auto k = r.Get<uint64_t>();
+  if (!r.done() || c >= s_->controllers.size() || k >= num_cells())
+    throw std::runtime_error("not a task of this map");
+  return ToExactJson(RunCell(c, k)).dump();
+}
+
+MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                      const std::vector<ControllerKind>& controllers, const MapOptions& options) {
+  const MapRunner runner(cfg, p, axes, controllers);
   const auto t0 = std::chrono::steady_clock::now();
   MapResult res;
   res.axes = axes;
@@ -584,69 +660,52 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   const size_t ncell = res.num_cells();
   res.outcomes.assign(nc, std::vector<CellOutcome>(ncell));
   res.nominal.resize(nc);
-  // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
-  // loop. Each writes only its own slot.
   res.cell_begin = std::min(options.cell_begin, ncell);
   res.cell_end = std::min(std::max(options.cell_end, res.cell_begin), ncell);
   const size_t nrange = res.cell_end - res.cell_begin;
+  // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
+  // loop. Each writes only its own slot.
   const size_t grid_tasks = nc * nrange;
   const size_t total = grid_tasks + nc + 1;
   const MapCell nominal = MakeCell(cfg, p, {}, {});
-  // Shared, read-only inputs of every run: the sample times and the command per amplitude.
-  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
-  const std::vector<double> times = SampleTimes(cfg.sim.dt, steps);
-  std::map<double, std::vector<double>> commands;
-  auto add_command = [&](double a) {
-    if (!commands.count(a)) commands[a] = StepCommand(p.step_time, a).Sample(cfg.sim.dt, steps);
-  };
-  add_command(p.step_amplitude);
-  for (const MapAxis& a : axes)
-    if (a.path == kAmplitude)
-      for (double v : a.values) add_command(v);
-  // map.criterion: the hq_criteria section and the frf section are read before any run.
-  std::optional<HqParams> hq;
-  std::optional<FrfParams> frf;
-  if (p.criterion) {
-    hq = ReadHqParams(cfg);
-    CheckPulseRun(cfg, *hq, p);
-    if (NeedsChirp(*p.criterion)) frf = ReadFrf(cfg);
-  }
-  auto evaluate = [&](ControllerKind kind, const MapCell& cell) {
-    CellOutcome out = EvaluateOn(cfg, p, kind, cell, commands.at(cell.amplitude), times);
-    if (p.criterion && kind != ControllerKind::kDesired) {
-      MapParams pulse = p;
-      pulse.step_amplitude = cell.amplitude;
-      const bool chirp = NeedsChirp(*p.criterion);
-      const HqEvaluation e =
-          EvaluateHq(cfg, *hq, chirp ? *frf : FrfParams{}, pulse,
-                     ClosedLoop(cfg, kind, cell.truth, cfg.input.tau), cell.truth, chirp, !chirp);
-      out.criterion = OutcomeOf(e, *p.criterion);
-    }
-    return out;
-  };
   std::atomic<size_t> done{0};
+  // With `remote`, the grid's runs go there (MPI ranks) and the few others run here.
+  const bool remote = static_cast<bool>(options.remote) && grid_tasks > 0;
   auto run = [&](size_t task) {
     if (task < grid_tasks) {
       const size_t c = task / nrange, k = res.cell_begin + task % nrange;
-      const MapCell cell = MakeCell(cfg, p, axes, res.Coordinates(k));
-      res.outcomes[c][k] = evaluate(controllers[c], cell);
+      res.outcomes[c][k] = runner.RunCell(c, k);
     } else if (task < grid_tasks + nc) {
       const size_t c = task - grid_tasks;
-      res.nominal[c] = evaluate(controllers[c], nominal);
+      res.nominal[c] = runner.Run(controllers[c], nominal);
     } else {
-      res.desired = evaluate(ControllerKind::kDesired, nominal);
+      res.desired = runner.Run(ControllerKind::kDesired, nominal);
     }
     const size_t d = ++done;
     if (options.progress) options.progress(d, total);
   };
+  const size_t first = remote ? grid_tasks : 0;
   auto parallel = [&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, total, 1),
+    tbb::parallel_for(tbb::blocked_range<size_t>(first, total, 1),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = r.begin(); i != r.end(); ++i) run(i);
                       });
   };
+  if (remote) {
+    std::vector<std::string> items;
+    items.reserve(grid_tasks);
+    for (size_t task = 0; task < grid_tasks; ++task)
+      items.push_back(MapRunner::Task(task / nrange, res.cell_begin + task % nrange));
+    const std::vector<std::string> results = options.remote(items);
+    if (results.size() != items.size()) throw std::runtime_error("a remote batch lost results");
+    for (size_t task = 0; task < grid_tasks; ++task) {
+      const size_t c = task / nrange, k = res.cell_begin + task % nrange;
+      res.outcomes[c][k] = CellOutcomeFromExactJson(Json::parse(results[task]), "remote result");
+      if (options.progress) options.progress(++done, total);
+    }
+  }
   if (options.threads == 1) {
-    for (size_t i = 0; i < total; ++i) run(i);
+    for (size_t i = first; i < total; ++i) run(i);
   } else if (options.threads <= 0) {
     parallel();
   } else {

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "evaluators/step_metrics.h"
 #include "src/closed_loop.h"
 #include "src/config.h"
+#include "src/remote_batch.h"
 #include "src/simulator.h"
 
 namespace adaptune {
@@ -182,6 +184,10 @@ struct MapOptions {
   /// loop are always run. The default is the whole grid.
   size_t cell_begin = 0;
   size_t cell_end = static_cast<size_t>(-1);
+  /// When given, the grid's runs are evaluated there (MPI ranks; items MapRunner::Task, each
+  /// evaluated by MapRunner::RunTask on the same map); the nominal cell and the desired loop
+  /// run here.
+  RemoteBatch remote;
 };
 
 /// Shard `index` of `count` of `n` items (cells, samples) by index: the contiguous range
@@ -193,6 +199,27 @@ struct ShardRange {
 ShardRange ShardOf(size_t n, size_t index, size_t count);
 /// Parses `I/N` (0 <= I < N, 1 <= N <= 100000). @throws ConfigError naming `field`.
 std::pair<size_t, size_t> ParseShardSpec(const std::string& spec, const std::string& field);
+
+/// The shared read-only inputs of a map's runs (sample times, the step commands, the map
+/// criterion's sections), built once; the runs are thread-safe. @throws ConfigError from
+/// ValidateAxes, or for an invalid hq_criteria/frf section when map.criterion is set.
+class MapRunner {
+ public:
+  MapRunner(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+            const std::vector<ControllerKind>& controllers);
+  size_t num_cells() const;
+  /// `kind` on `cell` (EvaluateCell, and map.criterion when set).
+  CellOutcome Run(ControllerKind kind, const MapCell& cell) const;
+  /// controllers[controller] on grid cell k.
+  CellOutcome RunCell(size_t controller, size_t k) const;
+  /// A grid run as a work item, and its evaluation (the outcome as ToExactJson text).
+  static std::string Task(size_t controller, size_t k);
+  std::string RunTask(const std::string& task) const;
+
+ private:
+  struct State;  // the inputs and what is built from them (robust_map.cc)
+  std::shared_ptr<const State> s_;
+};
 
 /// Evaluates every controller on every cell (and the nominal cell, and the desired loop) in
 /// parallel with oneTBB. Each run is independent and writes only its own slot, so the result

@@ -30,3 +30,13 @@ foreach(pair "adaptune_core;src/plant.h;evaluators/step_metrics.h"
                    -DGENERATED=${CMAKE_BINARY_DIR}/generated -P
                    ${CMAKE_CURRENT_SOURCE_DIR}/check_layer.cmake)
 endforeach()
+
+# The MPI build's tests: mpirun on localhost, oversubscribed (tests/mpi/mpi_test.sh).
+if(ADAPTUNE_WITH_MPI)
+  foreach(case map tune killed refused)
+    add_test(NAME Mpi.${case}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh $<TARGET_FILE:adaptune>
+                     ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR}/configs/paper.json ${case})
+    set_tests_properties(Mpi.${case} PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()

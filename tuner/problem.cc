@@ -49,6 +49,19 @@ FitnessValue SafeFitness(const Problem& p, const Genes& genes) {
 
 std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
                                                      const std::vector<Genes>& points) const {
+  if (remote_) {
+    std::vector<std::string> items;
+    items.reserve(points.size());
+    for (const Genes& x : points) items.push_back(EncodeGenes(x));
+    const std::vector<std::string> results = remote_(items);
+    if (results.size() != points.size())
+      throw std::runtime_error("a remote batch returned " + std::to_string(results.size()) +
+                               " results for " + std::to_string(points.size()) + " points");
+    std::vector<FitnessValue> out;
+    out.reserve(points.size());
+    for (const std::string& r : results) out.push_back(DecodeFitness(r));
+    return out;
+  }
   std::vector<FitnessValue> out(points.size());
   // Each task writes only its own slot; grain 1 because one point costs tens of ms. A Fitness
   // may itself run tasks (the tuning problem does), which the arena's threads share.
@@ -71,6 +84,30 @@ std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
     arena.execute(body);
   }
   return out;
+}
+
+std::string EncodeGenes(const Genes& x) { return ByteWriter().PutDoubles(x).str(); }
+
+Genes DecodeGenes(const std::string& bytes) {
+  ByteReader r(bytes);
+  Genes x = r.GetDoubles();
+  if (!r.done()) throw std::runtime_error("a point's bytes are too long");
+  return x;
+}
+
+std::string EncodeFitness(const FitnessValue& f) {
+  return ByteWriter().Put(f.J).Put(f.violation).PutDoubles(f.extras).PutString(f.error).str();
+}
+
+FitnessValue DecodeFitness(const std::string& bytes) {
+  ByteReader r(bytes);
+  FitnessValue f;
+  f.J = r.Get<double>();
+  f.violation = r.Get<double>();
+  f.extras = r.GetDoubles();
+  f.error = r.GetString();
+  if (!r.done()) throw std::runtime_error("a fitness' bytes are too long");
+  return f;
 }
 
 }  // namespace adaptune::tuner

@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "src/remote_batch.h"
+
 namespace adaptune::tuner {
 
 using Genes = std::vector<double>;
@@ -52,15 +54,26 @@ class Problem {
 /// default). Tasks that a Fitness starts run in the same arena, so `threads` bounds them too. Each
 /// point's result depends only on that point, so the output is the same whatever the thread count.
 /// An exception from Fitness is caught per point and recorded in FitnessValue::error.
+///
+/// With `remote` (the ranks of an MPI job), the points go there as EncodeGenes and come back as
+/// EncodeFitness; the other side evaluates each with SafeFitness on the same problem.
 class BatchEvaluator {
  public:
-  explicit BatchEvaluator(int threads = 1) : threads_(threads) {}
+  explicit BatchEvaluator(int threads = 1, RemoteBatch remote = {})
+      : threads_(threads), remote_(std::move(remote)) {}
   std::vector<FitnessValue> operator()(const Problem& p, const std::vector<Genes>& points) const;
   int threads() const { return threads_; }
 
  private:
   int threads_;
+  RemoteBatch remote_;
 };
+
+/// Byte-exact encodings of a point and of its fitness, for RemoteBatch.
+std::string EncodeGenes(const Genes& x);
+Genes DecodeGenes(const std::string& bytes);
+std::string EncodeFitness(const FitnessValue& f);
+FitnessValue DecodeFitness(const std::string& bytes);
 
 /// Fitness with exceptions turned into a ranked failure (what BatchEvaluator does per point).
 FitnessValue SafeFitness(const Problem& p, const Genes& genes);

@@ -90,13 +90,13 @@ long GaMaxEvaluations(const GaOptions& g) {
 
 }  // namespace
 
-Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads)
+Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads, RemoteBatch remote)
     : cfg_(cfg),
       kind_(kind),
       options_(ReadTunerOptions(cfg.tuner)),
       problem_(cfg, kind, options_.genes(kind), options_.screen_scan_step),
       ga_(GaShare(options_)),
-      eval_(threads) {
+      eval_(threads, std::move(remote)) {
   Require(options_.screen_scan_step >= cfg.tdm.resolution &&
               options_.screen_scan_step <= cfg.tdm.max_delay,
           "tuner.screen_scan_step", options_.screen_scan_step,

@@ -82,7 +82,8 @@ class Tuning {
 
   /// @param threads for the batch evaluator: 1 serial, N > 1 an arena of N, 0 oneTBB's default.
   /// @throws ConfigError for an invalid `tuner` section or option combination.
-  Tuning(const CaseConfig& cfg, ControllerKind kind, int threads = 1);
+  /// @param remote when given, the search's batches are evaluated there (MPI ranks).
+  Tuning(const CaseConfig& cfg, ControllerKind kind, int threads = 1, RemoteBatch remote = {});
 
   const TuningProblem& problem() const { return problem_; }
   const TunerOptions& options() const { return options_; }

@@ -1,0 +1,139 @@
+#include "app/mpi.h"
+
+#include <cstdint>
+#include <iostream>
+#include <stdexcept>
+
+#ifdef ADAPTUNE_WITH_MPI
+#include <mpi.h>
+#endif
+
+namespace adaptune::cli::mpi {
+
+#ifdef ADAPTUNE_WITH_MPI
+
+namespace {
+
+// Tags: rank 0 -> worker: an item, or the end; worker -> rank 0: a result.
+constexpr int kTagItem = 1, kTagStop = 2, kTagResult = 3;
+
+int g_rank = 0, g_size = 1;
+bool g_initialised = false;
+
+void Send(const std::string& bytes, int dest, int tag) {
+  if (bytes.size() > static_cast<size_t>(INT32_MAX))
+    throw std::runtime_error("a work item of more than 2 GiB");
+  MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
+}
+
+// Receives one message from `source` (or MPI_ANY_SOURCE) with any tag.
+std::string Receive(int source, MPI_Status* status) {
+  MPI_Probe(source, MPI_ANY_TAG, MPI_COMM_WORLD, status);
+  int n = 0;
+  MPI_Get_count(status, MPI_BYTE, &n);
+  std::string bytes(static_cast<size_t>(n), '\0');
+  MPI_Recv(bytes.data(), n, MPI_BYTE, status->MPI_SOURCE, status->MPI_TAG, MPI_COMM_WORLD,
+           MPI_STATUS_IGNORE);
+  return bytes;
+}
+
+}  // namespace
+
+bool Built() { return true; }
+int Rank() { return g_rank; }
+int Size() { return g_size; }
+
+RemoteBatch Distributor() {
+  if (!IsDistributing()) return {};
+  return [](const std::vector<std::string>& items) {
+    std::vector<std::string> results(items.size());
+    size_t next = 0, received = 0;
+    // An item goes out as its index (8 bytes) and its bytes; a result comes back as the index,
+    // an ok byte and the result (or the error message).
+    auto hand_out = [&](int worker) {
+      ByteWriter w;
+      w.Put<uint64_t>(next);
+      Send(w.str() + items[next], worker, kTagItem);
+      ++next;
+    };
+    for (int r = 1; r < g_size && next < items.size(); ++r) hand_out(r);
+    while (received < items.size()) {
+      MPI_Status st;
+      const std::string msg = Receive(MPI_ANY_SOURCE, &st);
+      ByteReader in(msg);
+      const auto index = in.Get<uint64_t>();
+      const auto ok = in.Get<uint8_t>();
+      std::string body = msg.substr(sizeof(uint64_t) + 1);
+      if (!ok)
+        throw std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) + " failed on item " +
+                                 std::to_string(index) + ": " + body);
+      if (index >= items.size() || !results[index].empty())
+        throw std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) +
+                                 " returned an unexpected item " + std::to_string(index));
+      results[index] = std::move(body);
+      ++received;
+      if (next < items.size()) hand_out(st.MPI_SOURCE);
+    }
+    return results;
+  };
+}
+
+int Serve(const std::function<std::string(const std::string& item)>& run) {
+  for (;;) {
+    MPI_Status st;
+    const std::string msg = Receive(0, &st);
+    if (st.MPI_TAG == kTagStop) return 0;
+    ByteReader in(msg);
+    const auto index = in.Get<uint64_t>();
+    ByteWriter out;
+    out.Put<uint64_t>(index);
+    std::string result;
+    uint8_t ok = 1;
+    try {
+      result = run(msg.substr(sizeof(uint64_t)));
+    } catch (const std::exception& e) {
+      ok = 0;
+      result = e.what();
+    }
+    out.Put<uint8_t>(ok);
+    Send(out.str() + result, 0, kTagResult);
+  }
+}
+
+Session::Session(int* argc, char*** argv) {
+  int provided = 0;
+  // Only the main thread calls MPI (oneTBB's workers never do).
+  MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+  g_initialised = true;
+  MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &g_size);
+}
+
+Session::~Session() {
+  if (!g_initialised) return;
+  if (IsWorker() && exit_code_ != 0) {
+    // The same command failed here (rank 0 reports its own failure): end the whole job.
+    std::cerr << "adaptune: rank " << g_rank << " failed (exit code " << exit_code_
+              << "); ending the job\n";
+    MPI_Abort(MPI_COMM_WORLD, exit_code_);
+  }
+  if (IsDistributing())
+    for (int r = 1; r < g_size; ++r) Send("", r, kTagStop);
+  MPI_Finalize();
+}
+
+#else  // without MPI: one process
+
+bool Built() { return false; }
+int Rank() { return 0; }
+int Size() { return 1; }
+RemoteBatch Distributor() { return {}; }
+int Serve(const std::function<std::string(const std::string&)>&) {
+  throw std::logic_error("mpi::Serve in a build without MPI");
+}
+Session::Session(int*, char***) {}
+Session::~Session() {}
+
+#endif
+
+}  // namespace adaptune::cli::mpi
