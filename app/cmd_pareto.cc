@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "app/common.h"
+#include "app/mpi.h"
 #include "tuner/checkpoint.h"
 #include "tuner/pareto.h"
 #include "tuner/tune.h"
@@ -230,12 +231,31 @@ int Run(const ParetoCliOptions& o) {
     RequireThat(std::find(kinds.begin(), kinds.end(), k) != kinds.end(), "--tuned",
                 std::string(Name(k)) + " is not one of the controllers of this run");
   OutputDir out(resuming ? o.resume : o.out);
+  const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
+  oneapi::tbb::task_arena arena(threads);
+  // Under mpirun: the other ranks serve (controller index, point) items; rank 0 runs NSGA-II
+  // and hands each controller's batches out (app/mpi.h).
+  if (mpi::IsWorker())
+    return mpi::Serve([&](const std::string& item) {
+      ByteReader r(item);
+      const auto c = r.Get<uint8_t>();
+      if (c >= problems.size()) throw std::runtime_error("not a controller of this run");
+      return arena.execute(
+          [&] { return tuner::EvaluateEncoded(*problems[c], item.substr(sizeof(uint8_t))); });
+    });
+  const RemoteBatch distributor = mpi::Distributor();
+  auto evaluator = [&](size_t c) {
+    if (!distributor) return tuner::BatchEvaluator(threads);
+    return tuner::BatchEvaluator(threads, [&distributor, c](const std::vector<std::string>& items) {
+      std::vector<std::string> tagged;
+      tagged.reserve(items.size());
+      for (const auto& i : items) tagged.push_back(ByteWriter().Put<uint8_t>(c).str() + i);
+      return distributor(tagged);
+    });
+  };
   out.Create();
   out.WriteJson("config.json", config);
 
-  const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
-  oneapi::tbb::task_arena arena(threads);
-  const tuner::BatchEvaluator eval(threads);
   const tuner::Nsga2 nsga(opt.nsga);
   const int G = opt.nsga.max_generations;
   std::vector<double> search_s(kinds.size(), 0.0);
@@ -288,6 +308,7 @@ int Run(const ParetoCliOptions& o) {
                     tuner::Hypervolume(f, ref_min), Duration(elapsed_before + now_s()).c_str());
       std::cerr << buf << "\n";
     };
+    const tuner::BatchEvaluator eval = evaluator(c);
     arena.execute([&] {
       if (!states[c]) {
         std::vector<Genes> s;
@@ -410,7 +431,8 @@ int Run(const ParetoCliOptions& o) {
             {{"wall_s", now_s()},
              {"elapsed_total_s", elapsed_before + now_s()},
              {"resumed", resuming},
-             {"threads", threads}}}};
+             {"threads", threads},
+             {"ranks", mpi::Size()}}}};
   out.WriteText("front.csv", csv.str());
   out.WriteJson("front.json", res);
 

@@ -281,6 +281,10 @@ void CheckGenes(const Genes& g, const Bounds& bd, const std::string& what) {
 
 }  // namespace
 
+std::string EvaluateEncoded(const MultiObjectiveProblem& p, const std::string& genes) {
+  return EncodeFitness(SafeFitness(Packed(p), DecodeGenes(genes)));
+}
+
 std::vector<MoIndividual> EvaluateAll(const MultiObjectiveProblem& p, const BatchEvaluator& eval,
                                       std::vector<Genes> points) {
   const Packed packed(p);

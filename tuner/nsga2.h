@@ -137,6 +137,11 @@ class Nsga2 {
   Nsga2Options options_;
 };
 
+/// One point of `p` as BatchEvaluator evaluates it (objectives, then extras, in the
+/// FitnessValue's extras), both sides encoded (EncodeGenes, EncodeFitness): what an MPI rank
+/// serving a front's batches computes.
+std::string EvaluateEncoded(const MultiObjectiveProblem& p, const std::string& genes);
+
 /// Evaluates `points` with the thread-count-independent BatchEvaluator; an exception (or a NaN
 /// objective) gives +inf objectives, NaN extras and the message in `error`.
 std::vector<MoIndividual> EvaluateAll(const MultiObjectiveProblem& p, const BatchEvaluator& eval,

@@ -4,6 +4,7 @@
 #   mpi_test.sh BIN MPIEXEC CONFIG CASE
 # CASE: map     - mpirun -np 1, 2, 3 give the plain run's map files
 #       tune    - the same for a small tuning
+#       pareto  - the same for two small fronts (-np 3)
 #       killed  - a killed rank ends the job with a non-zero exit and a message; the run
 #                 resumed from its checkpoint (with another rank count) equals an uninterrupted
 #                 one
@@ -66,6 +67,23 @@ sys.exit(0 if t.get('ranks', 1) == $np else 1)" || fail "map.json timing.ranks !
     done
     echo "tune: -np 2, 3 give the plain run's files"
     ;;
+  pareto)
+    P=(pareto --config "$CONFIG" --controllers mrac,l1 --population 8 --max-generations 1 --quiet)
+    "$BIN" "${P[@]}" --out "$TMP/plain" >/dev/null || fail "plain pareto"
+    mv "$TMP/plain" "$TMP/keep"
+    run 3 "$BIN" "${P[@]}" --threads 1 --out "$TMP/plain" >/dev/null || fail "pareto with -np 3"
+    same_results "$TMP/keep" "$TMP/plain" front.csv history.csv
+    python3 - "$TMP/keep/front.json" "$TMP/plain/front.json" <<'PY' || fail "front.json differs"
+import json, sys
+x, y = (json.load(open(p)) for p in sys.argv[1:3])
+for j in (x, y):
+    j.pop("timing", None)
+    for f in j["fronts"]:
+        f.pop("search_wall_s")  # a wall time
+sys.exit(0 if x == y else 1)
+PY
+    echo "pareto: -np 3 gives the plain run's fronts"
+    ;;
   killed)
     T=(tune --config "$CONFIG" --controller l1 --population 8 --max-generations 6 --quiet)
     "$BIN" "${T[@]}" --out "$TMP/whole" >/dev/null || fail "uninterrupted tune"
@@ -107,7 +125,7 @@ PY
     out=$(run 2 "$BIN" simulate --config "$CONFIG" --out "$TMP/s" 2>&1)
     rc=$?
     [ "$rc" -eq 2 ] || fail "simulate under mpirun -np 2 exited $rc: $out"
-    echo "$out" | grep -q "only tune and map distribute" || fail "no message: $out"
+    echo "$out" | grep -q "only tune, pareto and map distribute" || fail "no message: $out"
     [ ! -e "$TMP/s" ] || fail "simulate wrote under mpirun"
     echo "refused: $out"
     ;;
