@@ -413,6 +413,7 @@ int Run(const MapCliOptions& o) {
   const size_t runs = (m.cell_end - m.cell_begin) * m.controllers.size() + m.controllers.size() + 1;
   Json timing = {{"elapsed_s", m.elapsed_s}, {"threads", threads}, {"runs", runs}};
   if (mpi::Size() > 1) timing["ranks"] = mpi::Size();
+  timing["process_cpu_s"] = ProcessCpuSeconds();  // this process (rank 0 under mpirun)
   if (shard) {
     WriteMapShard(out, cfg, grid_name, m, shard->first, shard->second, timing);
     if (!o.quiet)

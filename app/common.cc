@@ -1,5 +1,7 @@
 #include "app/common.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -13,6 +15,12 @@
 namespace adaptune::cli {
 
 namespace fs = std::filesystem;
+
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 const char* ControllerColour(ControllerKind k) {
   static const char* const palette[] = {"#d62728", "#2ca02c", "#1f77b4",

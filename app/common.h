@@ -34,6 +34,9 @@ CLI::Validator IntegerIn(long long lo, long long hi);
 /// errors with a message that says what they mean).
 int Guarded(const std::function<int()>& body);
 
+/// CPU time of this process so far (user + system, all threads), in s.
+double ProcessCpuSeconds();
+
 /// A controller's colour in every figure: black for the desired loop, the registered controllers
 /// in registry order from a fixed palette.
 const char* ControllerColour(ControllerKind k);

@@ -1,8 +1,11 @@
 #include "app/mpi.h"
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <iostream>
 #include <stdexcept>
+#include <thread>
 
 #ifdef ADAPTUNE_WITH_MPI
 #include <mpi.h>
@@ -26,9 +29,25 @@ void Send(const std::string& bytes, int dest, int tag) {
   MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
 }
 
+// Waits for a message from `source` (or MPI_ANY_SOURCE) without spinning: MPI_Probe busy-polls
+// a core (Open MPI), which on a node with more ranks than cores, or while rank 0 runs its
+// serial part, takes the core from the ranks that compute. Polls with a sleep that grows from
+// 20 us to `max_sleep_us`: a work item costs milliseconds (a map run) to a second (a tuning
+// point), so the added latency is small.
+void Wait(int source, MPI_Status* status, long max_sleep_us) {
+  long sleep_us = 20;
+  for (;;) {
+    int flag = 0;
+    MPI_Iprobe(source, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, status);
+    if (flag) return;
+    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us));
+    sleep_us = std::min(2 * sleep_us, max_sleep_us);
+  }
+}
+
 // Receives one message from `source` (or MPI_ANY_SOURCE) with any tag.
-std::string Receive(int source, MPI_Status* status) {
-  MPI_Probe(source, MPI_ANY_TAG, MPI_COMM_WORLD, status);
+std::string Receive(int source, MPI_Status* status, long max_sleep_us) {
+  Wait(source, status, max_sleep_us);
   int n = 0;
   MPI_Get_count(status, MPI_BYTE, &n);
   std::string bytes(static_cast<size_t>(n), '\0');
@@ -59,7 +78,7 @@ RemoteBatch Distributor() {
     for (int r = 1; r < g_size && next < items.size(); ++r) hand_out(r);
     while (received < items.size()) {
       MPI_Status st;
-      const std::string msg = Receive(MPI_ANY_SOURCE, &st);
+      const std::string msg = Receive(MPI_ANY_SOURCE, &st, 500);
       ByteReader in(msg);
       const auto index = in.Get<uint64_t>();
       const auto ok = in.Get<uint8_t>();
@@ -81,7 +100,7 @@ RemoteBatch Distributor() {
 int Serve(const std::function<std::string(const std::string& item)>& run) {
   for (;;) {
     MPI_Status st;
-    const std::string msg = Receive(0, &st);
+    const std::string msg = Receive(0, &st, 5000);
     if (st.MPI_TAG == kTagStop) return 0;
     ByteReader in(msg);
     const auto index = in.Get<uint64_t>();
