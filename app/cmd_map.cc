@@ -12,7 +12,10 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/version.h"
 #include "app/common.h"
+#include "app/map_output.h"
+#include "app/mpi.h"
 #include "evaluators/robust_map.h"
 
 namespace adaptune::cli {
@@ -26,6 +29,7 @@ struct MapCliOptions {
   int threads = 0;
   std::string out;
   CommonFlags f;
+  std::optional<std::string> shard;  // --shard I/N
 };
 
 // Level colours (green, yellow, orange, red) for levels 1, 2, 3 and worse than 3.
@@ -386,14 +390,51 @@ int Run(const MapCliOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   OutputDir out(o.out);
 
+  if (mpi::IsWorker()) {
+    const MapRunner runner(cfg, p, axes, controllers);
+    return mpi::Serve([&](const std::string& task) { return runner.RunTask(task); });
+  }
   ProgressPrinter printer(o.f.quiet);
   MapOptions mo;
+  mo.remote = mpi::Distributor();
   mo.threads = o.threads;
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
+  std::optional<std::pair<size_t, size_t>> shard;
+  if (o.shard) {
+    shard = ParseShardSpec(*o.shard, "--shard");
+    MapResult probe;
+    probe.axes = axes;
+    const ShardRange r = ShardOf(probe.num_cells(), shard->first, shard->second);
+    mo.cell_begin = r.begin;
+    mo.cell_end = r.end;
+  }
   const MapResult m = EvaluateMap(cfg, p, axes, controllers, mo);
+  const size_t runs = (m.cell_end - m.cell_begin) * m.controllers.size() + m.controllers.size() + 1;
+  Json timing = {{"threads", threads}, {"runs", runs}};
+  if (mpi::Size() > 1) timing["ranks"] = mpi::Size();
+  timing["process_cpu_s"] = ProcessCpuSeconds();  // this process (rank 0 under mpirun)
+  if (shard) {
+    WriteMapShard(out, cfg, grid_name, m, shard->first, shard->second, timing);
+    if (!o.f.quiet)
+      std::cerr << "map: shard " << shard->first << "/" << shard->second << ": cells ["
+                << m.cell_begin << ", " << m.cell_end << ") of " << m.num_cells() << ", " << runs
+                << " runs in " << FormatNumber(m.elapsed_s) << " s; wrote "
+                << out.Path(kMapShardFile) << " (adaptune merge combines the shards)\n";
+    return 0;
+  }
+  const std::string threads_text =
+      std::to_string(threads) + (threads == 1 ? " thread" : " threads");
+  return WriteMapResults(out, cfg, p, m, grid_name, o.f.plot, timing, threads_text);
+}
+
+}  // namespace
+
+int WriteMapResults(const OutputDir& out, const CaseConfig& cfg, const MapParams& p,
+                    const MapResult& m, const std::string& grid_name, bool plot, const Json& timing,
+                    const std::string& threads_text) {
   const MapCell nominal = MakeCell(cfg, p, {}, {});
-  const std::vector<double> nominal_coords = NominalCoordinates(cfg, p, axes);
+  const std::vector<double> nominal_coords = NominalCoordinates(cfg, p, m.axes);
   const std::vector<Regression> worse = m.WorseThanBaseline();
 
   out.Create();
@@ -430,7 +471,7 @@ int Run(const MapCliOptions& o) {
 
   // Figures: heat maps for 2-D grids, metric curves for 1-D grids.
   std::vector<std::string> figures;
-  if ((m.axes.size() == 1 || m.axes.size() == 2) && WillPlot(o.f.plot, "map")) {
+  if ((m.axes.size() == 1 || m.axes.size() == 2) && WillPlot(plot, "map")) {
     std::vector<std::pair<std::string, std::string>> tmp, final_names;
     std::string script;
     if (m.axes.size() == 2) {
@@ -498,9 +539,7 @@ int Run(const MapCliOptions& o) {
       {"worse_than_baseline", jworse},
       {"rerun", rerun},
       {"figures", figures},
-      {"timing",
-       {{"threads", threads},
-        {"runs", m.num_cells() * m.controllers.size() + m.controllers.size() + 1}}},
+      {"timing", timing},
       {"provenance", Provenance(cfg)}};
   StampResult(&jmap, "adaptune-map-1", m.elapsed_s);
   out.WriteJson("map.json", jmap);
@@ -515,8 +554,7 @@ int Run(const MapCliOptions& o) {
   s << "), " << ScenarioText(p) << ", " << FormatNumber(p.horizon()) << " s runs\n";
   const size_t runs = m.num_cells() * m.controllers.size() + m.controllers.size() + 1;
   s << std::fixed << std::setprecision(2) << "evaluated " << runs << " runs in " << m.elapsed_s
-    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, " << threads
-    << (threads == 1 ? " thread" : " threads") << ")\n";
+    << " s (" << 1000.0 * m.elapsed_s / runs << " ms per run, " << threads_text << ")\n";
   s << "fraction of cells at level     1      2      3  worse  (diverged)\n";
   for (size_t c = 0; c < m.controllers.size(); ++c) {
     const auto n = m.LevelCounts(c);
@@ -576,13 +614,48 @@ int Run(const MapCliOptions& o) {
   s << "wrote " << out.Path("map.json") << ", " << out.Path("map.csv") << ", "
     << out.Path("config.json");
   for (const auto& f : figures) s << ", " << out.Path(f);
-  if (o.f.plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
+  if (plot && m.axes.size() > 2) s << " (no figures for a " << m.axes.size() << "-D grid)";
   s << "\n";
   std::cout << s.str();
   return 0;
 }
 
-}  // namespace
+void WriteMapShard(const OutputDir& out, const CaseConfig& cfg, const std::string& grid_name,
+                   const MapResult& m, size_t index, size_t count, const Json& timing) {
+  Json jaxes = Json::array();
+  for (const auto& a : m.axes) jaxes.push_back(ToJson(a));
+  Json names = Json::array(), outcomes = Json::object(), nominal = Json::object();
+  for (size_t c = 0; c < m.controllers.size(); ++c) {
+    const std::string name = Name(m.controllers[c]);
+    names.push_back(name);
+    Json cells = Json::array();
+    for (size_t k = m.cell_begin; k < m.cell_end; ++k)
+      cells.push_back(ToExactJson(m.outcomes[c][k]));
+    outcomes[name] = cells;
+    nominal[name] = ToExactJson(m.nominal[c]);
+  }
+  Json shard_timing = timing;
+  shard_timing["wall_time_s"] = m.elapsed_s;
+  const Json shard = {{"format", {{"name", kMapShardFormat}, {"version", 1}}},
+                      {"version", kVersion},
+                      {"shard",
+                       {{"index", index},
+                        {"count", count},
+                        {"cell_begin", m.cell_begin},
+                        {"cell_end", m.cell_end},
+                        {"num_cells", m.num_cells()}}},
+                      {"grid", grid_name.empty() ? Json(nullptr) : Json(grid_name)},
+                      {"axes", jaxes},
+                      {"controllers", names},
+                      {"outcomes", outcomes},
+                      {"nominal", nominal},
+                      {"desired", ToExactJson(m.desired)},
+                      {"timing", shard_timing},
+                      {"provenance", Provenance(cfg)}};
+  out.Create();
+  out.WriteJson("config.json", cfg.resolved);
+  out.WriteJson(kMapShardFile, shard);
+}
 
 void RegisterMap(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MapCliOptions>();
@@ -602,6 +675,10 @@ void RegisterMap(CLI::App& app, int* exit_code) {
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  sub->add_option("--shard", o->shard,
+                  "compute only shard I of N (cells by index, 0 <= I < N) into --out, for "
+                  "`adaptune merge` to combine")
+      ->type_name("I/N");
   AddCommonFlags(sub, &o->f, true,
                  "the level heat maps (2-D grids) or metric curves (1-D grids), .png and .svg",
                  "progress lines");

@@ -6,15 +6,18 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iomanip>
+#include <limits>
 #include <set>
 #include <sstream>
 
 #include "evaluators/hq_criteria.h"
+#include "src/remote_batch.h"
 
 namespace adaptune {
 namespace {
@@ -569,10 +572,85 @@ std::string MapResult::Brief() const {
   return os.str();
 }
 
-MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
-                      const std::vector<ControllerKind>& controllers, const MapOptions& options) {
+struct MapRunner::State {
+  CaseConfig cfg;
+  MapParams p;
+  std::vector<MapAxis> axes;
+  std::vector<ControllerKind> controllers;
+  MapResult grid;  // the axes only, for Coordinates
+  std::vector<double> times;
+  std::map<double, std::vector<double>> commands;
+  std::optional<HqParams> hq;
+  std::optional<FrfParams> frf;
+};
+
+MapRunner::MapRunner(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                     const std::vector<ControllerKind>& controllers) {
   ValidateAxes(cfg, p, axes, "axes");
   RequireThat(!controllers.empty(), "controllers", "no controller given");
+  auto s = std::make_shared<State>();
+  s->cfg = cfg;
+  s->p = p;
+  s->axes = axes;
+  s->controllers = controllers;
+  s->grid.axes = axes;
+  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
+  s->times = SampleTimes(cfg.sim.dt, steps);
+  auto add_command = [&](double a) {
+    if (!s->commands.count(a))
+      s->commands[a] = StepCommand(p.step_time, a).Sample(cfg.sim.dt, steps);
+  };
+  add_command(p.step_amplitude);
+  for (const MapAxis& a : axes)
+    if (a.path == kAmplitude)
+      for (double v : a.values) add_command(v);
+  // map.criterion: the hq_criteria section and the frf section are read before any run.
+  if (p.criterion) {
+    s->hq = ReadHqParams(cfg);
+    CheckPulseRun(cfg, *s->hq, p);
+    if (NeedsChirp(*p.criterion)) s->frf = ReadFrf(cfg);
+  }
+  s_ = std::move(s);
+}
+
+size_t MapRunner::num_cells() const { return s_->grid.num_cells(); }
+
+CellOutcome MapRunner::Run(ControllerKind kind, const MapCell& cell) const {
+  const State& s = *s_;
+  CellOutcome out = EvaluateOn(s.cfg, s.p, kind, cell, s.commands.at(cell.amplitude), s.times);
+  if (s.p.criterion && kind != ControllerKind::kDesired) {
+    MapParams pulse = s.p;
+    pulse.step_amplitude = cell.amplitude;
+    const bool chirp = NeedsChirp(*s.p.criterion);
+    const HqEvaluation e =
+        EvaluateHq(s.cfg, *s.hq, chirp ? *s.frf : FrfParams{}, pulse,
+                   ClosedLoop(s.cfg, kind, cell.truth, s.cfg.input.tau), cell.truth, chirp, !chirp);
+    out.criterion = OutcomeOf(e, *s.p.criterion);
+  }
+  return out;
+}
+
+CellOutcome MapRunner::RunCell(size_t controller, size_t k) const {
+  const State& s = *s_;
+  return Run(s.controllers.at(controller), MakeCell(s.cfg, s.p, s.axes, s.grid.Coordinates(k)));
+}
+
+std::string MapRunner::Task(size_t controller, size_t k) {
+  return ByteWriter().Put<uint64_t>(controller).Put<uint64_t>(k).str();
+}
+
+std::string MapRunner::RunTask(const std::string& task) const {
+  ByteReader r(task);
+  const auto c = r.Get<uint64_t>();
+  const auto k = r.Get<uint64_t>();
+  if (!r.done() || c >= s_->controllers.size() || k >= num_cells())
+    throw std::runtime_error("not a task of this map");
+  return ToExactJson(RunCell(c, k)).dump();
+}
+
+MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+                      const std::vector<ControllerKind>& controllers, const MapOptions& options) {
+  const MapRunner runner(cfg, p, axes, controllers);
   const auto t0 = std::chrono::steady_clock::now();
   MapResult res;
   res.axes = axes;
@@ -582,66 +660,52 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   const size_t ncell = res.num_cells();
   res.outcomes.assign(nc, std::vector<CellOutcome>(ncell));
   res.nominal.resize(nc);
+  res.cell_begin = std::min(options.cell_begin, ncell);
+  res.cell_end = std::min(std::max(options.cell_end, res.cell_begin), ncell);
+  const size_t nrange = res.cell_end - res.cell_begin;
   // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
   // loop. Each writes only its own slot.
-  const size_t grid_tasks = nc * ncell;
+  const size_t grid_tasks = nc * nrange;
   const size_t total = grid_tasks + nc + 1;
   const MapCell nominal = MakeCell(cfg, p, {}, {});
-  // Shared, read-only inputs of every run: the sample times and the command per amplitude.
-  const int steps = StepsFor(p.horizon(), cfg.sim.dt);
-  const std::vector<double> times = SampleTimes(cfg.sim.dt, steps);
-  std::map<double, std::vector<double>> commands;
-  auto add_command = [&](double a) {
-    if (!commands.count(a)) commands[a] = StepCommand(p.step_time, a).Sample(cfg.sim.dt, steps);
-  };
-  add_command(p.step_amplitude);
-  for (const MapAxis& a : axes)
-    if (a.path == kAmplitude)
-      for (double v : a.values) add_command(v);
-  // map.criterion: the hq_criteria section and the frf section are read before any run.
-  std::optional<HqParams> hq;
-  std::optional<FrfParams> frf;
-  if (p.criterion) {
-    hq = ReadHqParams(cfg);
-    CheckPulseRun(cfg, *hq, p);
-    if (NeedsChirp(*p.criterion)) frf = ReadFrf(cfg);
-  }
-  auto evaluate = [&](ControllerKind kind, const MapCell& cell) {
-    CellOutcome out = EvaluateOn(cfg, p, kind, cell, commands.at(cell.amplitude), times);
-    if (p.criterion && kind != ControllerKind::kDesired) {
-      MapParams pulse = p;
-      pulse.step_amplitude = cell.amplitude;
-      const bool chirp = NeedsChirp(*p.criterion);
-      const HqEvaluation e =
-          EvaluateHq(cfg, *hq, chirp ? *frf : FrfParams{}, pulse,
-                     ClosedLoop(cfg, kind, cell.truth, cfg.input.tau), cell.truth, chirp, !chirp);
-      out.criterion = OutcomeOf(e, *p.criterion);
-    }
-    return out;
-  };
   std::atomic<size_t> done{0};
+  // With `remote`, the grid's runs go there (MPI ranks) and the few others run here.
+  const bool remote = static_cast<bool>(options.remote) && grid_tasks > 0;
   auto run = [&](size_t task) {
     if (task < grid_tasks) {
-      const size_t c = task / ncell, k = task % ncell;
-      const MapCell cell = MakeCell(cfg, p, axes, res.Coordinates(k));
-      res.outcomes[c][k] = evaluate(controllers[c], cell);
+      const size_t c = task / nrange, k = res.cell_begin + task % nrange;
+      res.outcomes[c][k] = runner.RunCell(c, k);
     } else if (task < grid_tasks + nc) {
       const size_t c = task - grid_tasks;
-      res.nominal[c] = evaluate(controllers[c], nominal);
+      res.nominal[c] = runner.Run(controllers[c], nominal);
     } else {
-      res.desired = evaluate(ControllerKind::kDesired, nominal);
+      res.desired = runner.Run(ControllerKind::kDesired, nominal);
     }
     const size_t d = ++done;
     if (options.progress) options.progress(d, total);
   };
+  const size_t first = remote ? grid_tasks : 0;
   auto parallel = [&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, total, 1),
+    tbb::parallel_for(tbb::blocked_range<size_t>(first, total, 1),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = r.begin(); i != r.end(); ++i) run(i);
                       });
   };
+  if (remote) {
+    std::vector<std::string> items;
+    items.reserve(grid_tasks);
+    for (size_t task = 0; task < grid_tasks; ++task)
+      items.push_back(MapRunner::Task(task / nrange, res.cell_begin + task % nrange));
+    const std::vector<std::string> results = options.remote(items);
+    if (results.size() != items.size()) throw std::runtime_error("a remote batch lost results");
+    for (size_t task = 0; task < grid_tasks; ++task) {
+      const size_t c = task / nrange, k = res.cell_begin + task % nrange;
+      res.outcomes[c][k] = CellOutcomeFromExactJson(Json::parse(results[task]), "remote result");
+      if (options.progress) options.progress(++done, total);
+    }
+  }
   if (options.threads == 1) {
-    for (size_t i = 0; i < total; ++i) run(i);
+    for (size_t i = first; i < total; ++i) run(i);
   } else if (options.threads <= 0) {
     parallel();
   } else {
@@ -665,6 +729,127 @@ Json ToJson(const CellOutcome& c) {
          {"t_end_s", c.t_end}};
   if (c.criterion) j["criterion"] = ToJson(*c.criterion);
   return j;
+}
+
+namespace {
+
+// A ConfigError in RequireThat's form, "path: message".
+[[noreturn]] void Bad(const std::string& path, const std::string& message) {
+  throw ConfigError(path, path + ": " + message);
+}
+
+}  // namespace
+
+ShardRange ShardOf(size_t n, size_t index, size_t count) {
+  // 128-bit products: index * n cannot overflow for any size_t n.
+  const auto at = [&](size_t i) {
+    return static_cast<size_t>(static_cast<unsigned __int128>(i) * n / count);
+  };
+  return {at(index), at(index + 1)};
+}
+
+std::pair<size_t, size_t> ParseShardSpec(const std::string& spec, const std::string& field) {
+  const auto fail = [&](const std::string& why) {
+    Bad(field, "\"" + spec + "\" is not a shard I/N (" + why + ")");
+  };
+  const size_t slash = spec.find('/');
+  if (slash == std::string::npos) fail("no '/'");
+  const auto number = [&](const std::string& text, const char* what) -> size_t {
+    if (text.empty() || text.size() > 6 ||
+        !std::all_of(text.begin(), text.end(), [](unsigned char ch) { return std::isdigit(ch); }))
+      fail(std::string(what) + " must be a whole number of at most 6 digits");
+    return std::stoul(text);
+  };
+  const size_t i = number(spec.substr(0, slash), "I");
+  const size_t n = number(spec.substr(slash + 1), "N");
+  if (n < 1 || n > 100000) fail("N must be in [1, 100000]");
+  if (i >= n) fail("I must be in [0, N - 1]");
+  return {i, n};
+}
+
+namespace {
+
+Json ExactNumber(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+
+double ExactNumberFrom(const Json& j, const std::string& where) {
+  if (j.is_number()) return j.get<double>();
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (s == "nan") return std::numeric_limits<double>::quiet_NaN();
+    if (s == "inf") return std::numeric_limits<double>::infinity();
+    if (s == "-inf") return -std::numeric_limits<double>::infinity();
+  }
+  Bad(where, "expected a number, \"inf\", \"-inf\" or \"nan\", got " + j.dump());
+}
+
+}  // namespace
+
+Json ToExactJson(const CellOutcome& c) {
+  Json j{{"status", Name(c.status)},
+         {"t_end_s", ExactNumber(c.t_end)},
+         {"diverged", c.metrics.diverged},
+         {"overshoot", ExactNumber(c.metrics.overshoot)},
+         {"rise80_s", ExactNumber(c.metrics.rise80_s)},
+         {"settle5_s", ExactNumber(c.metrics.settle5_s)},
+         {"settle1_s", ExactNumber(c.metrics.settle1_s)},
+         {"level", c.level}};
+  if (c.criterion)
+    j["criterion"] = {{"name", Name(c.criterion->criterion)},
+                      {"value", ExactNumber(c.criterion->value)},
+                      {"level", c.criterion->verdict.level},
+                      {"defined", c.criterion->verdict.defined},
+                      {"reason", c.criterion->verdict.reason}};
+  return j;
+}
+
+CellOutcome CellOutcomeFromExactJson(const Json& j, const std::string& where) {
+  const auto field = [&](const Json& o, const char* key, const std::string& at) -> const Json& {
+    if (!o.is_object() || !o.contains(key)) Bad(at + "." + key, "missing");
+    return o.at(key);
+  };
+  const auto integer = [&](const Json& o, const char* key, const std::string& at) {
+    const Json& v = field(o, key, at);
+    if (!v.is_number_integer()) Bad(at + "." + key, "expected an integer");
+    return v.get<int>();
+  };
+  CellOutcome c;
+  const Json& status = field(j, "status", where);
+  if (status == "ok")
+    c.status = SimStatus::kOk;
+  else if (status == "diverged")
+    c.status = SimStatus::kDiverged;
+  else
+    Bad(where + ".status", "expected \"ok\" or \"diverged\"");
+  c.t_end = ExactNumberFrom(field(j, "t_end_s", where), where + ".t_end_s");
+  const Json& diverged = field(j, "diverged", where);
+  if (!diverged.is_boolean()) Bad(where + ".diverged", "expected true or false");
+  c.metrics.diverged = diverged.get<bool>();
+  c.metrics.overshoot = ExactNumberFrom(field(j, "overshoot", where), where + ".overshoot");
+  c.metrics.rise80_s = ExactNumberFrom(field(j, "rise80_s", where), where + ".rise80_s");
+  c.metrics.settle5_s = ExactNumberFrom(field(j, "settle5_s", where), where + ".settle5_s");
+  c.metrics.settle1_s = ExactNumberFrom(field(j, "settle1_s", where), where + ".settle1_s");
+  c.level = integer(j, "level", where);
+  if (c.level < 1 || c.level > 4) Bad(where + ".level", "expected 1 to 4");
+  if (j.contains("criterion")) {
+    const Json& k = j.at("criterion");
+    const std::string at = where + ".criterion";
+    CriterionOutcome o;
+    const Json& name = field(k, "name", at);
+    if (!name.is_string()) Bad(at + ".name", "expected a string");
+    o.criterion = ParseHqCriterion(name.get<std::string>(), at + ".name");
+    o.value = ExactNumberFrom(field(k, "value", at), at + ".value");
+    o.verdict.level = integer(k, "level", at);
+    o.verdict.defined = integer(k, "defined", at);
+    const Json& reason = field(k, "reason", at);
+    if (!reason.is_string()) Bad(at + ".reason", "expected a string");
+    o.verdict.reason = reason.get<std::string>();
+    c.criterion = o;
+  }
+  return c;
 }
 
 }  // namespace adaptune

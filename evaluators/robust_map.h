@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "evaluators/step_metrics.h"
 #include "src/closed_loop.h"
 #include "src/config.h"
+#include "src/remote_batch.h"
 #include "src/simulator.h"
 
 namespace adaptune {
@@ -151,6 +153,8 @@ struct MapResult {
   CellOutcome desired;                             // the desired loop on the same step
   double elapsed_s = 0.0;
   int threads = 0;  // as requested (0: oneTBB's default)
+  /// The cells that were run ([0, num_cells()) unless MapOptions asked for a shard).
+  size_t cell_begin = 0, cell_end = 0;
 
   size_t num_cells() const;
   std::vector<size_t> shape() const;
@@ -175,6 +179,46 @@ using MapProgress = std::function<void(size_t done, size_t total)>;
 struct MapOptions {
   int threads = 0;  // 0: oneTBB's default, 1: a serial loop, N: a task arena of N threads
   MapProgress progress;
+  /// Only the cells [cell_begin, cell_end) of the grid are run (a shard, ShardRange); the
+  /// others keep a default CellOutcome that is not a result. The nominal cell and the desired
+  /// loop are always run. The default is the whole grid.
+  size_t cell_begin = 0;
+  size_t cell_end = static_cast<size_t>(-1);
+  /// When given, the grid's runs are evaluated there (MPI ranks; items MapRunner::Task, each
+  /// evaluated by MapRunner::RunTask on the same map); the nominal cell and the desired loop
+  /// run here.
+  RemoteBatch remote;
+};
+
+/// Shard `index` of `count` of `n` items (cells, samples) by index: the contiguous range
+/// [index * n / count, (index + 1) * n / count). The shards partition [0, n); a shard may be
+/// empty when count > n.
+struct ShardRange {
+  size_t begin = 0, end = 0;
+};
+ShardRange ShardOf(size_t n, size_t index, size_t count);
+/// Parses `I/N` (0 <= I < N, 1 <= N <= 100000). @throws ConfigError naming `field`.
+std::pair<size_t, size_t> ParseShardSpec(const std::string& spec, const std::string& field);
+
+/// The shared read-only inputs of a map's runs (sample times, the step commands, the map
+/// criterion's sections), built once; the runs are thread-safe. @throws ConfigError from
+/// ValidateAxes, or for an invalid hq_criteria/frf section when map.criterion is set.
+class MapRunner {
+ public:
+  MapRunner(const CaseConfig& cfg, const MapParams& p, const std::vector<MapAxis>& axes,
+            const std::vector<ControllerKind>& controllers);
+  size_t num_cells() const;
+  /// `kind` on `cell` (EvaluateCell, and map.criterion when set).
+  CellOutcome Run(ControllerKind kind, const MapCell& cell) const;
+  /// controllers[controller] on grid cell k.
+  CellOutcome RunCell(size_t controller, size_t k) const;
+  /// A grid run as a work item, and its evaluation (the outcome as ToExactJson text).
+  static std::string Task(size_t controller, size_t k);
+  std::string RunTask(const std::string& task) const;
+
+ private:
+  struct State;  // the inputs and what is built from them (robust_map.cc)
+  std::shared_ptr<const State> s_;
 };
 
 /// Evaluates every controller on every cell (and the nominal cell, and the desired loop) in
@@ -186,5 +230,13 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
 
 /// Outcome as JSON: status, metrics (null when never reached), level.
 Json ToJson(const CellOutcome& c);
+
+/// Every field of an outcome, losslessly (the doubles as JSON numbers of 17 significant digits,
+/// which read back to the same bits; non-finite values as the strings "inf", "-inf", "nan"):
+/// what a map shard stores so that merged shards give the unsharded result bit for bit.
+Json ToExactJson(const CellOutcome& c);
+/// The inverse of ToExactJson. @throws ConfigError naming `where` and the key on a malformed
+/// record.
+CellOutcome CellOutcomeFromExactJson(const Json& j, const std::string& where);
 
 }  // namespace adaptune

@@ -46,3 +46,13 @@ if(NOT ADAPTUNE_SANITIZE)
                    ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
   set_tests_properties(Package.ConsumerBuildsAgainstTheInstalledTree PROPERTIES TIMEOUT 600)
 endif()
+
+# The MPI build's tests: mpirun on localhost, oversubscribed (tests/mpi/mpi_test.sh).
+if(ADAPTUNE_WITH_MPI)
+  foreach(case map tune pareto killed refused)
+    add_test(NAME Mpi.${case}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh $<TARGET_FILE:adaptune>
+                     ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR}/configs/paper.json ${case})
+    set_tests_properties(Mpi.${case} PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()
