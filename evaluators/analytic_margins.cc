@@ -215,6 +215,41 @@ LoopMargins ComputeMargins(const StateSpace& loop, const MarginOptions& opt) {
       m.phase_crossover_rad_s = p.omega;
     }
   }
+  // Stability margin: the grid's minimum of |1 + L|, then golden-section search on ln(omega)
+  // between its neighbours (|1 + L| is smooth there; the grid is dense enough to bracket it).
+  size_t imin = 0;
+  for (size_t i = 1; i < w.size(); ++i)
+    if (std::abs(1.0 + h[i]) < std::abs(1.0 + h[imin])) imin = i;
+  {
+    auto dist = [&](double u) { return std::abs(1.0 + L.At(std::exp(u))); };
+    double a = std::log(w[imin == 0 ? 0 : imin - 1]);
+    double b = std::log(w[std::min(imin + 1, w.size() - 1)]);
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double c = b - g * (b - a), d = a + g * (b - a);
+    double fc = dist(c), fd = dist(d);
+    for (int it = 0; it < 200 && b - a > opt.log_tolerance; ++it) {
+      if (fc < fd) {
+        b = d;
+        d = c;
+        fd = fc;
+        c = b - g * (b - a);
+        fc = dist(c);
+      } else {
+        a = c;
+        c = d;
+        fc = fd;
+        d = a + g * (b - a);
+        fd = dist(d);
+      }
+    }
+    const double u = 0.5 * (a + b);
+    m.stability_margin = std::abs(1.0 + h[imin]);
+    m.stability_margin_rad_s = w[imin];
+    if (dist(u) < m.stability_margin) {
+      m.stability_margin = dist(u);
+      m.stability_margin_rad_s = std::exp(u);
+    }
+  }
   if (!m.closed_loop_stable) {
     m.time_delay_margin_s = 0.0;
     m.warnings.push_back("the closed loop is unstable without delay: time-delay margin 0");

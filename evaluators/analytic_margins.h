@@ -54,6 +54,11 @@ struct LoopMargins {
   double crossover_rad_s = std::numeric_limits<double>::quiet_NaN();  // of phase_margin_deg
   double gain_margin_db = std::numeric_limits<double>::infinity();
   double phase_crossover_rad_s = std::numeric_limits<double>::quiet_NaN();
+  /// The stability (vector) margin min |1 + L(j omega)| over the grid, refined by golden-section
+  /// search on ln(omega) to log_tolerance: the distance of the Nyquist curve from -1 (the `sm`
+  /// of python-control's stability_margins), and the frequency where it occurs.
+  double stability_margin = std::numeric_limits<double>::infinity();
+  double stability_margin_rad_s = std::numeric_limits<double>::quiet_NaN();
   int grid_points = 0;
   std::vector<std::string> warnings;  // e.g. |L| > 1 at the top of the grid
   std::string Brief() const;

@@ -48,6 +48,13 @@ TEST(ComputeMargins, ThirdOrderLagKnownAnswer) {
   EXPECT_TRUE(m.warnings.empty());
 }
 
+// L = 1/(s+1)^2: |1 + L(jw)|^2 = (4 + w^4)/(1 + w^2)^2, smallest at w = 2 where it is 0.8.
+TEST(ComputeMargins, StabilityMarginKnownAnswer) {
+  const LoopMargins m = ComputeMargins(Tf({1.0}, {1.0, 2.0, 1.0}));
+  EXPECT_NEAR(m.stability_margin, std::sqrt(0.8), 1e-12);
+  EXPECT_NEAR(m.stability_margin_rad_s, 2.0, 1e-6);
+}
+
 // Above K = 8 the same loop is unstable: negative gain margin, delay margin 0, and a warning.
 TEST(ComputeMargins, UnstableClosedLoopHasZeroDelayMargin) {
   const LoopMargins m = ComputeMargins(Tf({10.0}, {1.0, 3.0, 3.0, 1.0}));
