@@ -39,6 +39,55 @@ StepMetrics ComputeStepMetrics(const std::vector<double>& t, const std::vector<d
   return m;
 }
 
+StepInfo ComputeStepInfo(const std::vector<double>& t, const std::vector<double>& y, double yfinal,
+                         double settling_threshold, double rise_lo, double rise_hi) {
+  if (t.size() != y.size()) throw std::invalid_argument("t and y lengths differ");
+  if (t.empty()) throw std::invalid_argument("step info needs at least one sample");
+  if (!(settling_threshold > 0.0)) throw std::invalid_argument("settling threshold must be > 0");
+  if (!(rise_lo >= 0.0 && rise_lo < rise_hi))
+    throw std::invalid_argument("rise-time limits must satisfy 0 <= low < high");
+  StepInfo s;
+  if (!std::isfinite(yfinal) || yfinal == 0.0) return s;
+  const size_t n = t.size();
+  const double sign = yfinal > 0.0 ? 1.0 : -1.0;
+  s.steady_state_value = yfinal;
+  // Peak: the first sample of largest |y|.
+  size_t ipeak = 0;
+  for (size_t i = 1; i < n; ++i)
+    if (std::abs(y[i]) > std::abs(y[ipeak])) ipeak = i;
+  s.peak = std::abs(y[ipeak]);
+  s.peak_time = t[ipeak];
+  // Settling: after the last sample outside the band.
+  size_t settled = 0;
+  for (size_t i = n; i-- > 0;)
+    if (std::abs(y[i] - yfinal) >= settling_threshold * std::abs(yfinal)) {
+      settled = i + 1;
+      break;
+    }
+  if (settled < n) s.settling_time = t[settled];
+  // Rise: the first samples at or past each limit.
+  size_t ilo = n, ihi = n;
+  for (size_t i = 0; i < n && ihi == n; ++i) {
+    if (ilo == n && sign * (y[i] - rise_lo * yfinal) >= 0.0) ilo = i;
+    if (sign * (y[i] - rise_hi * yfinal) >= 0.0) ihi = i;
+  }
+  if (ihi < n) {
+    s.rise_time = t[ihi] - t[ilo];
+    s.settling_min = *std::min_element(y.begin() + static_cast<long>(ihi), y.end());
+  }
+  s.settling_max = *std::max_element(y.begin(), y.end());
+  // Overshoot and undershoot on sign(yfinal) y.
+  size_t imax = 0, imin = 0;
+  for (size_t i = 1; i < n; ++i) {
+    if (sign * y[i] > sign * y[imax]) imax = i;
+    if (sign * y[i] < sign * y[imin]) imin = i;
+  }
+  const double dy = std::abs(sign * y[imax]) - std::abs(yfinal);
+  s.overshoot = dy > 0.0 ? std::abs(100.0 * dy / yfinal) : 0.0;
+  s.undershoot = sign * y[imin] < 0.0 ? -100.0 * y[imin] / yfinal : 0.0;
+  return s;
+}
+
 int HandlingQualityLevel(const StepMetrics& m, const std::array<LevelBound, 3>& bounds) {
   if (m.diverged) return 4;
   for (int i = 0; i < 3; ++i) {

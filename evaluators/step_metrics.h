@@ -42,6 +42,40 @@ int HandlingQualityLevel(const StepMetrics& m, const std::array<LevelBound, 3>& 
 /// "1", "2", "3" or "worse than 3".
 std::string LevelName(int level);
 
+/// The step-response characteristics of python-control's `step_info` (and Matlab's
+/// `stepinfo`), computed on samples of one response y(t) to a step at t = t[0] whose final
+/// value is `yfinal` (the same definitions, so that results can be compared with those tools):
+///   RiseTime      t(first y >= hi yfinal) - t(first y >= lo yfinal), (lo, hi) = rise_limits
+///                 (comparisons made on sign(yfinal) y, so a negative step works alike), s
+///   SettlingTime  t of the first sample after the last one with
+///                 |y - yfinal| >= settling_threshold |yfinal|; t[0] if there is none, s
+///   SettlingMin   min y from the rise's upper sample on; SettlingMax max y
+///   Overshoot     100 (max sign(yfinal) y - |yfinal|) / |yfinal|, 0 if not positive, %
+///   Undershoot    -100 y_u / yfinal at the minimum y_u of sign(yfinal) y if that has the
+///                 opposite sign of yfinal, else 0, %
+///   Peak          max |y| and PeakTime its first t; SteadyStateValue = yfinal.
+/// What is never reached is NaN (RiseTime, SettlingTime, SettlingMin); a non-finite or zero
+/// yfinal gives every value NaN but Peak and PeakTime (+inf), as python-control does for an
+/// unstable system. Times are the t values as given (pass t - t_step for times after a step).
+struct StepInfo {
+  double rise_time = std::numeric_limits<double>::quiet_NaN();      // s
+  double settling_time = std::numeric_limits<double>::quiet_NaN();  // s
+  double settling_min = std::numeric_limits<double>::quiet_NaN();   // units of y
+  double settling_max = std::numeric_limits<double>::quiet_NaN();   // units of y
+  double overshoot = std::numeric_limits<double>::quiet_NaN();      // %
+  double undershoot = std::numeric_limits<double>::quiet_NaN();     // %
+  double peak = std::numeric_limits<double>::infinity();            // units of y
+  double peak_time = std::numeric_limits<double>::infinity();       // s
+  double steady_state_value = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// @param rise_lo, rise_hi fractions of yfinal (python-control's RiseTimeLimits, 0.1 and 0.9).
+/// @throws std::invalid_argument if the lengths differ, there are no samples, or the threshold
+/// and limits are not 0 < settling_threshold, 0 <= rise_lo < rise_hi.
+StepInfo ComputeStepInfo(const std::vector<double>& t, const std::vector<double>& y, double yfinal,
+                         double settling_threshold = 0.02, double rise_lo = 0.1,
+                         double rise_hi = 0.9);
+
 /// Metrics as JSON; never-reached metrics are null.
 Json ToJson(const StepMetrics& m);
 

@@ -58,6 +58,57 @@ TEST(StepMetrics, HandMadeSignalKnownAnswers) {
   EXPECT_TRUE(m.settled1());
 }
 
+// python-control's step_info definitions on the hand-made signal from the step on (t - 1 s):
+// 10 % first reached at 0.25 s, 90 % at 1.25 s (the peak 1.12), the 2 % band last left at
+// 2.25 s (1.02), so settled from the next sample, 2.5 s.
+TEST(StepInfo, HandMadeSignalKnownAnswers) {
+  const Signal s = HandMade();
+  std::vector<double> t, y;
+  for (size_t i = 4; i < s.t.size(); ++i) {
+    t.push_back(s.t[i] - 1.0);
+    y.push_back(s.y[i]);
+  }
+  const StepInfo i = ComputeStepInfo(t, y, 1.0);
+  EXPECT_DOUBLE_EQ(i.rise_time, 1.0);
+  EXPECT_DOUBLE_EQ(i.settling_time, 2.5);
+  EXPECT_DOUBLE_EQ(i.settling_min, 0.96);
+  EXPECT_DOUBLE_EQ(i.settling_max, 1.12);
+  EXPECT_NEAR(i.overshoot, 12.0, 1e-12);
+  EXPECT_EQ(i.undershoot, 0.0);
+  EXPECT_DOUBLE_EQ(i.peak, 1.12);
+  EXPECT_DOUBLE_EQ(i.peak_time, 1.25);
+  EXPECT_EQ(i.steady_state_value, 1.0);
+  // A negative step: the same characteristics, values mirrored.
+  std::vector<double> minus(y.size());
+  for (size_t k = 0; k < y.size(); ++k) minus[k] = -y[k];
+  const StepInfo m = ComputeStepInfo(t, minus, -1.0);
+  EXPECT_DOUBLE_EQ(m.rise_time, 1.0);
+  EXPECT_DOUBLE_EQ(m.settling_time, 2.5);
+  EXPECT_DOUBLE_EQ(m.settling_min, -1.12);
+  EXPECT_DOUBLE_EQ(m.settling_max, 0.0);
+  EXPECT_NEAR(m.overshoot, 12.0, 1e-12);
+  EXPECT_DOUBLE_EQ(m.peak, 1.12);
+}
+
+// A response that first goes the wrong way (-0.25 of the final value) has 25 % undershoot; one
+// that never reaches 90 % has no rise time; a final value of 0 gives NaN, as for an unstable
+// system.
+TEST(StepInfo, UndershootUnreachedRiseAndNoFinalValue) {
+  const std::vector<double> t = {0, 1, 2, 3, 4};
+  const StepInfo u = ComputeStepInfo(t, {0, -0.5, 1, 2, 2}, 2.0);
+  EXPECT_DOUBLE_EQ(u.undershoot, 25.0);
+  EXPECT_DOUBLE_EQ(u.rise_time, 1.0);  // 10 % first reached at t = 2, 90 % at t = 3
+  EXPECT_DOUBLE_EQ(u.settling_time, 3.0);
+  const StepInfo r = ComputeStepInfo(t, {0, 0.5, 0.6, 0.7, 0.8}, 1.0);
+  EXPECT_TRUE(std::isnan(r.rise_time));
+  EXPECT_TRUE(std::isnan(r.settling_min));
+  EXPECT_TRUE(std::isnan(r.settling_time));
+  const StepInfo z = ComputeStepInfo(t, {0, 1, 0, 1, 0}, 0.0);
+  EXPECT_TRUE(std::isnan(z.overshoot));
+  EXPECT_TRUE(std::isinf(z.peak));
+  EXPECT_THROW(ComputeStepInfo(t, {0, 1}, 1.0), std::invalid_argument);
+}
+
 TEST(StepMetrics, AmplitudeScalesBandsAndOvershoot) {
   // The same shape for a 2.5 g step: every metric is unchanged.
   Signal s = HandMade();
