@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <nlopt.hpp>
 #include <sstream>
 
 #include "evaluators/robust_map.h"
@@ -150,9 +151,28 @@ long Tuning::PlannedEvaluations() const {
   return n;
 }
 
-TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress) const {
+TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& user_progress) const {
   TuneOutcome out;
   const int P = options_.ga.population;
+  // A StopTuning from the caller's callback: remembered, the callback silenced, and the
+  // algorithm ended at the point it was called for (NLopt through its own forced stop).
+  bool stopped = false;
+  const Progress progress = [&](const std::vector<GenerationLog>& log, const GaState* state) {
+    if (stopped || !user_progress) return;
+    try {
+      user_progress(log, state);
+    } catch (const StopTuning&) {
+      stopped = true;
+      throw;
+    }
+  };
+  auto nlopt_stop = [&](const std::vector<GenerationLog>& log) {
+    try {
+      progress(log, nullptr);
+    } catch (const StopTuning&) {
+      throw nlopt::forced_stop();
+    }
+  };
   if (options_.algorithm == Algorithm::kIsres) {
     const Genes start = options_.initial_from_config ? problem_.ConfigGenes() : [&] {
       const Bounds b = problem_.Bounds();
@@ -165,12 +185,12 @@ TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress)
         RunIsres(problem_, start, P, GaMaxEvaluations(options_.ga), options_.ga.max_time_s,
                  options_.ga.seed, [&](const GenerationLog& g) {
                    log.push_back(g);
-                   if (progress) progress(log, nullptr);
+                   nlopt_stop(log);
                  });
     out.best = r.best;
     out.evaluations = r.evaluations;
     out.generations = static_cast<int>(r.log.size());
-    out.stop_reason = r.stop_reason;
+    out.stop_reason = stopped ? kStoppedByCaller : r.stop_reason;
     out.log = r.log;
     return out;
   }
@@ -182,18 +202,36 @@ TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress)
     std::vector<Genes> seeds;
     if (options_.initial_from_config) seeds.push_back(problem_.ConfigGenes());
     s = ga_.Initialize(problem_, eval_, seeds);
-    if (progress) progress(s.log, &s);
+    try {
+      progress(s.log, &s);
+    } catch (const StopTuning&) {
+    }
   }
-  s = ga_.Evolve(problem_, std::move(s), eval_, [&](const GaState& st) {
-    if (progress) progress(st.log, &st);
-  });
+  if (!stopped) {
+    // Evolve hands its state to the callback by reference and loses it when the callback
+    // throws: the state of the generation the caller stopped at is kept here.
+    std::optional<GaState> at_stop;
+    try {
+      s = ga_.Evolve(problem_, std::move(s), eval_, [&](const GaState& st) {
+        try {
+          progress(st.log, &st);
+        } catch (const StopTuning&) {
+          at_stop = st;
+          throw;
+        }
+      });
+    } catch (const StopTuning&) {
+      s = std::move(*at_stop);
+    }
+  }
+  if (stopped) s.stop_reason = kStoppedByCaller;
   const std::vector<int> order = RankOrder(s.population);
   out.best = s.population[order[0]];
   out.evaluations = s.evaluations;
   out.generations = s.generation;
   out.stop_reason = s.stop_reason;
   out.log = s.log;
-  if (options_.algorithm == Algorithm::kGaCobyla) {
+  if (options_.algorithm == Algorithm::kGaCobyla && !stopped) {
     std::vector<GenerationLog> log = s.log;
     // With a budget, COBYLA gets whatever the GA left of it (at least polish_evaluations).
     const long polish = options_.ga.max_evaluations > 0
@@ -203,11 +241,12 @@ TuneOutcome Tuning::Run(std::optional<GaState> resume, const Progress& progress)
         PolishCobyla(problem_, out.best, polish, options_.cobyla_initial_step, options_.cobyla_xtol,
                      options_.ga.max_time_s, P, s.log.back(), [&](const GenerationLog& g) {
                        log.push_back(g);
-                       if (progress) progress(log, nullptr);
+                       nlopt_stop(log);
                      });
     out.best = r.best;
     out.evaluations += r.evaluations;
-    out.stop_reason = "ga: " + s.stop_reason + "; cobyla: " + r.stop_reason;
+    out.stop_reason =
+        "ga: " + s.stop_reason + "; cobyla: " + (stopped ? kStoppedByCaller : r.stop_reason);
     out.log.insert(out.log.end(), r.log.begin(), r.log.end());
   }
   out.ga = std::move(s);

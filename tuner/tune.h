@@ -72,6 +72,13 @@ struct TuneSummary {
   Individual config_gains;
 };
 
+/// Thrown by a Tuning::Progress callback to end the run after the generation (or NLopt block)
+/// it was called for: Run then returns that point's outcome, as if a stopping rule had held,
+/// with stop_reason "stopped by the caller" (the Python bindings' callback uses it). The
+/// callback is not called again for that run.
+struct StopTuning {};
+inline constexpr const char* kStoppedByCaller = "stopped by the caller";
+
 /// One tuning job: the problem, the options and the batch evaluator. Construct (validates
 /// everything, computes the desired response), then Run.
 class Tuning {
@@ -93,7 +100,8 @@ class Tuning {
   /// Evaluations the run plans at most (the GA's if it runs to max_generations).
   long PlannedEvaluations() const;
 
-  /// Runs the algorithm; `resume` continues a GA state (from a checkpoint).
+  /// Runs the algorithm; `resume` continues a GA state (from a checkpoint). `progress` may end
+  /// the run early by throwing StopTuning.
   TuneOutcome Run(std::optional<GaState> resume = std::nullopt,
                   const Progress& progress = {}) const;
   /// Verification, the full margins of the reported best and the config's gains' score.

@@ -288,6 +288,42 @@ TEST(ShortTuning, NloptAlternativesKeepTheEvaluationBudget) {
   EXPECT_FALSE(DebBetter(b.ga->population[order[0]].f, b.best.f)) << "the polish lost the GA best";
 }
 
+// A progress callback that throws StopTuning ends the run at the generation it was called for:
+// the GA returns that generation's state (the same as a run limited to it, bit for bit), ISRES
+// the block's best, and the callback is not called again.
+TEST(ShortTuning, ProgressCallbackStopsTheRun) {
+  const Tuning ga(ShortRun(6, 60, 5), ControllerKind::kMrac, 2);
+  int calls = 0;
+  const TuneOutcome stopped = ga.Run(std::nullopt, [&](const auto& log, const GaState* state) {
+    ++calls;
+    ASSERT_NE(state, nullptr);
+    if (log.back().generation == 1) throw StopTuning{};
+  });
+  EXPECT_EQ(calls, 2);  // generation 0 (the initial population) and 1
+  EXPECT_EQ(stopped.generations, 1);
+  EXPECT_EQ(stopped.stop_reason, kStoppedByCaller);
+  ASSERT_TRUE(stopped.ga.has_value());
+  const TuneOutcome limited = Tuning(ShortRun(6, 1, 5), ControllerKind::kMrac, 2).Run();
+  EXPECT_EQ(stopped.best, limited.best);
+  EXPECT_EQ(stopped.log, limited.log);
+  EXPECT_EQ(stopped.ga->population, limited.ga->population);
+
+  CaseConfig cfg = ShortRun(6, 60, 4);
+  Json tuner = cfg.tuner;
+  tuner["max_evaluations"] = 30;
+  tuner["algorithm"] = "isres";
+  cfg.tuner = tuner;
+  calls = 0;
+  const TuneOutcome isres =
+      Tuning(cfg, ControllerKind::kMrac, 2).Run(std::nullopt, [&](const auto&, const GaState*) {
+        ++calls;
+        throw StopTuning{};
+      });
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(isres.evaluations, 6);
+  EXPECT_EQ(isres.stop_reason, kStoppedByCaller);
+}
+
 // Case version 2, done-when: both tunings report a best verified on the 2 ms grid over
 // [0, 0.3] s, and a 2 ms stability strip of the tuned config over [0, 0.3] s is stable
 // everywhere. The full profile tunes at the paper's size (population 50, 60 generations, stall
