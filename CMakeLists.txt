@@ -103,3 +103,9 @@ endif()
 
 enable_testing()
 add_subdirectory(tests)
+
+# Python bindings (python/): on by default; needs pybind11 (scripts/install-deps.sh).
+option(ADAPTUNE_PYTHON "Build the Python bindings (pybind11) and their tests" ON)
+if(ADAPTUNE_PYTHON)
+  add_subdirectory(python)
+endif()

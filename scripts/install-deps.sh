@@ -5,7 +5,8 @@ set -euo pipefail
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PKGS=(build-essential cmake libeigen3-dev libnlopt-cxx-dev libtbb-dev nlohmann-json3-dev
-      libcli11-dev ccache libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox clang-format)
+      libcli11-dev ccache libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox clang-format
+      pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest python3-matplotlib)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
