@@ -23,9 +23,13 @@ if(NOT Python3_FOUND OR NOT pybind11_FOUND)
 endif()
 
 # The module is a shared object, so the static layers it links are compiled position-independent
-# (no change to any number: no -ffast-math, no FMA contraction, the same code).
-set_target_properties(adaptune_core adaptune_evaluators adaptune_tuner adaptune_report
-                      PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# (no change to any number: no -ffast-math, no FMA contraction, the same code), without
+# semantic interposition, so that calls within a library are bound and inlined as in the
+# executable-only build.
+foreach(layer adaptune_core adaptune_evaluators adaptune_tuner adaptune_report)
+  set_target_properties(${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(${layer} PRIVATE -fno-semantic-interposition)
+endforeach()
 
 set(ADAPTUNE_PY_DIR ${CMAKE_BINARY_DIR}/python/adaptune)
 pybind11_add_module(adaptune_python MODULE adaptune_py.cc)
