@@ -22,6 +22,16 @@ if(NOT Python3_FOUND OR NOT pybind11_FOUND)
     "python3-pybind11 python3-dev python3-numpy), or configure with -DADAPTUNE_PYTHON=OFF")
 endif()
 
+# numpy is needed at run time (the results are numpy arrays); pytest and matplotlib by the tests.
+foreach(mod numpy pytest matplotlib)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import ${mod}" RESULT_VARIABLE missing
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(missing)
+    message(WARNING "${Python3_EXECUTABLE} cannot import ${mod}: the Python tests will fail; "
+                    "run `bash scripts/install-deps.sh` (Debian: python3-${mod})")
+  endif()
+endforeach()
+
 # The module is a shared object, so the static layers it links are compiled position-independent
 # (no change to any number: no -ffast-math, no FMA contraction, the same code), without
 # semantic interposition, so that calls within a library are bound and inlined as in the
