@@ -67,3 +67,30 @@ def test_only_tunable_controllers(paper):
     with pytest.raises(adaptune.ConfigError) as e:
         adaptune.tune(paper, "baseline", **TINY)
     assert e.value.path == "controller"
+
+
+def test_ctrl_c_interrupts_a_tuning():
+    # SIGINT during the search raises KeyboardInterrupt at the next generation (the GIL is
+    # released meanwhile, so Python sees the signal only there). In a child process: the signal
+    # goes to the whole process.
+    import os
+    import subprocess
+    import sys
+
+    script = """
+import adaptune, os, signal, threading, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
+threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t0 = time.time()
+try:
+    adaptune.tune(None, "mrac", population=8, max_generations=200, max_stall_generations=0,
+                  seed=1, threads=2)
+    print("finished")
+except KeyboardInterrupt:
+    print("interrupted after %.1f s" % (time.time() - t0))
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       env=dict(os.environ), timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("interrupted after"), r.stdout
+    assert float(r.stdout.split()[2]) < 30
