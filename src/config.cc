@@ -272,9 +272,10 @@ CaseConfig ParseConfig(const Json& j) {
   c.report = j.at("report");
   // Optional sections, so that configs (and checkpoints) written before them still parse; the
   // subcommands that need them read them strictly: `pareto` (tuner/pareto.cc), `hq_criteria`
-  // (`hq` and map.criterion, ReadHqParams).
-  for (auto [key, into] :
-       {std::pair{"pareto", &c.pareto}, std::pair{"hq_criteria", &c.hq_criteria}}) {
+  // (`hq` and map.criterion, ReadHqParams), `montecarlo` (`montecarlo` and `worstcase`,
+  // ReadMonteCarloParams).
+  for (auto [key, into] : {std::pair{"pareto", &c.pareto}, std::pair{"hq_criteria", &c.hq_criteria},
+                           std::pair{"montecarlo", &c.montecarlo}}) {
     if (!r.Has(key)) continue;
     const Json& s = r.Raw(key);
     RequireThat(s.is_object(), key, "expected an object");

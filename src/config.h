@@ -103,6 +103,7 @@ struct CaseConfig {
   // Optional (the pareto subcommand requires it).
   Json pareto = Json::object();
   Json hq_criteria = Json::object();  // optional section (evaluators/hq_criteria.h); {} if absent
+  Json montecarlo = Json::object();   // optional section (evaluators/monte_carlo.h); {} if absent
   Json resolved;                      // the JSON this was parsed from, after every override
 };
 
