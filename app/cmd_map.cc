@@ -29,38 +29,6 @@ struct MapCliOptions {
   bool quiet = false;
 };
 
-// Level colours (green, yellow, orange, red) for levels 1, 2, 3 and worse than 3.
-constexpr std::array<const char*, 4> kLevelColour = {"#1a9850", "#fee08b", "#fc8d59", "#d73027"};
-constexpr std::array<unsigned, 4> kLevelRgb = {0x1a9850, 0xfee08b, 0xfc8d59, 0xd73027};
-
-// Progress on stderr: at most one line every two seconds, and the last one.
-class ProgressPrinter {
- public:
-  explicit ProgressPrinter(bool quiet) : quiet_(quiet), start_(Clock::now()), last_(start_) {}
-  void operator()(size_t done, size_t total) {
-    if (quiet_) return;
-    std::lock_guard<std::mutex> lock(mutex_);
-    const auto now = Clock::now();
-    if (done < total && now - last_ < std::chrono::seconds(2)) return;
-    if (done <= printed_) return;
-    printed_ = done;
-    last_ = now;
-    const double elapsed = std::chrono::duration<double>(now - start_).count();
-    const double left = done > 0 ? elapsed / done * (total - done) : 0.0;
-    std::ostringstream os;
-    os << std::fixed << std::setprecision(1) << "map: " << done << "/" << total << " runs ("
-       << 100.0 * done / total << " %), " << elapsed << " s elapsed, about " << left << " s left\n";
-    std::cerr << os.str() << std::flush;
-  }
-
- private:
-  using Clock = std::chrono::steady_clock;
-  bool quiet_;
-  std::mutex mutex_;
-  Clock::time_point start_, last_;
-  size_t printed_ = 0;
-};
-
 // Axis labels for figures (gnuplot enhanced text, UTF-8).
 std::string AxisLabel(const std::string& path) {
   static const std::map<std::string, std::string> labels = {
@@ -387,7 +355,7 @@ int Run(const MapCliOptions& o) {
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   OutputDir out(o.out);
 
-  ProgressPrinter printer(o.quiet);
+  ProgressPrinter printer("map", o.quiet);
   MapOptions mo;
   mo.threads = o.threads;
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();

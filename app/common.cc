@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <sstream>
 
@@ -19,6 +20,25 @@ const char* ControllerColour(ControllerKind k) {
                                         "#9467bd", "#ff7f0e", "#8c564b"};
   if (k.desired()) return "black";
   return palette[k.id() % (sizeof palette / sizeof palette[0])];
+}
+
+ProgressPrinter::ProgressPrinter(std::string label, bool quiet)
+    : label_(std::move(label)), quiet_(quiet), start_(Clock::now()), last_(start_) {}
+
+void ProgressPrinter::operator()(size_t done, size_t total) {
+  if (quiet_) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto now = Clock::now();
+  if (done < total && now - last_ < std::chrono::seconds(2)) return;
+  if (done <= printed_) return;
+  printed_ = done;
+  last_ = now;
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double left = done > 0 ? elapsed / done * (total - done) : 0.0;
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(1) << label_ << ": " << done << "/" << total << " runs ("
+     << 100.0 * done / total << " %), " << elapsed << " s elapsed, about " << left << " s left\n";
+  std::cerr << os.str() << std::flush;
 }
 
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {

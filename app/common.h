@@ -1,6 +1,9 @@
 #pragma once
 #include <CLI/CLI.hpp>
+#include <array>
+#include <chrono>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -38,6 +41,29 @@ int Guarded(const std::function<int()>& body);
 /// in registry order from a fixed palette.
 const char* ControllerColour(ControllerKind k);
 
+/// Level colours (green, yellow, orange, red) for levels 1, 2, 3 and worse than 3, as gnuplot
+/// colour names and as 0xRRGGBB (for `lc rgb variable`).
+inline constexpr std::array<const char*, 4> kLevelColour = {"#1a9850", "#fee08b", "#fc8d59",
+                                                            "#d73027"};
+inline constexpr std::array<unsigned, 4> kLevelRgb = {0x1a9850, 0xfee08b, 0xfc8d59, 0xd73027};
+
+/// Progress of a batch of runs on stderr: at most one line every two seconds, and the last one,
+/// "<label>: done/total runs (x %), t s elapsed, about t s left". Thread-safe (calls may arrive
+/// out of order from worker threads); silent when `quiet`.
+class ProgressPrinter {
+ public:
+  ProgressPrinter(std::string label, bool quiet);
+  void operator()(size_t done, size_t total);
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::string label_;
+  bool quiet_;
+  std::mutex mutex_;
+  Clock::time_point start_, last_;
+  size_t printed_ = 0;
+};
+
 /// The subcommand registry: one function per subcommand, each in its own cmd_*.cc file. The
 /// subcommand's callback stores its exit code in `*exit_code` (main's, no process-wide state).
 void RegisterSimulate(CLI::App& app, int* exit_code);
@@ -54,5 +80,7 @@ void RegisterReport(CLI::App& app, int* exit_code);
 void RegisterEquivalence(CLI::App& app, int* exit_code);
 void RegisterPareto(CLI::App& app, int* exit_code);
 void RegisterHq(CLI::App& app, int* exit_code);
+void RegisterMonteCarlo(CLI::App& app, int* exit_code);
+void RegisterWorstCase(CLI::App& app, int* exit_code);
 
 }  // namespace adaptune::cli

@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
   RegisterEquivalence(app, &exit_code);
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
+  RegisterMonteCarlo(app, &exit_code);
+  RegisterWorstCase(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

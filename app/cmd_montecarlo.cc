@@ -1,0 +1,251 @@
+// adaptune montecarlo: dispersed robustness. Every uncertain parameter of montecarlo.parameters
+// drawn at once, each sample flown on the map's step by every controller, the handling-quality
+// levels counted with exact (Clopper-Pearson) 95 % intervals.
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <numeric>
+#include <optional>
+#include <sstream>
+
+#include "app/common.h"
+#include "app/montecarlo_io.h"
+#include "evaluators/monte_carlo.h"
+
+namespace adaptune::cli {
+namespace {
+
+struct MonteCarloCliOptions {
+  CaseOptions c;
+  std::optional<std::string> controllers;  // not given: montecarlo.controllers
+  std::optional<long> samples;             // not given: montecarlo.samples
+  std::optional<std::uint64_t> seed;       // not given: montecarlo.seed
+  std::vector<long> only;                  // evaluate only these sample indices
+  bool tuning_command = false;
+  int threads = 0;
+  std::string out;
+  bool no_plot = false;
+  bool quiet = false;
+};
+
+std::string Percent(double f) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(1) << 100.0 * f;
+  return os.str();
+}
+
+// Level fractions with their intervals: a group of four bars per controller.
+std::string LevelsBody(const std::vector<ControllerKind>& ks,
+                       const std::vector<LevelStatistics>& stats, long samples) {
+  std::ostringstream g;
+  g << std::setprecision(17) << "reset\nset encoding utf8\nset termoption noenhanced\n";
+  g << "$levels << EOD\n";
+  for (size_t c = 0; c < ks.size(); ++c)
+    for (int l = 0; l < 4; ++l) {
+      const auto [lo, hi] = stats[c].Interval(l);
+      g << c + (l - 1.5) * 0.2 << ' ' << 100.0 * stats[c].Fraction(l) << ' ' << 100.0 * lo << ' '
+        << 100.0 * hi << ' ' << kLevelRgb[l] << '\n';
+    }
+  g << "EOD\n";
+  g << "set title "
+    << GnuplotString("Dispersed robustness: fraction of " + std::to_string(samples) +
+                     " samples at each handling-quality level, with 95 % Clopper-Pearson intervals")
+    << "\nset ylabel 'fraction of samples (%)'\nset yrange [0:105]\nset xrange [-0.6:"
+    << ks.size() - 0.4 << "]\nset grid ytics\nset tics out\nset boxwidth 0.18\n"
+    << "set key outside right top box opaque\nset xtics (";
+  for (size_t c = 0; c < ks.size(); ++c)
+    g << (c ? ", " : "") << GnuplotString(Name(ks[c])) << " " << c;
+  g << ")\nplot $levels using 1:2:5 with boxes fs solid 0.9 border lc rgb 'black' lc rgb "
+       "variable notitle, $levels using 1:2:3:4 with yerrorbars pt 0 lw 1.5 lc rgb 'black' "
+       "title '95 % interval'";
+  for (int l = 0; l < 4; ++l)
+    g << ", keyentry with boxes fs solid 0.9 lc rgb '" << kLevelColour[l] << "' title '"
+      << (l < 3 ? "level " + std::to_string(l + 1) : std::string("worse than 3")) << "'";
+  g << "\n";
+  return g.str();
+}
+
+// The two parameters with the largest |rank correlation| with the overshoot, the samples
+// coloured by level; diverged samples crossed; the nominal case as a ring.
+std::string ScatterBody(const MonteCarloParams& mc, const std::vector<DispersedResult>& rows,
+                        size_t c, ControllerKind k, const std::vector<double>& rho,
+                        const std::vector<double>& nominal) {
+  // Axes: the continuous parameters first (a bernoulli one is two lines of points, not a plane).
+  std::vector<size_t> order(rho.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  auto discrete = [&](size_t i) {
+    return mc.parameters[i].distribution == Distribution::kBernoulli;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (discrete(a) != discrete(b)) return !discrete(a);
+    return std::abs(rho[a]) > std::abs(rho[b]);
+  });
+  const size_t ix = order[0], iy = order.size() > 1 ? order[1] : order[0];
+  std::ostringstream g;
+  g << std::setprecision(17)
+    << "reset\nset encoding utf8\nset termoption noenhanced\n$pts << EOD\n";
+  for (const DispersedResult& r : rows) {
+    if (!r.ok()) continue;
+    const CellOutcome& o = r.outcomes[c].step;
+    g << r.point.values[ix] << ' ' << r.point.values[iy] << ' ' << kLevelRgb[o.level - 1] << ' '
+      << (o.status == SimStatus::kDiverged ? 1 : 0) << '\n';
+  }
+  g << "EOD\n";
+  auto label = [&](size_t i) {
+    std::ostringstream os;
+    os << mc.parameters[i].path << " (rank correlation with the overshoot " << std::fixed
+       << std::setprecision(2) << rho[i] << ")";
+    return os.str();
+  };
+  g << "set title "
+    << GnuplotString(std::string(Name(k)) +
+                     ": levels over the two parameters that matter most (largest |rank "
+                     "correlation| with the overshoot" +
+                     (order.size() > 1 && discrete(order.back()) ? ", continuous parameters" : "") +
+                     ")")
+    << "\nset xlabel " << GnuplotString(label(ix)) << "\nset ylabel " << GnuplotString(label(iy))
+    << "\nset key outside right top box opaque\nset tics out\nset grid\n"
+    << "plot $pts using 1:2:3 with points pt 7 ps 0.6 lc rgb variable notitle";
+  for (int l = 0; l < 4; ++l)
+    g << ", keyentry with points pt 7 ps 1.2 lc rgb '" << kLevelColour[l] << "' title '"
+      << (l < 3 ? "level " + std::to_string(l + 1) : std::string("worse than 3")) << "'";
+  g << ", $pts using 1:($4 > 0 ? $2 : NaN) with points pt 2 ps 0.8 lc rgb 'black' "
+       "title 'diverged'";
+  g << ", '+' using (" << nominal[ix] << "):(" << nominal[iy]
+    << ") every ::0::0 with points pt 6 ps 2 lw 2 lc rgb 'black' title 'nominal case'\n";
+  return g.str();
+}
+
+int Run(const MonteCarloCliOptions& o) {
+  const CaseConfig cfg = LoadCase(o.c);
+  const MapParams map = ReadMapParams(cfg);
+  MonteCarloParams mc = ReadMonteCarloParams(cfg);
+  if (o.tuning_command) mc.tuning_command = true;
+  const std::vector<ControllerKind> controllers =
+      o.controllers ? ParseControllerList(*o.controllers) : mc.controllers;
+  const long samples = o.samples.value_or(mc.samples);
+  Require(samples >= 1 && samples <= mc.max_samples, "--samples", static_cast<double>(samples),
+          "1 <= --samples <= montecarlo.max_samples = " + std::to_string(mc.max_samples));
+  const std::uint64_t seed = o.seed.value_or(mc.seed);
+  Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
+  std::vector<std::uint64_t> indices;
+  if (o.only.empty()) {
+    indices.resize(samples);
+    std::iota(indices.begin(), indices.end(), std::uint64_t{0});
+  } else {
+    for (long k : o.only) {
+      Require(k >= 0 && k < samples, "--only", static_cast<double>(k),
+              "0 <= --only < --samples = " + std::to_string(samples));
+      indices.push_back(static_cast<std::uint64_t>(k));
+    }
+    std::sort(indices.begin(), indices.end());
+    indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
+  }
+  OutputDir out(o.out);
+
+  ProgressPrinter printer("montecarlo", o.quiet);
+  MonteCarloOptions mo;
+  mo.threads = o.threads;
+  mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
+  const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<DispersedResult> rows =
+      EvaluateSamples(cfg, map, mc, controllers, seed, indices, mo);
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  out.Create();
+  out.WriteJson("config.json", cfg.resolved);
+  const MonteCarloRun run{cfg, map, mc, controllers, seed, samples, out.Path("config.json")};
+  out.WriteText("samples.csv", SamplesCsv(run, rows));
+
+  std::vector<LevelStatistics> stats;
+  for (size_t c = 0; c < controllers.size(); ++c) stats.push_back(CountLevels(rows, c));
+  const std::vector<double> nominal = NominalValues(cfg, map, mc);
+  std::vector<std::string> figures;
+  const size_t admissible = stats.empty() ? 0 : stats.front().samples;
+  if (!o.no_plot && admissible > 0) {
+    std::vector<std::pair<std::string, std::string>> figs = {
+        {"levels", LevelsBody(controllers, stats, static_cast<long>(admissible))}};
+    if (admissible >= 2)
+      for (size_t c = 0; c < controllers.size(); ++c)
+        figs.push_back({std::string("scatter_") + Name(controllers[c]),
+                        ScatterBody(mc, rows, c, controllers[c], OvershootRankCorrelations(rows, c),
+                                    nominal)});
+    figures = DrawPngAndSvg(out, figs, "1100,760");
+  }
+  Json summary = SummaryJson(run, rows);
+  summary["figures"] = figures;
+  summary["timing"] = {{"elapsed_s", elapsed},
+                       {"threads", threads},
+                       {"runs", rows.size() * controllers.size() * (mc.tuning_command ? 2 : 1)}};
+  out.WriteJson("summary.json", summary);
+
+  std::ostringstream s;
+  s << "montecarlo: " << rows.size() << " samples (seed " << seed;
+  if (!o.only.empty()) s << ", indices given by --only of " << samples;
+  s << ") of " << mc.parameters.size() << " uncertain parameters, "
+    << FormatNumber(map.step_amplitude) << " g step at " << FormatNumber(map.step_time) << " s";
+  if (mc.tuning_command) s << ", and the tuning command";
+  s << "\n";
+  for (const auto& p : mc.parameters) s << "  " << p.Describe() << "\n";
+  const size_t runs = rows.size() * controllers.size() * (mc.tuning_command ? 2 : 1);
+  s << std::fixed << std::setprecision(2) << "evaluated " << runs << " runs in " << elapsed
+    << " s (" << 1000.0 * elapsed / std::max<size_t>(runs, 1) << " ms per run, " << threads
+    << (threads == 1 ? " thread" : " threads") << ")\n";
+  const size_t bad = rows.size() - admissible;
+  if (bad > 0) s << bad << " sample(s) the case refuses (summary.json: inadmissible)\n";
+  s << "level fractions in % [95 % Clopper-Pearson interval] of " << admissible << " samples\n";
+  for (size_t c = 0; c < controllers.size(); ++c) {
+    s << "  " << std::left << std::setw(13) << Name(controllers[c]) << std::right;
+    for (int l = 0; l < 4; ++l) {
+      const auto [lo, hi] = stats[c].Interval(l);
+      s << (l ? "  " : "") << (l < 3 ? "L" + std::to_string(l + 1) : std::string("worse")) << " "
+        << Percent(stats[c].Fraction(l)) << " [" << Percent(lo) << ", " << Percent(hi) << "]";
+    }
+    s << "  diverged " << stats[c].diverged << "\n";
+  }
+  s << "wrote " << out.Path("samples.csv") << ", " << out.Path("summary.json") << ", "
+    << out.Path("config.json");
+  for (const auto& f : figures) s << ", " << out.Path(f);
+  s << "\n";
+  std::cout << s.str();
+  return 0;
+}
+
+}  // namespace
+
+void RegisterMonteCarlo(CLI::App& app, int* exit_code) {
+  auto o = std::make_shared<MonteCarloCliOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "montecarlo",
+      "dispersed robustness: HQ level fractions with 95 % intervals over random samples of the "
+      "uncertain parameters (montecarlo.parameters)");
+  AddCaseOptions(sub, &o->c);
+  sub->add_option("--controllers", o->controllers,
+                  "comma-separated registered controllers (default: montecarlo.controllers, "
+                  "else map.controllers)");
+  sub->add_option("--samples", o->samples, "number of samples (default: montecarlo.samples)")
+      ->check(IntegerIn(1, 1000000000));
+  sub->add_option("--seed", o->seed, "sampling seed (default: montecarlo.seed)")
+      ->check(IntegerIn(0, 9007199254740992LL));
+  sub->add_option("--only", o->only,
+                  "evaluate only these sample indices of the --samples (repeatable; the rerun "
+                  "of one sample)")
+      ->check(IntegerIn(0, 999999999))
+      ->allow_extra_args(false);
+  sub->add_flag("--tuning-command", o->tuning_command,
+                "also fly the tuning command on every sample and report its cost J");
+  sub->add_option("--threads", o->threads, "worker threads (0: all cores, 1: serial)")
+      ->check(IntegerIn(0, 4096))
+      ->capture_default_str();
+  sub->add_option("--out", o->out, "output directory")->required();
+  sub->add_flag("--no-plot", o->no_plot, "skip the gnuplot figures");
+  sub->add_flag("--quiet", o->quiet, "no progress on stderr");
+  sub->callback([o, exit_code] { *exit_code = Guarded([o] { return Run(*o); }); });
+}
+
+}  // namespace adaptune::cli
