@@ -23,6 +23,7 @@
 #include "app/common.h"
 #include "evaluators/frequency_response.h"
 #include "evaluators/hq_criteria.h"
+#include "evaluators/monte_carlo.h"
 #include "evaluators/rank_test.h"
 #include "evaluators/robust_map.h"
 #include "evaluators/time_delay_margin.h"
@@ -33,6 +34,7 @@
 #include "src/simulator.h"
 #include "tuner/checkpoint.h"
 #include "tuner/tune.h"
+#include "tuner/worst_case.h"
 
 namespace adaptune::cli {
 
@@ -61,6 +63,8 @@ struct ReproduceProfile {
   std::string strip = "0:0.6:301";    // the tuned controllers' stability strip (tdm --strip)
   int pareto_population = 0;          // the pareto stage's; 0: the config's pareto section
   int pareto_max_generations = -1;    // -1: the config's pareto section
+  long montecarlo_samples = 0;        // the montecarlo stage's; 0: montecarlo.samples
+  int worstcase_grid_points = 0;      // the worst-case grid's; 0: montecarlo.worst_case's
 };
 
 ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
@@ -112,6 +116,18 @@ ReproduceProfile ParseProfile(const Json& report, const std::string& name) {
     out.pareto_max_generations = p.Integer("pareto_max_generations");
     Require(out.pareto_max_generations >= 0, p.PathOf("pareto_max_generations"),
             out.pareto_max_generations, "pareto_max_generations >= 0");
+  }
+  if (p.Has("montecarlo_samples")) {
+    const double v = p.Number("montecarlo_samples");
+    Require(v >= 1 && v <= 1e9 && v == std::floor(v), p.PathOf("montecarlo_samples"), v,
+            "a whole number in [1, 1e9]");
+    out.montecarlo_samples = static_cast<long>(v);
+  }
+  if (p.Has("worstcase_grid_points")) {
+    out.worstcase_grid_points = p.Integer("worstcase_grid_points");
+    Require(out.worstcase_grid_points >= 2 && out.worstcase_grid_points <= 1000,
+            p.PathOf("worstcase_grid_points"), out.worstcase_grid_points,
+            "2 <= worstcase_grid_points <= 1000");
   }
   p.Finish();
   return out;
@@ -442,6 +458,13 @@ int RunReproduce(const ReproduceOptions& o) {
     if (!prof.frf_windows_s.empty()) frf_cfg.frf["windows_s"] = prof.frf_windows_s;
     ReadFrf(frf_cfg);
     CheckPulseRun(cfg, ReadHqParams(cfg), map);
+    if (!cfg.montecarlo.empty()) {
+      const MonteCarloParams mc = ReadMonteCarloParams(cfg);
+      const tuner::WorstCaseOptions wo = tuner::ReadWorstCaseOptions(mc);
+      tuner::BoxGrid(
+          mc, prof.worstcase_grid_points > 0 ? prof.worstcase_grid_points : wo.grid_points,
+          wo.max_grid_cells, "report.profiles." + profile_name + ".worstcase_grid_points");
+    }
   }
   // Built in DIR.incomplete and swapped into DIR once complete (an earlier reproduce output at
   // DIR is replaced then): an interrupted or failed run leaves DIR.incomplete, never a DIR that
@@ -555,6 +578,27 @@ int RunReproduce(const ReproduceOptions& o) {
        // the core tests do: with a tuned k at its upper bound, k dt = 0.3 and the sampled
        // bandwidth check is no longer accurate to 0.2 %.
        {"equivalence", {"equivalence", "--config", "config.json", "--out", "equivalence"}}});
+  // Dispersed robustness and the worst case of the baseline and every tuned controller, when the
+  // config has a montecarlo section: the same samples in both (seed montecarlo.seed).
+  if (!cfg.montecarlo.empty()) {
+    const std::string samples = prof.montecarlo_samples > 0
+                                    ? std::to_string(prof.montecarlo_samples)
+                                    : std::to_string(ReadMonteCarloParams(cfg).samples);
+    after_merge.push_back(
+        {"montecarlo",
+         {"montecarlo", "--config", tuned, "--controllers", hq_controllers, "--samples", samples,
+          "--threads", threads, "--quiet", "--out", "montecarlo"}});
+    std::vector<std::string> wc_controllers{"baseline"};
+    wc_controllers.insert(wc_controllers.end(), tuned_names.begin(), tuned_names.end());
+    for (const auto& k : wc_controllers) {
+      std::vector<std::string> a{"worstcase", "--config",  tuned,   "--controller",
+                                 k,           "--samples", samples, "--threads",
+                                 threads,     "--quiet",   "--out", "worstcase_" + k};
+      if (prof.worstcase_grid_points > 0)
+        a.insert(a.end() - 2, {"--grid-points", std::to_string(prof.worstcase_grid_points)});
+      after_merge.push_back({"worstcase_" + k, a});
+    }
+  }
   std::vector<std::string> seeds;
   for (int i = 0; i < prof.seeds; ++i) seeds.push_back(std::to_string(std::stoull(seed) + i));
   const auto t0 = std::chrono::steady_clock::now();

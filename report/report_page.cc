@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -632,6 +633,97 @@ void CheckReportInputs(const std::string& dir) {
                                     " (not a complete adaptune reproduce directory)");
 }
 
+// A fraction and its interval in percent: "62.0 % [55.1, 68.4]".
+static std::string PercentWithInterval(const JsonView& level) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(1) << 100.0 * level["fraction"].get<double>() << " % ["
+     << 100.0 * level["ci95"][0].get<double>() << ", " << 100.0 * level["ci95"][1].get<double>()
+     << "]";
+  return os.str();
+}
+
+// Sections 5b and 5c: montecarlo/summary.json and worstcase_<controller>/worstcase.json, each
+// when present (a pipeline without a montecarlo section has neither).
+static void DispersedSections(Doc* d, const std::string& dir) {
+  const auto exists = [&](const std::string& rel) { return fs::exists(fs::path(dir) / rel); };
+  const auto J = [&](const std::string& rel) {
+    return JsonView(ReadJsonFile((fs::path(dir) / rel).string()), rel);
+  };
+  if (exists("montecarlo/summary.json")) {
+    const JsonView mc = J("montecarlo/summary.json");
+    d->Heading(2, "5b. Dispersed robustness (Monte Carlo)", "montecarlo");
+    std::string params;
+    for (const auto& p : mc["montecarlo"]["parameters"].elements())
+      params += (params.empty() ? "" : "; ") + p["describe"].get<std::string>();
+    d->Para(std::to_string(mc["evaluated"].get<long>()) + " samples (seed " +
+            std::to_string(mc["seed"].get<long>()) +
+            ") of every uncertain parameter at once, each flown on the map's " +
+            Num(mc["scenario"]["step_amplitude_g"]) +
+            " g step by every controller with its "
+            "tuned gains: " +
+            params +
+            ". Fractions of the samples at each handling-quality level, with exact 95 % "
+            "(Clopper-Pearson) intervals.");
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& kv : mc["controllers_order"].elements()) {
+      const std::string k = kv.get<std::string>();
+      const JsonView c = mc["controllers"][k];
+      const JsonView lv = c["levels"];
+      const JsonView w = c["worst"]["overshoot"];
+      rows.push_back({k, PercentWithInterval(lv["level_1"]), PercentWithInterval(lv["level_2"]),
+                      PercentWithInterval(lv["level_3"]), PercentWithInterval(lv["worse"]),
+                      Num(c["diverged"]),
+                      w.empty() ? "-"
+                      : w[0]["status"].get<std::string>() == "diverged"
+                          ? "diverged"
+                          : Num(100.0 * w[0]["value"].get<double>(), 4) + " %"});
+    }
+    d->Table("Level fractions over the samples (montecarlo/summary.json)",
+             {"controller", "level 1", "level 2", "level 3", "worse than 3", "diverged",
+              "worst overshoot"},
+             rows);
+    if (exists("montecarlo/levels.svg"))
+      d->Figure("montecarlo/levels.svg", "Level fractions with their 95 % intervals");
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& info : Controllers()) {
+    const std::string rel = "worstcase_" + info.name + "/worstcase.json";
+    if (!exists(rel)) continue;
+    const JsonView w = J(rel);
+    const JsonView cmp = w["comparison"];
+    // A diverged run's objective is 1e6 (2 - t_end / horizon): say so, with the time it ended.
+    const double horizon = w["provenance"]["config"]["map"]["step_time"].get<double>() +
+                           w["provenance"]["config"]["map"]["after_step"].get<double>();
+    auto pct = [&](const JsonView& v) {
+      const double x = v.get<double>();
+      if (x < 1e6) return Num(100.0 * x, 4) + " %";
+      return "diverged at " + Num((2.0 - x / 1e6) * horizon, 3) + " s";
+    };
+    std::string at;  // in the order of montecarlo.parameters
+    for (const auto& b : w["box"].elements()) {
+      const std::string path = b["path"].get<std::string>();
+      at += (at.empty() ? "" : ", ") + path + " " + Num(w["worst"]["values"][path], 4);
+    }
+    rows.push_back({info.name, pct(w["worst"]["objective"]),
+                    cmp.contains("grid") ? pct(cmp["grid"]["objective"]) : "-",
+                    cmp.contains("montecarlo") ? pct(cmp["montecarlo"]["objective"]) : "-",
+                    Num(w["worst"]["outcome"]["level"]), at,
+                    std::to_string(w["search"]["evaluations"].get<long>())});
+  }
+  if (!rows.empty()) {
+    d->Heading(2, "5c. Worst case", "worstcase");
+    d->Para(
+        "The largest overshoot of the 1 g step over the uncertainty box, found by a global "
+        "search (GA, then COBYLA), against the worst cell of a grid over the same box and "
+        "the worst Monte Carlo sample (worstcase_<controller>/worstcase.json; each file "
+        "holds the command that reruns its worst point).");
+    d->Table("Worst case per controller",
+             {"controller", "search: overshoot", "grid: worst cell", "Monte Carlo: worst sample",
+              "level at the worst point", "worst point", "evaluations"},
+             rows);
+  }
+}
+
 void WriteReport(const std::string& dir, bool draw_figures) {
   CheckReportInputs(dir);
   const auto J = [&](const std::string& rel) {
@@ -1167,6 +1259,9 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   };
   map_section(map_m, "map_malpha_mq", "Ma x Mq map (Fig. 12)");
   map_section(map_l, "map_lambda", "Control-effectiveness map (Fig. 13)");
+
+  // 5b, 5c. Dispersed robustness and the worst case (when the config has a montecarlo section).
+  DispersedSections(&d, dir);
 
   // 6. Frequency response.
   d.Heading(2, "6. Frequency-response deviation against MUAD bounds (Figs. 10-11)", "frf");

@@ -44,7 +44,10 @@ std::string ReproduceArgs(const std::string& out) {
   if (CiProfile())
     a += " --set report.profiles.quick.population=6 --set report.profiles.quick.max_generations=2"
          " --set report.profiles.quick.malpha_mq_points=[5,5]"
-         " --set report.profiles.quick.lambda_points=5";
+         " --set report.profiles.quick.lambda_points=5"
+         " --set report.profiles.quick.montecarlo_samples=40"
+         " --set montecarlo.worst_case.population=6 --set montecarlo.worst_case.max_generations=2"
+         " --set montecarlo.worst_case.polish_evaluations=10";
   return a;
 }
 
@@ -80,10 +83,11 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   EXPECT_FALSE(fs::exists(out + ".incomplete")) << "renamed into place when complete";
   // Every tunable registered controller is tuned (2 seeds each in the quick profile); stages:
   // the tunings, merge, the baseline's and each tuned controller's margins and history, MRAC
-  // at L1's gains, analytic margins, two maps, frf, hq, l1cond, equivalence, pareto and the report.
+  // at L1's gains, analytic margins, two maps, frf, hq, l1cond, equivalence, montecarlo, the
+  // worst case of the baseline and of each tuned controller, pareto and the report.
   std::vector<std::string> tuned;
   for (ControllerKind k : TunableControllers()) tuned.push_back(Name(k));
-  const size_t stages = 4 * tuned.size() + 13;
+  const size_t stages = 5 * tuned.size() + 15;
   // Progress on stderr: every stage announced as k/n.
   const std::string n = std::to_string(stages);
   EXPECT_NE(run.output.find("[reproduce 1/" + n), std::string::npos) << run.output;
@@ -109,10 +113,10 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
                                     "margins",    "sim_baseline", "map_malpha_mq",
                                     "map_lambda", "frf",          "hq",
                                     "l1cond",     "equivalence",  "pareto",
-                                    "report"};
+                                    "report",     "montecarlo",   "worstcase_baseline"};
   for (const auto& k : tuned)
     for (const std::string stage :
-         {"tune_" + k + "_seed1", "tune_" + k + "_seed2", "tdm_" + k, "sim_" + k})
+         {"tune_" + k + "_seed1", "tune_" + k + "_seed2", "tdm_" + k, "sim_" + k, "worstcase_" + k})
       expected.push_back(stage);
   for (const auto& e : expected) EXPECT_TRUE(names.count(e)) << e;
   EXPECT_EQ(pipeline["seed"], "1");
@@ -213,9 +217,13 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     const Json map = ReadJsonFile(out + "/" + m + "/map.json");
     for (const auto& f : map["figures"]) map_figures += f.get<std::string>().ends_with(".svg");
   }
-  EXPECT_EQ(embedded, 1 + 2 * tuned.size() + 4 + map_figures + 2 + 3 + 1);
+  // ... + the Monte Carlo level fractions (montecarlo/levels.svg).
+  EXPECT_EQ(embedded, 1 + 2 * tuned.size() + 4 + map_figures + 2 + 3 + 1 + 1);
   // The trade-off section: one front per tuned controller, each compared with tune's optimum.
   EXPECT_NE(md.find("9b. Trade-off"), std::string::npos);
+  EXPECT_NE(md.find("5b. Dispersed robustness"), std::string::npos);
+  EXPECT_NE(md.find("5c. Worst case"), std::string::npos);
+  EXPECT_NE(md.find("montecarlo/levels.svg"), std::string::npos);
   const Json fronts = ReadJsonFile(out + "/pareto/front.json");
   ASSERT_EQ(fronts["fronts"].size(), tuned.size());
   for (const auto& f : fronts["fronts"]) {
