@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "app/common.h"
-#include "app/montecarlo_io.h"
 #include "evaluators/monte_carlo.h"
+#include "report/montecarlo_io.h"
 
 namespace adaptune::cli {
 namespace {

@@ -14,7 +14,7 @@
 
 #include "adaptune/version.h"
 #include "app/common.h"
-#include "app/montecarlo_io.h"
+#include "report/montecarlo_io.h"
 #include "tuner/worst_case.h"
 
 namespace adaptune::cli {

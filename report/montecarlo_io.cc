@@ -1,4 +1,4 @@
-#include "app/montecarlo_io.h"
+#include "report/montecarlo_io.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include "adaptune/version.h"
 #include "report/output.h"
 
-namespace adaptune::cli {
+namespace adaptune {
 namespace {
 
 // A CSV field: quoted (quotes doubled) when it holds a comma, a quote or a line break.
@@ -60,7 +60,7 @@ std::string SamplesCsv(const MonteCarloRun& run, const std::vector<DispersedResu
   for (auto k : run.controllers) {
     const std::string n = Name(k);
     csv << ',' << n << ".overshoot," << n << ".rise80_s," << n << ".settle5_s," << n
-        << ".settle1_s," << n << ".level," << n << ".status";
+        << ".settle1_s," << n << ".level," << n << ".status," << n << ".t_end_s";
     if (run.mc.tuning_command) csv << ',' << n << ".J";
   }
   csv << ",status,error,rerun\n";
@@ -69,20 +69,118 @@ std::string SamplesCsv(const MonteCarloRun& run, const std::vector<DispersedResu
     for (double v : r.point.values) csv << ',' << FormatNumber(v);
     for (size_t c = 0; c < run.controllers.size(); ++c) {
       if (!r.ok()) {
-        csv << ",,,,,,";
+        csv << ",,,,,,,";
         if (run.mc.tuning_command) csv << ',';
         continue;
       }
       const DispersedOutcome& o = r.outcomes[c];
       const StepMetrics& m = o.step.metrics;
-      csv << ',' << Csv(m.overshoot) << ',' << Csv(m.rise80_s) << ',' << Csv(m.settle5_s) << ','
-          << Csv(m.settle1_s) << ',' << o.step.level << ',' << Name(o.step.status);
-      if (run.mc.tuning_command) csv << ',' << Csv(*o.J);
+      // Exact (FormatNumber): the rows read back bit for bit (ParseSamplesCsv).
+      csv << ',' << FormatNumber(m.overshoot) << ',' << FormatNumber(m.rise80_s) << ','
+          << FormatNumber(m.settle5_s) << ',' << FormatNumber(m.settle1_s) << ',' << o.step.level
+          << ',' << Name(o.step.status) << ',' << FormatNumber(o.step.t_end);
+      if (run.mc.tuning_command) csv << ',' << FormatNumber(*o.J);
     }
     csv << ',' << (r.ok() ? "ok" : "inadmissible") << ',' << CsvField(r.point.error) << ','
         << CsvField(SimulateCommand(run, r.point, "<controller>")) << '\n';
   }
   return csv.str();
+}
+
+namespace {
+
+// The fields of one CSV line (RFC 4180 quoting: "..." with "" for a quote).
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> f(1);
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    if (quoted) {
+      if (ch == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        f.back() += '"';
+        ++i;
+      } else if (ch == '"') {
+        quoted = false;
+      } else {
+        f.back() += ch;
+      }
+    } else if (ch == '"') {
+      quoted = true;
+    } else if (ch == ',') {
+      f.emplace_back();
+    } else {
+      f.back() += ch;
+    }
+  }
+  return f;
+}
+
+double ParseExact(const std::string& s, const std::string& where) {
+  if (s == "inf") return INFINITY;
+  if (s == "-inf") return -INFINITY;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+    throw ConfigError(where, where + ": \"" + s + "\" is not a number");
+  return v;
+}
+
+}  // namespace
+
+std::vector<DispersedResult> ParseSamplesCsv(const MonteCarloRun& run, const std::string& text,
+                                             const std::string& field) {
+  std::istringstream in(text);
+  std::string line;
+  RequireThat(static_cast<bool>(std::getline(in, line)), field, "empty file, no header");
+  const std::string header = SamplesCsv(run, {});
+  RequireThat(line + "\n" == header, field,
+              "the header does not match this run's parameters and controllers: expected \"" +
+                  header.substr(0, header.size() - 1) + "\"");
+  const size_t per = run.mc.tuning_command ? 8 : 7;
+  const size_t np = run.mc.parameters.size(), nc = run.controllers.size();
+  const size_t width = 1 + np + per * nc + 3;
+  std::vector<DispersedResult> rows;
+  for (size_t n = 2; std::getline(in, line); ++n) {
+    const std::string where = field + " line " + std::to_string(n);
+    const std::vector<std::string> f = SplitCsvLine(line);
+    RequireThat(f.size() == width, where,
+                std::to_string(f.size()) + " fields, expected " + std::to_string(width));
+    DispersedResult r;
+    const double k = ParseExact(f[0], where);
+    RequireThat(k >= 0 && k == std::floor(k) && k < 1.8e19, where, "bad sample index " + f[0]);
+    r.index = static_cast<std::uint64_t>(k);
+    std::vector<double> values(np);
+    for (size_t j = 0; j < np; ++j) values[j] = ParseExact(f[1 + j], where);
+    r.point = MakePoint(run.cfg, run.map, run.mc, values);
+    const std::string& status = f[1 + np + per * nc];
+    RequireThat(status == "ok" || status == "inadmissible", where, "bad status " + status);
+    if (status == "inadmissible") {
+      r.point.error = f[2 + np + per * nc];
+      RequireThat(!r.point.error.empty(), where, "an inadmissible sample without its error");
+    } else {
+      for (size_t c = 0; c < nc; ++c) {
+        const size_t b = 1 + np + per * c;
+        DispersedOutcome o;
+        StepMetrics& m = o.step.metrics;
+        m.overshoot = ParseExact(f[b], where);
+        m.rise80_s = ParseExact(f[b + 1], where);
+        m.settle5_s = ParseExact(f[b + 2], where);
+        m.settle1_s = ParseExact(f[b + 3], where);
+        const double level = ParseExact(f[b + 4], where);
+        RequireThat(level == 1 || level == 2 || level == 3 || level == 4, where,
+                    "bad level " + f[b + 4]);
+        o.step.level = static_cast<int>(level);
+        RequireThat(f[b + 5] == "ok" || f[b + 5] == "diverged", where, "bad status " + f[b + 5]);
+        o.step.status = f[b + 5] == "ok" ? SimStatus::kOk : SimStatus::kDiverged;
+        m.diverged = o.step.status == SimStatus::kDiverged;
+        o.step.t_end = ParseExact(f[b + 6], where);
+        if (run.mc.tuning_command) o.J = ParseExact(f[b + 7], where);
+        r.outcomes.push_back(o);
+      }
+    }
+    rows.push_back(std::move(r));
+  }
+  return rows;
 }
 
 Json LevelsJson(const LevelStatistics& s) {
@@ -175,8 +273,13 @@ Json SummaryJson(const MonteCarloRun& run, const std::vector<DispersedResult>& r
                "(worse) includes diverged runs"},
               {"controllers", per},
               {"inadmissible", bad},
-              {"rerun", SampleCommand(run, 0)},
+              {"rerun_sample",
+               [&] {
+                 // The command of sample <k> (each worst sample carries its own).
+                 std::string c = SampleCommand(run, 0);
+                 return c.replace(c.find(" --only 0") + 8, 1, "<k>");
+               }()},
               {"provenance", Provenance(run.cfg)}};
 }
 
-}  // namespace adaptune::cli
+}  // namespace adaptune

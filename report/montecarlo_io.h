@@ -7,7 +7,7 @@
 
 #include "evaluators/monte_carlo.h"
 
-namespace adaptune::cli {
+namespace adaptune {
 
 /// summary.json's format name and version.
 inline constexpr const char* kMonteCarloFormat = "adaptune-montecarlo-1";
@@ -37,11 +37,20 @@ std::string SimulateCommand(const MonteCarloRun& run, const DispersedPoint& poin
 std::string SampleCommand(const MonteCarloRun& run, std::uint64_t k);
 
 /// One row per sample in the order of `rows` (sample-index order for a whole run): sample, the
-/// drawn values (exact, FormatNumber), per controller `<name>.overshoot, .rise80_s, .settle5_s,
-/// .settle1_s, .level, .status` (and `.J` with the tuning command), then the sample's status
+/// drawn values, per controller `<name>.overshoot, .rise80_s, .settle5_s, .settle1_s, .level,
+/// .status, .t_end_s` (and `.J` with the tuning command), every number exact (FormatNumber),
+/// then the sample's status
 /// (ok, inadmissible), the case's error for an inadmissible one, and its rerun command
 /// (SimulateCommand with `<controller>`).
 std::string SamplesCsv(const MonteCarloRun& run, const std::vector<DispersedResult>& rows);
+
+/// The rows of a samples.csv that SamplesCsv wrote for the same run (the same parameters,
+/// controllers and tuning command): every number is written exactly, so the rows come back bit
+/// for bit, and SummaryJson of them is that of the run (what a merge of shards needs). The
+/// outcome's J_diverged and a row's error of an admissible sample are not stored.
+/// @throws ConfigError naming `field` and the line for a header or row that does not match.
+std::vector<DispersedResult> ParseSamplesCsv(const MonteCarloRun& run, const std::string& text,
+                                             const std::string& field);
 
 /// Level counts, fractions and 95 % Clopper-Pearson intervals:
 /// {"level_1": {"count", "fraction", "ci95": [lo, hi]}, ..., "level_3", "worse"}.
@@ -57,4 +66,4 @@ Json WorstSamples(const MonteCarloRun& run, const std::vector<DispersedResult>& 
 /// settle1 (and J), the inadmissible samples, and the provenance (version, resolved config).
 Json SummaryJson(const MonteCarloRun& run, const std::vector<DispersedResult>& rows);
 
-}  // namespace adaptune::cli
+}  // namespace adaptune
