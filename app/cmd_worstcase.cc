@@ -71,9 +71,12 @@ std::string Brief(const MonteCarloParams& mc, const DispersedResult& r) {
   return os.str();
 }
 
-std::string ObjectiveText(Objective o, double v) {
+// The objective for people: a diverged run (1e6 (2 - t_end / horizon)) by the time it ended.
+std::string ObjectiveText(Objective o, double v, double horizon) {
   std::ostringstream os;
-  if (v >= 1e6) return "diverged (" + Sig(v, 6) + ")";
+  // J carries the cost section's own penalty over the tuning horizon: printed as it is.
+  if (o == Objective::kJ) return Sig(v, 6);
+  if (v >= 1e6) return "diverged at " + Sig((2.0 - v / 1e6) * horizon, 4) + " s";
   if (o == Objective::kOvershoot) {
     os << std::fixed << std::setprecision(2) << 100.0 * v << " %";
   } else if (o == Objective::kSettle1) {
@@ -121,7 +124,7 @@ int Run(const WorstCaseCliOptions& o) {
         if (!o.quiet)
           std::cerr << "worstcase: generation " << g.generation << ", " << g.evaluations
                     << " evaluations, worst " << Name(objective) << " so far "
-                    << ObjectiveText(objective, -g.best.f.J) << "\n";
+                    << ObjectiveText(objective, -g.best.f.J, map.horizon()) << "\n";
       });
 
   // The references: the grid over the same box, the Monte Carlo samples.
@@ -245,14 +248,15 @@ int Run(const WorstCaseCliOptions& o) {
     << mc.parameters.size() << " parameters\n";
   s << "  search (" << wo.algorithm << " + COBYLA, " << w.evaluations << " evaluations, "
     << std::fixed << std::setprecision(1) << w.elapsed_s
-    << " s): " << ObjectiveText(objective, w.objective) << " at " << Brief(mc, w.worst) << "\n";
+    << " s): " << ObjectiveText(objective, w.objective, map.horizon()) << " at "
+    << Brief(mc, w.worst) << "\n";
   if (gi >= 0)
-    s << "  grid (" << grid_rows.size()
-      << " cells): " << ObjectiveText(objective, cmp["grid"]["objective"].get<double>()) << " at "
+    s << "  grid (" << grid_rows.size() << " cells): "
+      << ObjectiveText(objective, cmp["grid"]["objective"].get<double>(), map.horizon()) << " at "
       << Brief(mc, grid_rows[gi]) << "\n";
   if (mi >= 0)
-    s << "  Monte Carlo (" << samples << " samples, seed " << seed
-      << "): " << ObjectiveText(objective, cmp["montecarlo"]["objective"].get<double>())
+    s << "  Monte Carlo (" << samples << " samples, seed " << seed << "): "
+      << ObjectiveText(objective, cmp["montecarlo"]["objective"].get<double>(), map.horizon())
       << " at sample " << mc_rows[mi].index << "\n";
   s << "  worst point: " << w.worst.outcomes.front().step.Brief() << "\n";
   s << "  rerun: " << SimulateCommand(run, w.worst.point, Name(kind)) << "\n";

@@ -690,6 +690,7 @@ static void DispersedSections(Doc* d, const std::string& dir) {
     const std::string rel = "worstcase_" + info.name + "/worstcase.json";
     if (!exists(rel)) continue;
     const JsonView w = J(rel);
+    if (w["objective"].get<std::string>() != "overshoot") continue;  // the table's objective
     const JsonView cmp = w["comparison"];
     // A diverged run's objective is 1e6 (2 - t_end / horizon): say so, with the time it ended.
     const double horizon = w["provenance"]["config"]["map"]["step_time"].get<double>() +
