@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
   RegisterEquivalence(app, &exit_code);
   RegisterPareto(app, &exit_code);
   RegisterHq(app, &exit_code);
+  RegisterMonteCarlo(app, &exit_code);
+  RegisterWorstCase(app, &exit_code);
   RegisterMerge(app, &exit_code);
   app.footer(kExitCodesHelp);
   // Text flags get the name of what they take instead of CLI11's TEXT.
