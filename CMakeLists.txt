@@ -108,7 +108,7 @@ file(RELATIVE_PATH ADAPTUNE_SHARE_FROM_BIN /prefix/${CMAKE_INSTALL_BINDIR}
      /prefix/${CMAKE_INSTALL_DATADIR}/adaptune/configs)
 target_compile_definitions(adaptune PRIVATE ADAPTUNE_SHARE_FROM_BIN="${ADAPTUNE_SHARE_FROM_BIN}")
 # Optional: distribution over the ranks of an MPI job (app/mpi.h; Debian libopenmpi-dev).
-option(ADAPTUNE_WITH_MPI "Build adaptune with MPI (mpirun -np N adaptune tune|map ...)" OFF)
+option(ADAPTUNE_WITH_MPI "Build adaptune with MPI (mpirun -np N adaptune tune|pareto|map|montecarlo ...)" OFF)
 if(ADAPTUNE_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
   target_link_libraries(adaptune PRIVATE MPI::MPI_CXX)

@@ -8,7 +8,9 @@
 
 #include "app/common.h"
 #include "app/map_output.h"
+#include "app/montecarlo_output.h"
 #include "evaluators/robust_map.h"
+#include "report/montecarlo_io.h"
 
 namespace adaptune::cli {
 namespace {
@@ -25,6 +27,7 @@ struct MergeOptions {
 struct Shard {
   std::string dir;
   Json j;
+  std::string kind;  // the format name: a map's or a Monte Carlo study's shard
   size_t index = 0, count = 0;
 };
 
@@ -69,13 +72,17 @@ size_t Count(const Json& j, const char* key, const std::string& where) {
 Shard ReadShard(const std::string& dir) {
   const std::string file = (fs::path(dir) / kMapShardFile).string();
   RequireThat(fs::is_regular_file(file), "--in",
-              "\"" + dir + "\" has no " + kMapShardFile + " (not a `map --shard I/N` output)");
+              "\"" + dir + "\" has no " + kMapShardFile +
+                  " (not a `map --shard I/N` or `montecarlo --shard I/N` output)");
   Shard s;
   s.dir = dir;
   s.j = ReadJsonFile(file);
   const Json& format = Key(s.j, "format", file);
-  RequireThat(Key(format, "name", file + ".format") == kMapShardFormat, file + ".format.name",
-              "expected \"" + std::string(kMapShardFormat) + "\"");
+  const Json& name = Key(format, "name", file + ".format");
+  RequireThat(
+      name == kMapShardFormat || name == kMonteCarloShardFormat, file + ".format.name",
+      "expected \"" + std::string(kMapShardFormat) + "\" or \"" + kMonteCarloShardFormat + "\"");
+  s.kind = name.get<std::string>();
   RequireThat(Key(format, "version", file + ".format") == 1, file + ".format.version",
               "this program reads version 1");
   const Json& shard = Key(s.j, "shard", file);
@@ -84,6 +91,72 @@ Shard ReadShard(const std::string& dir) {
   RequireThat(s.count >= 1 && s.index < s.count, file + ".shard",
               "index must be in [0, count - 1]");
   return s;
+}
+
+// Monte Carlo shards: their samples.csv rows, read back exactly, joined in sample order.
+int MergeMonteCarlo(const MergeOptions& o, const OutputDir& out,
+                    const std::vector<const Shard*>& by_index) {
+  const Shard& first = *by_index.front();
+  const std::string where0 = first.dir + "/" + kMapShardFile;
+  const size_t count = first.count;
+  const Json& prov = Key(first.j, "provenance", where0);
+  const CaseConfig cfg = ParseConfig(Key(prov, "config", where0 + ".provenance"));
+  const MapParams map = ReadMapParams(cfg);
+  MonteCarloParams mc = ReadMonteCarloParams(cfg);
+  if (Key(first.j, "tuning_command", where0).get<bool>()) mc.tuning_command = true;
+  std::string names;
+  for (const auto& n : Key(first.j, "controllers", where0))
+    names += (names.empty() ? "" : ",") + n.get<std::string>();
+  const std::vector<ControllerKind> controllers =
+      ParseControllerList(names, where0 + " controllers");
+  const Json& jseed = Key(first.j, "seed", where0);
+  RequireThat(jseed.is_number_unsigned(), where0 + ".seed", "expected a whole number");
+  const std::uint64_t seed = jseed.get<std::uint64_t>();
+  const size_t samples = Count(Key(first.j, "shard", where0), "samples", where0 + ".shard");
+  std::vector<DispersedResult> rows;
+  double elapsed = 0.0;
+  size_t runs = 0;
+  for (const Shard* s : by_index) {
+    const std::string where = s->dir + "/" + kMapShardFile;
+    const Json& js = Key(s->j, "shard", where);
+    const ShardRange r = ShardOf(samples, s->index, count);
+    RequireThat(Count(js, "samples", where + ".shard") == samples &&
+                    (r.begin == r.end || (Count(js, "sample_begin", where + ".shard") == r.begin &&
+                                          Count(js, "sample_end", where + ".shard") == r.end)),
+                where + ".shard",
+                "samples do not match shard " + std::to_string(s->index) + " of " +
+                    std::to_string(count) + " of " + std::to_string(samples) + " samples");
+    const std::string csv = (fs::path(s->dir) / "samples.csv").string();
+    const MonteCarloRun run{cfg,
+                            map,
+                            mc,
+                            controllers,
+                            seed,
+                            static_cast<long>(samples),
+                            (fs::path(s->dir) / "config.json").string()};
+    std::vector<DispersedResult> part = ParseSamplesCsv(run, ReadInputFile(csv, "--in"), csv);
+    RequireThat(part.size() == r.end - r.begin, csv,
+                std::to_string(part.size()) + " rows, expected " + std::to_string(r.end - r.begin));
+    for (size_t i = 0; i < part.size(); ++i)
+      RequireThat(part[i].index == r.begin + i, csv,
+                  "row " + std::to_string(i + 1) + " is sample " + std::to_string(part[i].index) +
+                      ", expected " + std::to_string(r.begin + i));
+    rows.insert(rows.end(), std::make_move_iterator(part.begin()),
+                std::make_move_iterator(part.end()));
+    const Json& timing = Key(s->j, "timing", where);
+    elapsed += Key(timing, "wall_time_s", where + ".timing").get<double>();
+    runs += Count(timing, "runs", where + ".timing");
+  }
+  const Json timing = {
+      {"threads", Key(Key(first.j, "timing", where0), "threads", where0 + ".timing")},
+      {"runs", runs},
+      {"shards", count},
+      {"merged", "wall_time_s is the sum over the shards"}};
+  if (!o.f.quiet)
+    std::cerr << "merge: " << count << " shards of a " << samples << "-sample Monte Carlo study, "
+              << controllers.size() << " controllers\n";
+  return WriteMonteCarloResults(out, cfg, map, mc, controllers, seed, static_cast<long>(samples),
+                                rows, o.f.plot, false, 0, elapsed, timing);
 }
 
 int RunMerge(const MergeOptions& o) {
@@ -99,7 +172,14 @@ int RunMerge(const MergeOptions& o) {
                 "\"" + s.dir + "\" is shard " + std::to_string(s.index) + " of " +
                     std::to_string(s.count) + ", \"" + first.dir + "\" one of " +
                     std::to_string(count));
-    for (const char* key : {"provenance", "grid", "axes", "controllers", "desired", "nominal"}) {
+    RequireThat(s.kind == first.kind, "--in",
+                "\"" + s.dir + "\" is a " + s.kind + ", \"" + first.dir + "\" a " + first.kind);
+    const bool is_map = first.kind == kMapShardFormat;
+    const std::vector<const char*> keys =
+        is_map ? std::vector<const char*>{"provenance",  "grid",    "axes",
+                                          "controllers", "desired", "nominal"}
+               : std::vector<const char*>{"provenance", "seed", "controllers", "tuning_command"};
+    for (const char* key : keys) {
       const std::string d =
           FirstDifference(Key(first.j, key, first.dir), Key(s.j, key, s.dir), key);
       RequireThat(d.empty(), "--in",
@@ -123,6 +203,8 @@ int RunMerge(const MergeOptions& o) {
   RequireThat(n_missing == 0, "--in",
               std::to_string(n_missing) + " of " + std::to_string(count) +
                   " shards missing: " + missing + (n_missing > 20 ? ", ..." : ""));
+
+  if (first.kind == kMonteCarloShardFormat) return MergeMonteCarlo(o, out, by_index);
 
   // The case and the grid, as the shards ran them.
   const Json& prov = Key(first.j, "provenance", first.dir);
@@ -204,7 +286,9 @@ int RunMerge(const MergeOptions& o) {
 void RegisterMerge(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MergeOptions>();
   CLI::App* sub = app.add_subcommand(
-      "merge", "combine the shards of `map --shard I/N` into the unsharded result");
+      "merge",
+      "combine the shards of `map --shard I/N` or `montecarlo --shard I/N` into the unsharded "
+      "result");
   sub->add_option("--in", o->in, "the shards' output directories (all N, any order)")
       ->required()
       ->type_name("DIR ...");

@@ -11,7 +11,11 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/version.h"
 #include "app/common.h"
+#include "app/map_output.h"
+#include "app/montecarlo_output.h"
+#include "app/mpi.h"
 #include "evaluators/monte_carlo.h"
 #include "report/montecarlo_io.h"
 
@@ -27,6 +31,7 @@ struct MonteCarloCliOptions {
   bool tuning_command = false;
   int threads = 0;
   std::string out;
+  std::optional<std::string> shard;  // --shard I/N
   CommonFlags f;
 };
 
@@ -131,7 +136,13 @@ int Run(const MonteCarloCliOptions& o) {
   const std::uint64_t seed = o.seed.value_or(mc.seed);
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
   std::vector<std::uint64_t> indices;
-  if (o.only.empty()) {
+  std::optional<std::pair<size_t, size_t>> shard;
+  if (o.shard) {
+    RequireThat(o.only.empty(), "--shard", "cannot be combined with --only");
+    shard = ParseShardSpec(*o.shard, "--shard");
+    const ShardRange r = ShardOf(static_cast<size_t>(samples), shard->first, shard->second);
+    for (size_t k = r.begin; k < r.end; ++k) indices.push_back(k);
+  } else if (o.only.empty()) {
     indices.resize(samples);
     std::iota(indices.begin(), indices.end(), std::uint64_t{0});
   } else {
@@ -144,6 +155,20 @@ int Run(const MonteCarloCliOptions& o) {
     indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
   }
   OutputDir out(o.out);
+  // Under mpirun: the other ranks evaluate one sample per item and send its samples.csv row
+  // (every number exact), which rank 0 reads back (app/mpi.h).
+  const MonteCarloRun row_run{cfg, map, mc, controllers, seed, samples, "config.json"};
+  auto evaluate_one = [&](const std::string& item) {
+    ByteReader r(item);
+    const auto k = r.Get<std::uint64_t>();
+    if (!r.done() || k >= static_cast<std::uint64_t>(samples))
+      throw std::runtime_error("not a sample of this study");
+    MonteCarloOptions one;
+    one.threads = 1;
+    return SamplesCsv(row_run, EvaluateSamples(cfg, map, mc, controllers, seed, {k}, one));
+  };
+  if (mpi::IsWorker()) return mpi::Serve(evaluate_one);
+  const RemoteBatch distributor = mpi::Distributor();
 
   ProgressPrinter printer("montecarlo", o.f.quiet);
   MonteCarloOptions mo;
@@ -151,11 +176,67 @@ int Run(const MonteCarloCliOptions& o) {
   mo.progress = [&printer](size_t d, size_t t) { printer(d, t); };
   const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<DispersedResult> rows =
-      EvaluateSamples(cfg, map, mc, controllers, seed, indices, mo);
+  std::vector<DispersedResult> rows;
+  if (distributor) {
+    std::vector<std::string> items;
+    for (std::uint64_t k : indices) items.push_back(ByteWriter().Put<std::uint64_t>(k).str());
+    const std::vector<std::string> results = distributor(items);
+    for (size_t i = 0; i < results.size(); ++i) {
+      std::vector<DispersedResult> one = ParseSamplesCsv(row_run, results[i], "a rank's result");
+      if (one.size() != 1 || one[0].index != indices[i])
+        throw std::runtime_error("a rank returned the wrong sample");
+      rows.push_back(std::move(one[0]));
+    }
+  } else {
+    rows = EvaluateSamples(cfg, map, mc, controllers, seed, indices, mo);
+  }
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
+  Json timing = {{"threads", threads},
+                 {"runs", rows.size() * controllers.size() * (mc.tuning_command ? 2 : 1)}};
+  if (mpi::Size() > 1) timing["ranks"] = mpi::Size();
+  if (shard) {
+    const MonteCarloRun run{cfg, map, mc, controllers, seed, samples, out.Path("config.json")};
+    Json names = Json::array();
+    for (ControllerKind k : controllers) names.push_back(Name(k));
+    Json st = timing;
+    st["wall_time_s"] = elapsed;
+    const Json j = {{"format", {{"name", kMonteCarloShardFormat}, {"version", 1}}},
+                    {"version", kVersion},
+                    {"shard",
+                     {{"index", shard->first},
+                      {"count", shard->second},
+                      {"sample_begin", indices.empty() ? 0 : indices.front()},
+                      {"sample_end", indices.empty() ? 0 : indices.back() + 1},
+                      {"samples", samples}}},
+                    {"seed", seed},
+                    {"controllers", names},
+                    {"tuning_command", mc.tuning_command},
+                    {"timing", st},
+                    {"provenance", Provenance(cfg)}};
+    out.Create();
+    out.WriteJson("config.json", cfg.resolved);
+    out.WriteText("samples.csv", SamplesCsv(run, rows));
+    out.WriteJson(kMapShardFile, j);
+    if (!o.f.quiet)
+      std::cerr << "montecarlo: shard " << shard->first << "/" << shard->second << ": "
+                << rows.size() << " samples of " << samples << " in " << FormatNumber(elapsed)
+                << " s; wrote " << out.Path(kMapShardFile)
+                << " (adaptune merge combines the shards)\n";
+    return 0;
+  }
+  return WriteMonteCarloResults(out, cfg, map, mc, controllers, seed, samples, rows, o.f.plot,
+                                !o.only.empty(), threads, elapsed, timing);
+}
+
+}  // namespace
+
+int WriteMonteCarloResults(const OutputDir& out, const CaseConfig& cfg, const MapParams& map,
+                           const MonteCarloParams& mc,
+                           const std::vector<ControllerKind>& controllers, std::uint64_t seed,
+                           long samples, const std::vector<DispersedResult>& rows, bool plot,
+                           bool only, int threads, double elapsed, const Json& timing) {
   out.Create();
   out.WriteJson("config.json", cfg.resolved);
   const MonteCarloRun run{cfg, map, mc, controllers, seed, samples, out.Path("config.json")};
@@ -166,7 +247,7 @@ int Run(const MonteCarloCliOptions& o) {
   const std::vector<double> nominal = NominalValues(cfg, map, mc);
   std::vector<std::string> figures;
   const size_t admissible = stats.empty() ? 0 : stats.front().samples;
-  if (admissible > 0 && WillPlot(o.f.plot, "montecarlo")) {
+  if (admissible > 0 && WillPlot(plot, "montecarlo")) {
     std::vector<std::pair<std::string, std::string>> figs = {
         {"levels", LevelsBody(controllers, stats, static_cast<long>(admissible))}};
     if (admissible >= 2)
@@ -178,14 +259,13 @@ int Run(const MonteCarloCliOptions& o) {
   }
   Json summary = SummaryJson(run, rows);
   summary["figures"] = figures;
-  summary["timing"] = {{"threads", threads},
-                       {"runs", rows.size() * controllers.size() * (mc.tuning_command ? 2 : 1)}};
+  summary["timing"] = timing;
   StampResult(&summary, summary["format"].get<std::string>(), elapsed);
   out.WriteJson("summary.json", summary);
 
   std::ostringstream s;
   s << "montecarlo: " << rows.size() << " samples (seed " << seed;
-  if (!o.only.empty()) s << ", indices given by --only of " << samples;
+  if (only) s << ", indices given by --only of " << samples;
   s << ") of " << mc.parameters.size() << " uncertain parameters, "
     << FormatNumber(map.step_amplitude) << " g step at " << FormatNumber(map.step_time) << " s";
   if (mc.tuning_command) s << ", and the tuning command";
@@ -193,8 +273,10 @@ int Run(const MonteCarloCliOptions& o) {
   for (const auto& p : mc.parameters) s << "  " << p.Describe() << "\n";
   const size_t runs = rows.size() * controllers.size() * (mc.tuning_command ? 2 : 1);
   s << std::fixed << std::setprecision(2) << "evaluated " << runs << " runs in " << elapsed
-    << " s (" << 1000.0 * elapsed / std::max<size_t>(runs, 1) << " ms per run, " << threads
-    << (threads == 1 ? " thread" : " threads") << ")\n";
+    << " s (" << 1000.0 * elapsed / std::max<size_t>(runs, 1) << " ms per run, "
+    << (threads > 0 ? std::to_string(threads) + (threads == 1 ? " thread" : " threads")
+                    : std::string("shards merged, time summed"))
+    << ")\n";
   const size_t bad = rows.size() - admissible;
   if (bad > 0) s << bad << " sample(s) the case refuses (summary.json: inadmissible)\n";
   s << "level fractions in % [95 % Clopper-Pearson interval] of " << admissible << " samples\n";
@@ -214,8 +296,6 @@ int Run(const MonteCarloCliOptions& o) {
   std::cout << s.str();
   return 0;
 }
-
-}  // namespace
 
 void RegisterMonteCarlo(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<MonteCarloCliOptions>();
@@ -242,6 +322,10 @@ void RegisterMonteCarlo(CLI::App& app, int* exit_code) {
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();
   sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
+  sub->add_option("--shard", o->shard,
+                  "compute only shard I of N (samples by index, 0 <= I < N) into --out, for "
+                  "`adaptune merge` to combine")
+      ->type_name("I/N");
   AddCommonFlags(sub, &o->f, true,
                  "the level fractions with their intervals and the scatter plots, .png and .svg",
                  "progress lines");

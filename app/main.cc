@@ -74,13 +74,13 @@ int main(int argc, char** argv) {
   // Under mpirun (an MPI build): rank 0 runs the subcommand, the others serve its work items.
   mpi::Session mpi_session(&argc, &argv);
   if (mpi::Size() > 1) {
-    static const std::set<std::string> distributed = {"tune", "pareto", "map"};
+    static const std::set<std::string> distributed = {"tune", "pareto", "map", "montecarlo"};
     const std::string sub = argc > 1 ? argv[1] : "";
     if (!distributed.count(sub)) {
       if (mpi::Rank() == 0)
         std::cerr << "adaptune: error: " << (sub.empty() ? "(no subcommand)" : sub)
                   << " runs in one process; under mpirun with " << mpi::Size()
-                  << " ranks only tune, pareto and map distribute their work\n";
+                  << " ranks only tune, pareto, map and montecarlo distribute their work\n";
       return mpi::Rank() == 0 ? kExitBadInput : 0;
     }
   }

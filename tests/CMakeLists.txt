@@ -49,7 +49,7 @@ endif()
 
 # The MPI build's tests: mpirun on localhost, oversubscribed (tests/mpi/mpi_test.sh).
 if(ADAPTUNE_WITH_MPI)
-  foreach(case map tune pareto killed refused)
+  foreach(case map montecarlo tune pareto killed refused)
     add_test(NAME Mpi.${case}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh $<TARGET_FILE:adaptune>
                      ${MPIEXEC_EXECUTABLE} ${CMAKE_SOURCE_DIR}/configs/paper.json ${case})

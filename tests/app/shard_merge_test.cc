@@ -79,15 +79,15 @@ TEST(Shard, ExactJsonRoundTripsEveryField) {
   }
 }
 
-// The files of a map directory, map.json without its timing block (which says how the map was
-// computed: the shards' time summed, how many shards).
+// The files of a result directory, map.json or summary.json without its timing block (which says
+// how the map was computed: the shards' time summed, how many shards).
 std::vector<std::pair<std::string, std::string>> Files(const std::string& dir) {
   std::vector<std::pair<std::string, std::string>> files;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     if (name.starts_with(".")) continue;  // the output directory's lock file
     std::string text = ReadText(e.path().string());
-    if (name == "map.json") {
+    if (name == "map.json" || name == "summary.json") {
       Json j = Json::parse(text);
       EXPECT_TRUE(j.contains("timing"));
       j.erase("timing");
@@ -160,7 +160,7 @@ TEST(Shard, MergedShardsGiveTheUnshardedMap) {
   other.insert(other.end(), {"--set", "plant.Za=-0.7", "--shard", "1/3", "--out", tmp / "o1"});
   ASSERT_EQ(RunArgv(other).exit_code, 0);
   refuse({tmp / "s0", tmp / "o1", tmp / "s2"}, "differ in provenance.config.plant.Za");
-  refuse({tmp / "unsharded"}, "not a `map --shard I/N` output");
+  refuse({tmp / "unsharded"}, "not a `map --shard I/N` or `montecarlo --shard I/N` output");
   // A re-run of one shard rewrites that shard only: the merge is the same again.
   auto again = common;
   again.insert(again.end(), {"--shard", "1/3", "--out", tmp / "s1"});
@@ -172,6 +172,65 @@ TEST(Shard, MergedShardsGiveTheUnshardedMap) {
                                  "--out", tmp / "x", "--quiet"});
   EXPECT_EQ(bad_spec.exit_code, 2);
   EXPECT_NE(bad_spec.output.find("--shard"), std::string::npos) << bad_spec.output;
+}
+
+TEST(Shard, MergedMonteCarloShardsGiveTheUnshardedStudy) {
+  TempDir tmp("mcshard");
+  const std::vector<std::string> common = {"montecarlo",
+                                           "--config",
+                                           testing::PaperConfigPath(),
+                                           "--controllers",
+                                           "baseline,mrac,l1",
+                                           "--samples",
+                                           "20",
+                                           "--no-plot",
+                                           "--quiet"};
+  const std::string out = tmp / "mc";
+  auto args = common;
+  args.insert(args.end(), {"--threads", "2", "--out", out});
+  ASSERT_EQ(RunArgv(args).exit_code, 0);
+  const auto unsharded = Files(out);
+  fs::rename(out, tmp / "unsharded");
+  std::vector<std::string> merge = {"merge", "--no-plot", "--quiet", "--out", out, "--in"};
+  for (int i : {1, 2, 0}) {
+    auto s = common;
+    const std::string dir = tmp / ("s" + std::to_string(i));
+    s.insert(s.end(), {"--shard", std::to_string(i) + "/3", "--threads", "1", "--out", dir});
+    const auto r = RunArgv(s);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_FALSE(fs::exists(dir + "/summary.json"));
+    merge.push_back(dir);
+  }
+  const auto r = RunArgv(merge);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto merged = Files(out);
+  ASSERT_EQ(merged.size(), unsharded.size());
+  for (size_t i = 0; i < merged.size(); ++i) {
+    EXPECT_EQ(merged[i].first, unsharded[i].first);
+    EXPECT_EQ(merged[i].second, unsharded[i].second) << merged[i].first;
+  }
+  EXPECT_EQ(Json::parse(ReadText(out + "/summary.json"))["timing"]["shards"], 3);
+  // A shard of another seed, a map shard among Monte Carlo shards, --shard with --only: refused.
+  const auto refuse = [&](std::vector<std::string> a, const std::string& expect) {
+    const auto res = RunArgv(a);
+    EXPECT_EQ(res.exit_code, 2) << res.output;
+    EXPECT_NE(res.output.find(expect), std::string::npos) << res.output;
+  };
+  auto other = common;
+  other.insert(other.end(), {"--seed", "7", "--shard", "1/3", "--out", tmp / "o1"});
+  ASSERT_EQ(RunArgv(other).exit_code, 0);
+  refuse({"merge", "--quiet", "--out", tmp / "bad", "--in", tmp / "s0", tmp / "o1", tmp / "s2"},
+         "differ in seed");
+  ASSERT_EQ(RunArgv({"map", "--config", testing::PaperConfigPath(), "--axis", "plant.Ma=-1,0",
+                     "--shard", "1/3", "--no-plot", "--quiet", "--out", tmp / "m1"})
+                .exit_code,
+            0);
+  refuse({"merge", "--quiet", "--out", tmp / "bad", "--in", tmp / "s0", tmp / "m1", tmp / "s2"},
+         "adaptune.map-shard");
+  EXPECT_FALSE(fs::exists(tmp / "bad/summary.json"));
+  auto both = common;
+  both.insert(both.end(), {"--only", "3", "--shard", "0/2", "--out", tmp / "x"});
+  refuse(both, "--shard");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 # CASE: map     - mpirun -np 1, 2, 3 give the plain run's map files
 #       tune    - the same for a small tuning
 #       pareto  - the same for two small fronts (-np 3)
+#       montecarlo - the same for 30 samples (-np 2, 3)
 #       killed  - a killed rank ends the job with a non-zero exit and a message; the run
 #                 resumed from its checkpoint (with another rank count) equals an uninterrupted
 #                 one
@@ -56,6 +57,19 @@ sys.exit(0 if t.get('ranks', 1) == $np else 1)" || fail "map.json timing.ranks !
       mv "$TMP/keep" "$TMP/plain"
     done
     echo "map: -np 1, 2, 3 give the plain run's files"
+    ;;
+  montecarlo)
+    C=(montecarlo --config "$CONFIG" --controllers baseline,mrac,l1 --samples 30 --no-plot --quiet)
+    "$BIN" "${C[@]}" --out "$TMP/plain" >/dev/null || fail "plain montecarlo"
+    for np in 2 3; do
+      mv "$TMP/plain" "$TMP/keep"
+      run "$np" "$BIN" "${C[@]}" --threads 1 --out "$TMP/plain" >/dev/null ||
+        fail "montecarlo with -np $np"
+      same_results "$TMP/keep" "$TMP/plain" samples.csv summary.json config.json
+      rm -rf "$TMP/plain"
+      mv "$TMP/keep" "$TMP/plain"
+    done
+    echo "montecarlo: -np 2, 3 give the plain run's files"
     ;;
   tune)
     T=(tune --config "$CONFIG" --controller mrac --population 8 --max-generations 3 --quiet)
@@ -125,7 +139,7 @@ PY
     out=$(run 2 "$BIN" simulate --config "$CONFIG" --out "$TMP/s" 2>&1)
     rc=$?
     [ "$rc" -eq 2 ] || fail "simulate under mpirun -np 2 exited $rc: $out"
-    echo "$out" | grep -q "only tune, pareto and map distribute" || fail "no message: $out"
+    echo "$out" | grep -q "only tune, pareto, map and montecarlo distribute" || fail "no message: $out"
     [ ! -e "$TMP/s" ] || fail "simulate wrote under mpirun"
     echo "refused: $out"
     ;;
