@@ -72,17 +72,23 @@ int main(int argc, char** argv) {
           opt->type_name(type);
   }
   // Under mpirun (an MPI build): rank 0 runs the subcommand, the others serve its work items.
-  mpi::Session mpi_session(&argc, &argv);
-  if (mpi::Size() > 1) {
-    static const std::set<std::string> distributed = {"tune", "pareto", "map", "montecarlo"};
-    const std::string sub = argc > 1 ? argv[1] : "";
-    if (!distributed.count(sub)) {
-      if (mpi::Rank() == 0)
+  // MPI is initialised only for the subcommands that distribute.
+  static const std::set<std::string> distributed = {"tune", "pareto", "map", "montecarlo"};
+  const std::string sub = argc > 1 ? argv[1] : "";
+  mpi::Session mpi_session(&argc, &argv, mpi::Built() && distributed.count(sub) > 0);
+  if (mpi::Size() > 1 && !mpi::Initialised()) {
+    // Several copies of a command that would each run the whole job (and race for --out).
+    if (mpi::Rank() == 0) {
+      if (!mpi::Built())
+        std::cerr << "adaptune: error: this adaptune is built without MPI "
+                     "(-DADAPTUNE_WITH_MPI=ON); under mpirun with "
+                  << mpi::Size() << " ranks every rank would run the whole job\n";
+      else
         std::cerr << "adaptune: error: " << (sub.empty() ? "(no subcommand)" : sub)
                   << " runs in one process; under mpirun with " << mpi::Size()
                   << " ranks only tune, pareto, map and montecarlo distribute their work\n";
-      return mpi::Rank() == 0 ? kExitBadInput : 0;
     }
+    return mpi::Rank() == 0 ? kExitBadInput : 0;
   }
   try {
     app.parse(argc, argv);

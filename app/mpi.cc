@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <initializer_list>
 #include <iostream>
 #include <stdexcept>
 #include <thread>
@@ -12,6 +15,23 @@
 #endif
 
 namespace adaptune::cli::mpi {
+namespace {
+
+// The rank and size a launcher gives this process, from its environment (Open MPI's mpirun,
+// PMI as MPICH's and Slurm's srun set it): what a process that does not initialise MPI knows.
+void LauncherRankAndSize(int* rank, int* size) {
+  auto number = [](std::initializer_list<const char*> names) -> int {
+    for (const char* n : names)
+      if (const char* v = std::getenv(n)) return std::atoi(v);
+    return -1;
+  };
+  const int s = number({"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS"});
+  const int r = number({"OMPI_COMM_WORLD_RANK", "PMI_RANK", "SLURM_PROCID"});
+  *size = s > 1 ? s : 1;
+  *rank = s > 1 && r >= 0 ? r : 0;
+}
+
+}  // namespace
 
 #ifdef ADAPTUNE_WITH_MPI
 
@@ -119,21 +139,30 @@ int Serve(const std::function<std::string(const std::string& item)>& run) {
   }
 }
 
-Session::Session(int* argc, char*** argv) {
+Session::Session(int* argc, char*** argv, bool distributed) {
+  if (!distributed) {
+    LauncherRankAndSize(&g_rank, &g_size);
+    return;
+  }
   int provided = 0;
   // Only the main thread calls MPI (oneTBB's workers never do).
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
   g_initialised = true;
   MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
   MPI_Comm_size(MPI_COMM_WORLD, &g_size);
+  if (IsWorker()) std::cerr.rdbuf(nullptr);  // rank 0 says it (see the destructor)
 }
+
+bool Initialised() { return g_initialised; }
 
 Session::~Session() {
   if (!g_initialised) return;
   if (IsWorker() && exit_code_ != 0) {
     // The same command failed here (rank 0 reports its own failure): end the whole job.
-    std::cerr << "adaptune: rank " << g_rank << " failed (exit code " << exit_code_
-              << "); ending the job\n";
+    std::fprintf(stderr,
+                 "adaptune: rank %d failed (exit code %d); ending the job (rank 0 says why; a "
+                 "failure of this rank alone shows with mpirun -np 1)\n",
+                 g_rank, exit_code_);
     MPI_Abort(MPI_COMM_WORLD, exit_code_);
   }
   if (IsDistributing())
@@ -141,16 +170,21 @@ Session::~Session() {
   MPI_Finalize();
 }
 
-#else  // without MPI: one process
+#else  // without MPI: one process (main refuses it under a launcher of several)
+
+namespace {
+int g_rank = 0, g_size = 1;
+}  // namespace
 
 bool Built() { return false; }
-int Rank() { return 0; }
-int Size() { return 1; }
+int Rank() { return g_rank; }
+int Size() { return g_size; }
 RemoteBatch Distributor() { return {}; }
 int Serve(const std::function<std::string(const std::string&)>&) {
   throw std::logic_error("mpi::Serve in a build without MPI");
 }
-Session::Session(int*, char***) {}
+bool Initialised() { return false; }
+Session::Session(int*, char***, bool) { LauncherRankAndSize(&g_rank, &g_size); }
 Session::~Session() {}
 
 #endif

@@ -18,6 +18,8 @@ namespace adaptune::cli::mpi {
 
 /// Whether this build has MPI.
 bool Built();
+/// Whether MPI was initialised (a distributing subcommand of an MPI build).
+bool Initialised();
 /// This process's rank and the number of ranks (0 and 1 without MPI or outside mpirun).
 int Rank();
 int Size();
@@ -39,7 +41,11 @@ int Serve(const std::function<std::string(const std::string& item)>& run);
 /// workers' Serve loops, and a worker whose subcommand failed aborts the job.
 class Session {
  public:
-  Session(int* argc, char*** argv);
+  /// `distributed`: the subcommand distributes its work; only then is MPI initialised (other
+  /// subcommands, and a build without MPI, only read the launcher's rank and size from the
+  /// environment, so that main can refuse them under mpirun). A worker's stderr is silenced:
+  /// rank 0 reports what every rank would.
+  Session(int* argc, char*** argv, bool distributed);
   ~Session();
   /// The subcommand's exit code, for the end of the job.
   void SetExitCode(int code) { exit_code_ = code; }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -118,6 +119,7 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
 double ParseExact(const std::string& s, const std::string& where) {
   if (s == "inf") return INFINITY;
   if (s == "-inf") return -INFINITY;
+  if (s == "nan") return std::numeric_limits<double>::quiet_NaN();  // FormatNumber's NaN
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
   if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))

@@ -20,7 +20,8 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 run() { "$MPIEXEC" --oversubscribe -np "$@"; }
 
 # The data files of two result directories are the same bytes; result/map JSON the same but
-# for their timing block (which says how the run was spread) and the dirty flag of git_commit.
+# for their timing block (which says how the run was spread) and a checkpoint's checksum
+# (which covers its timing).
 same_results() {
   local a=$1 b=$2
   shift 2
