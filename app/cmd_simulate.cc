@@ -86,28 +86,8 @@ int Run(const SimulateOptions& o) {
   }
   out.WriteText("timeseries.csv", csv.str());
 
-  const LoopSignals& f = run.final_signals;
-  Json summary = {
-      {"status", Name(run.status)},
-      {"message", run.message},
-      {"controller", Name(kind)},
-      {"command", ToJson(command)},
-      {"horizon_s", horizon},
-      {"dt_s", cfg.sim.dt},
-      {"steps", run.steps},
-      {"t_end_s", run.t_end},
-      {"final",
-       {{"nz", f.nz},
-        {"q", f.q},
-        {"alpha", f.alpha},
-        {"eta", f.eta},
-        {"u_cmd", f.u_cmd},
-        {"nz_m", f.nz_m},
-        {"lambda_hat", f.lambda_hat},
-        {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
-      {"desired", {{"status", des.diverged ? "diverged" : "ok"}, {"message", des.message}}},
-      {"tracking_cost", des.diverged ? Json() : ToJson(cost)},
-      {"provenance", Provenance(cfg)}};
+  Json summary = SimulationSummary(cfg, kind, command, horizon, run, des, cost);
+  summary["provenance"] = Provenance(cfg);
   StampResult(&summary, "adaptune-simulate-summary-1", wall);
   out.WriteJson("summary.json", summary);
   const bool plot = WillPlot(o.f.plot, "simulate");

@@ -86,4 +86,29 @@ Json ToJson(const CostTerms& c) {
               {"survived_s", c.survived_s}};
 }
 
+Json SimulationSummary(const CaseConfig& cfg, ControllerKind kind, const CommandSpec& command,
+                       double horizon, const SimulationResult& run, const DesiredResponse& des,
+                       const CostTerms& cost) {
+  const LoopSignals& f = run.final_signals;
+  return Json{{"status", Name(run.status)},
+              {"message", run.message},
+              {"controller", Name(kind)},
+              {"command", ToJson(command)},
+              {"horizon_s", horizon},
+              {"dt_s", cfg.sim.dt},
+              {"steps", run.steps},
+              {"t_end_s", run.t_end},
+              {"final",
+               {{"nz", f.nz},
+                {"q", f.q},
+                {"alpha", f.alpha},
+                {"eta", f.eta},
+                {"u_cmd", f.u_cmd},
+                {"nz_m", f.nz_m},
+                {"lambda_hat", f.lambda_hat},
+                {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
+              {"desired", {{"status", des.diverged ? "diverged" : "ok"}, {"message", des.message}}},
+              {"tracking_cost", des.diverged ? Json() : ToJson(cost)}};
+}
+
 }  // namespace adaptune

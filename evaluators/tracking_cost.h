@@ -1,6 +1,7 @@
 #pragma once
 #include <vector>
 
+#include "src/command.h"
 #include "src/config.h"
 #include "src/simulator.h"
 
@@ -48,5 +49,12 @@ CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind);
 CostTerms TuningCost(const CaseConfig& cfg, ControllerKind kind, const DesiredResponse& des);
 
 Json ToJson(const CostTerms& c);
+
+/// What `simulate` reports of one run (its summary.json, and the Python module's summary):
+/// status, message, controller, command, horizon, dt, steps, end time, the final signals, the
+/// desired loop's status, and the tracking cost (null when the desired loop diverged).
+Json SimulationSummary(const CaseConfig& cfg, ControllerKind kind, const CommandSpec& command,
+                       double horizon, const SimulationResult& run, const DesiredResponse& des,
+                       const CostTerms& cost);
 
 }  // namespace adaptune

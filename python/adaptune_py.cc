@@ -184,27 +184,7 @@ py::tuple Simulate(const Config& c, const std::string& controller, const std::st
     for (size_t i = 0, k = 0; i < n; i += every, ++k) p[k] = (*v)[i];
     arrays[name] = a;
   }
-  const LoopSignals& f = run.final_signals;
-  Json summary = {
-      {"status", Name(run.status)},
-      {"message", run.message},
-      {"controller", Name(kind)},
-      {"command", ToJson(command)},
-      {"horizon_s", horizon},
-      {"dt_s", cfg.sim.dt},
-      {"steps", run.steps},
-      {"t_end_s", run.t_end},
-      {"final",
-       {{"nz", f.nz},
-        {"q", f.q},
-        {"alpha", f.alpha},
-        {"eta", f.eta},
-        {"u_cmd", f.u_cmd},
-        {"nz_m", f.nz_m},
-        {"lambda_hat", f.lambda_hat},
-        {"theta", {f.theta[0], f.theta[1], f.theta[2]}}}},
-      {"desired", {{"status", des.diverged ? "diverged" : "ok"}, {"message", des.message}}},
-      {"tracking_cost", des.diverged ? Json() : ToJson(cost)}};
+  const Json summary = SimulationSummary(cfg, kind, command, horizon, run, des, cost);
   return py::make_tuple(arrays, ToPython(summary));
 }
 
