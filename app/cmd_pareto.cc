@@ -397,11 +397,17 @@ int Run(const ParetoCliOptions& o) {
                  {"front_evaluations", s.evaluations},
                  {"required_s", cfg.tdm.required}};
       if (b) {
-        const double rel = (J[*b] - t->second.J) / t->second.J;
         check["front_best_J"] = J[*b];
         check["front_best_margin_s"] = margin[*b];
-        check["relative_difference"] = rel;
-        check["within_2_percent_or_better"] = rel <= 0.02;
+        if (t->second.J > 0.0) {
+          const double rel = (J[*b] - t->second.J) / t->second.J;
+          check["relative_difference"] = rel;
+          check["within_2_percent_or_better"] = rel <= 0.02;
+        } else {
+          // A tuned J of 0 (perfect tracking) has no relative difference; only J <= 0 matches.
+          check["relative_difference"] = nullptr;
+          check["within_2_percent_or_better"] = J[*b] <= t->second.J;
+        }
       } else {
         check["front_best_J"] = nullptr;
         check["within_2_percent_or_better"] = false;

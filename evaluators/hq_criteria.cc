@@ -228,7 +228,13 @@ HqEvaluation EvaluateHq(const CaseConfig& cfg, const HqParams& hp, const FrfPara
       e.theta_db[i] = 20.0 * std::log10(std::abs(e.q_r[i]) / e.omega[i]);
       e.theta_deg[i] = des_deg[i] + dev_deg[i] - 90.0;
     }
-    e.loes_q = FitLoes(e.omega, e.q_r, LoesForm::kPitchRate, hp.loes);
+    // hq_criteria.loes.one_over_T_theta2 = "airframe": 1/T_theta2 held at the airframe's value,
+    // -Za with Ze neglected (the approximation of n/alpha above, so that the zero and CAP's
+    // n/alpha = (V/g) / T_theta2 agree), MIL-HDBK-1797's alternative to searching it.
+    LoesFitOptions q_options = hp.loes;
+    if (q_options.airframe_zero && -truth.coef.Za > 0.0)
+      q_options.fixed_one_over_T_theta2 = -truth.coef.Za;
+    e.loes_q = FitLoes(e.omega, e.q_r, LoesForm::kPitchRate, q_options);
     e.loes_nz = FitLoes(e.omega, e.nz_r, LoesForm::kLoadFactor, hp.loes);
     for (auto [fit, exc] : {std::pair{&e.loes_q, &e.muad_q}, {&e.loes_nz, &e.muad_nz}})
       if (fit->status != LoesStatus::kInsufficientData)

@@ -199,6 +199,12 @@ LoesFitOptions ReadLoesFitOptions(JsonReader r) {
   Require(o.min_points >= 5, r.PathOf("min_points"), o.min_points,
           r.PathOf("min_points") + " >= 5 (the pitch-rate form has 5 parameters)");
   if (r.Has("good_fit_cost")) o.good_fit_cost = r.Positive("good_fit_cost");
+  if (r.Has("one_over_T_theta2")) {
+    const std::string v = r.String("one_over_T_theta2");
+    RequireThat(v == "airframe" || v == "fit", r.PathOf("one_over_T_theta2"),
+                "must be \"airframe\" or \"fit\", got \"" + v + "\"");
+    o.airframe_zero = v == "airframe";
+  }
   r.Finish();
   return o;
 }
@@ -208,6 +214,7 @@ Json ToJson(const LoesFitOptions& o) {
               {"omega_max", o.omega_max},
               {"min_points", o.min_points},
               {"good_fit_cost", o.good_fit_cost},
+              {"one_over_T_theta2", o.airframe_zero ? "airframe" : "fit"},
               {"search",
                {{"algorithm", "NLopt LN_SBPLX from a grid of starts, best polished"},
                 {"omega_sp_rad_s", {o.omega_sp_min, o.omega_sp_max}},
@@ -236,6 +243,7 @@ LoesFit FitLoes(const std::vector<double>& omega, const std::vector<std::complex
   const Layout layout{
       form, form == LoesForm::kPitchRate ? o.fixed_one_over_T_theta2 : std::optional<double>()};
   const bool q = layout.fit_zero();
+  fit.zero_held = form == LoesForm::kPitchRate && !q;
   std::vector<double> lo{std::log(o.omega_sp_min), std::log(o.zeta_min)};
   std::vector<double> hi{std::log(o.omega_sp_max), std::log(o.zeta_max)};
   std::vector<double> step{0.3, 0.3};
@@ -316,7 +324,7 @@ std::string LoesFit::Brief() const {
   if (status == LoesStatus::kInsufficientData) return os.str() + " (" + message + ")";
   os << ", omega_sp " << model.omega_sp << " rad/s, zeta_sp " << model.zeta_sp;
   if (model.form == LoesForm::kPitchRate)
-    os << ", 1/T_theta2 " << model.one_over_T_theta2 << " 1/s";
+    os << ", 1/T_theta2 " << model.one_over_T_theta2 << " 1/s" << (zero_held ? " (held)" : "");
   os << ", tau_e " << model.tau_e << " s, mismatch " << cost << (good ? " (good fit)" : "")
      << " on " << points << " points";
   return os.str();
@@ -338,7 +346,10 @@ Json ToJson(const LoesFit& f) {
          {"starts", f.starts},
          {"evaluations", f.evaluations},
          {"at_bound", f.at_bound}};
-  if (f.model.form == LoesForm::kPitchRate) j["one_over_T_theta2"] = num(f.model.one_over_T_theta2);
+  if (f.model.form == LoesForm::kPitchRate) {
+    j["one_over_T_theta2"] = num(f.model.one_over_T_theta2);
+    j["one_over_T_theta2_held"] = f.zero_held;
+  }
   return j;
 }
 

@@ -50,13 +50,17 @@ struct LoesFitOptions {
   double zero_min = 0.01, zero_max = 50.0;         // 1/s, 1/T_theta2
   /// 1/T_theta2 held at this value instead of fitted (pitch-rate form), e.g. the airframe's.
   std::optional<double> fixed_one_over_T_theta2;
+  /// Config key `one_over_T_theta2`: "fit" (false, the default: searched with the other
+  /// parameters) or "airframe" (true: the caller holds 1/T_theta2 at the airframe's value
+  /// through fixed_one_over_T_theta2, MIL-HDBK-1797's alternative for a pitch-rate fit alone).
+  bool airframe_zero = false;
   double tau_min = 0.0, tau_max = 1.0;  // s
   int max_evaluations = 4000;           // per local search
   double xtol_rel = 1e-10;              // relative parameter tolerance of a local search
 };
 
-/// Reads `{omega_min, omega_max, min_points, good_fit_cost}` (all optional; absent keys keep the
-/// defaults above). @throws ConfigError naming the field.
+/// Reads `{omega_min, omega_max, min_points, good_fit_cost, one_over_T_theta2}` (all optional;
+/// absent keys keep the defaults above). @throws ConfigError naming the field.
 LoesFitOptions ReadLoesFitOptions(JsonReader r);
 Json ToJson(const LoesFitOptions& o);
 
@@ -78,6 +82,7 @@ struct LoesFit {
   int points = 0;     // usable points in the range
   int starts = 0;     // local searches run
   int evaluations = 0;
+  bool zero_held = false;             // pitch-rate form: 1/T_theta2 was held (not searched)
   std::vector<std::string> at_bound;  // e.g. "tau_e lower"
   // On the usable points: the frequencies and the mismatch H / L (dB, deg).
   std::vector<double> omega, mismatch_db, mismatch_deg;

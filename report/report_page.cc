@@ -1435,7 +1435,10 @@ void WriteReport(const std::string& dir, bool draw_figures) {
                     Num(c["front_best_J"]) +
                     (c["front_best_J"].is_null()
                          ? ": the front has no point at the required margin"
-                         : " (" + Fmt(100 * c["relative_difference"].get<double>(), 3) + " %" +
+                         : " (" +
+                               (c["relative_difference"].is_null()
+                                    ? std::string("tune's J is 0")
+                                    : Fmt(100 * c["relative_difference"].get<double>(), 3) + " %") +
                                (c["within_2_percent_or_better"].get<bool>()
                                     ? ", within 2 % or better)"
                                     : ", WORSE than tune by more than 2 %: the front's "

@@ -113,6 +113,28 @@ TEST(HqCriteria, BaselineNominalCriteriaAgreeWithItsExactModel) {
     EXPECT_TRUE(v->evaluated()) << v->reason;
 }
 
+TEST(HqCriteria, TheQrZeroIsFittedOrHeldAtTheAirframes) {
+  // "fit" (the paper case) searches 1/T_theta2: on the baseline loop, whose q/r shows no lead in
+  // 0.1-10 rad/s (the integral loop's pole cancels the airframe's zero), it ends on the search's
+  // upper bound. "airframe" holds it at -Za = 0.704 1/s; the match is then far worse (that
+  // mismatch, not the zero, is what says this loop is unlike a classical LOES).
+  const HqEvaluation fit = Evaluate(PaperCase(), ControllerKind::kBaseline, 0.0);
+  const HqEvaluation held = Evaluate(PaperCase({"hq_criteria.loes.one_over_T_theta2=airframe"}),
+                                     ControllerKind::kBaseline, 0.0);
+  EXPECT_FALSE(fit.loes_q.zero_held);
+  EXPECT_EQ(fit.loes_q.status, LoesStatus::kAtBound);
+  EXPECT_GT(fit.loes_q.model.one_over_T_theta2, 10.0);
+  EXPECT_TRUE(held.loes_q.zero_held);
+  EXPECT_EQ(held.loes_q.model.one_over_T_theta2, 0.704);
+  EXPECT_GT(held.loes_q.cost, 10.0 * fit.loes_q.cost);
+  EXPECT_FALSE(held.loes_q.good);
+  // CAP from each fit's omega_sp over the same n/alpha.
+  EXPECT_NEAR(held.cap, held.loes_q.model.omega_sp * held.loes_q.model.omega_sp / 18.2061, 1e-4);
+  // The nz/r fit has no zero: the same either way, bit for bit.
+  EXPECT_EQ(fit.loes_nz.cost, held.loes_nz.cost);
+  EXPECT_EQ(fit.loes_nz.model.omega_sp, held.loes_nz.model.omega_sp);
+}
+
 TEST(HqCriteria, APureDelayAddsToTheEquivalentDelay) {
   const CaseConfig cfg = PaperCase();
   const HqEvaluation a = Evaluate(cfg, ControllerKind::kBaseline, 0.0);

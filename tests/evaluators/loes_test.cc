@@ -186,6 +186,11 @@ TEST(Loes, OptionsAreReadAndCheckedByName) {
   EXPECT_EQ(o.omega_max, 8.0);
   EXPECT_EQ(o.min_points, 12);
   EXPECT_EQ(o.good_fit_cost, 5.0);
+  EXPECT_FALSE(o.airframe_zero);  // the default: "fit"
+  EXPECT_FALSE(
+      ReadLoesFitOptions(JsonReader(Json{{"one_over_T_theta2", "fit"}}, "l")).airframe_zero);
+  EXPECT_TRUE(
+      ReadLoesFitOptions(JsonReader(Json{{"one_over_T_theta2", "airframe"}}, "l")).airframe_zero);
   const auto error = [](const Json& bad) {
     try {
       ReadLoesFitOptions(JsonReader(bad, "hq_criteria.loes"));
@@ -194,6 +199,8 @@ TEST(Loes, OptionsAreReadAndCheckedByName) {
     }
     return std::string("no error");
   };
+  EXPECT_EQ(error({{"one_over_T_theta2", "free"}}),
+            "hq_criteria.loes.one_over_T_theta2: must be \"airframe\" or \"fit\", got \"free\"");
   EXPECT_EQ(error({{"min_points", 3}}),
             "hq_criteria.loes.min_points = 3 violates hq_criteria.loes.min_points >= 5 (the "
             "pitch-rate form has 5 parameters)");
