@@ -92,6 +92,15 @@ ParetoOptions ReadParetoOptions(const CaseConfig& cfg) {
           "tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) +
               ") <= " + r.PathOf("max_margin_s") +
               " <= tdm.max_delay (= " + FormatNumber(cfg.tdm.max_delay) + ")");
+  {
+    // The scan visits multiples of tdm.scan_step: a loop stable over the whole scan gets the
+    // last one as its margin, so a cap between two of them would never be reached, and a
+    // margin reference above the last could be dominated by no point.
+    const double k = o.max_margin_s / cfg.tdm.scan_step;
+    Require(std::abs(k - std::round(k)) <= 1e-9 * k, r.PathOf("max_margin_s"), o.max_margin_s,
+            r.PathOf("max_margin_s") + " = k tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) +
+                ") with k whole");
+  }
   o.nsga.population = ReadInt(r, "population", 0, 1e6);
   o.nsga.max_generations = ReadInt(r, "max_generations", 0, 1e9);
   {

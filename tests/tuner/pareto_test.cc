@@ -82,6 +82,8 @@ TEST(ParetoOptions, BadFieldsAreNamed) {
   EXPECT_EQ(field({"pareto.reference_point.time_delay_margin_s=1.0"}),
             "pareto.reference_point.time_delay_margin_s");
   EXPECT_EQ(field({"pareto.max_margin_s=3"}), "pareto.max_margin_s");
+  EXPECT_EQ(field({"pareto.max_margin_s=0.555"}), "pareto.max_margin_s");  // not k * 0.01
+  EXPECT_EQ(field({"pareto.max_margin_s=0.55"}), "(none)");
   EXPECT_EQ(field({"pareto.read_margins_s=[0.2,1.5]"}), "pareto.read_margins_s[1]");
   EXPECT_EQ(field({"pareto.mutation_probability=2"}), "pareto.mutation_probability");
   EXPECT_EQ(field({"pareto.extra=1"}), "pareto.extra");
