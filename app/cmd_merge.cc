@@ -63,6 +63,31 @@ const Json& Key(const Json& j, const char* key, const std::string& where) {
   return j.at(key);
 }
 
+bool Flag(const Json& j, const char* key, const std::string& where) {
+  const Json& v = Key(j, key, where);
+  if (!v.is_boolean()) Bad(where + "." + key, "expected true or false");
+  return v.get<bool>();
+}
+
+double Seconds(const Json& j, const char* key, const std::string& where) {
+  const Json& v = Key(j, key, where);
+  if (!v.is_number()) Bad(where + "." + key, "expected a number");
+  return v.get<double>();
+}
+
+// The controllers of a shard, comma-joined for ParseControllerList.
+std::string ControllerNames(const Json& j, const std::string& where) {
+  const Json& v = Key(j, "controllers", where);
+  if (!v.is_array()) Bad(where + ".controllers", "expected an array of names");
+  std::string names;
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].is_string())
+      Bad(where + ".controllers[" + std::to_string(i) + "]", "expected a controller name");
+    names += (names.empty() ? "" : ",") + v[i].get<std::string>();
+  }
+  return names;
+}
+
 size_t Count(const Json& j, const char* key, const std::string& where) {
   const Json& v = Key(j, key, where);
   if (!v.is_number_unsigned()) Bad(where + "." + key, "expected a whole number");
@@ -103,12 +128,9 @@ int MergeMonteCarlo(const MergeOptions& o, const OutputDir& out,
   const CaseConfig cfg = ParseConfig(Key(prov, "config", where0 + ".provenance"));
   const MapParams map = ReadMapParams(cfg);
   MonteCarloParams mc = ReadMonteCarloParams(cfg);
-  if (Key(first.j, "tuning_command", where0).get<bool>()) mc.tuning_command = true;
-  std::string names;
-  for (const auto& n : Key(first.j, "controllers", where0))
-    names += (names.empty() ? "" : ",") + n.get<std::string>();
+  if (Flag(first.j, "tuning_command", where0)) mc.tuning_command = true;
   const std::vector<ControllerKind> controllers =
-      ParseControllerList(names, where0 + " controllers");
+      ParseControllerList(ControllerNames(first.j, where0), where0 + " controllers");
   const Json& jseed = Key(first.j, "seed", where0);
   RequireThat(jseed.is_number_unsigned(), where0 + ".seed", "expected a whole number");
   const std::uint64_t seed = jseed.get<std::uint64_t>();
@@ -144,7 +166,7 @@ int MergeMonteCarlo(const MergeOptions& o, const OutputDir& out,
     rows.insert(rows.end(), std::make_move_iterator(part.begin()),
                 std::make_move_iterator(part.end()));
     const Json& timing = Key(s->j, "timing", where);
-    elapsed += Key(timing, "wall_time_s", where + ".timing").get<double>();
+    elapsed += Seconds(timing, "wall_time_s", where + ".timing");
     runs += Count(timing, "runs", where + ".timing");
   }
   const Json timing = {
@@ -159,7 +181,7 @@ int MergeMonteCarlo(const MergeOptions& o, const OutputDir& out,
                                 rows, o.f.plot, false, 0, elapsed, timing);
 }
 
-int RunMerge(const MergeOptions& o) {
+int RunMergeChecked(const MergeOptions& o) {
   RequireThat(!o.in.empty(), "--in", "no shard directory given");
   OutputDir out(o.out);
   std::vector<Shard> shards;
@@ -207,12 +229,13 @@ int RunMerge(const MergeOptions& o) {
   if (first.kind == kMonteCarloShardFormat) return MergeMonteCarlo(o, out, by_index);
 
   // The case and the grid, as the shards ran them.
-  const Json& prov = Key(first.j, "provenance", first.dir);
-  const CaseConfig cfg = ParseConfig(Key(prov, "config", first.dir + ".provenance"));
-  const MapParams p = ReadMapParams(cfg);
   const std::string where0 = first.dir + "/" + kMapShardFile;
+  const Json& prov = Key(first.j, "provenance", where0);
+  const CaseConfig cfg = ParseConfig(Key(prov, "config", where0 + ".provenance"));
+  const MapParams p = ReadMapParams(cfg);
   MapResult m;
-  const Json& jaxes = Key(first.j, "axes", first.dir);
+  const Json& jaxes = Key(first.j, "axes", where0);
+  RequireThat(jaxes.is_array(), where0 + ".axes", "expected an array");
   // Each axis from its CLI form, which rebuilds the same values (checked).
   for (size_t i = 0; i < jaxes.size(); ++i) {
     const std::string at = where0 + ".axes[" + std::to_string(i) + "]";
@@ -221,10 +244,7 @@ int RunMerge(const MergeOptions& o) {
     m.axes.push_back(ParseAxisSpec(spec.get<std::string>()));
     RequireThat(ToJson(m.axes.back()) == jaxes[i], at, "does not rebuild from its spec");
   }
-  std::string names;
-  for (const auto& n : Key(first.j, "controllers", first.dir))
-    names += (names.empty() ? "" : ",") + n.get<std::string>();
-  m.controllers = ParseControllerList(names, first.dir + "/shard.json controllers");
+  m.controllers = ParseControllerList(ControllerNames(first.j, where0), where0 + " controllers");
   const size_t ncell = m.num_cells();
   m.outcomes.assign(m.controllers.size(), std::vector<CellOutcome>(ncell));
   m.cell_begin = 0;
@@ -252,7 +272,7 @@ int RunMerge(const MergeOptions& o) {
                                                              std::to_string(k - r.begin) + "]");
     }
     const Json& timing = Key(s->j, "timing", where);
-    m.elapsed_s += Key(timing, "wall_time_s", where + ".timing").get<double>();
+    m.elapsed_s += Seconds(timing, "wall_time_s", where + ".timing");
     shard_runs += Count(timing, "runs", where + ".timing");
   }
   for (size_t c = 0; c < m.controllers.size(); ++c) {
@@ -279,6 +299,16 @@ int RunMerge(const MergeOptions& o) {
   return WriteMapResults(
       out, cfg, p, m, grid_name, o.f.plot, timing,
       std::to_string(count) + (count == 1 ? " shard" : " shards") + ", time summed over them");
+}
+
+// Every file merge reads is input: a JSON value of the wrong type that the checks above did not
+// name is still bad input (exit 2), never an internal error.
+int RunMerge(const MergeOptions& o) {
+  try {
+    return RunMergeChecked(o);
+  } catch (const nlohmann::json::exception& e) {
+    throw ConfigError("--in", std::string("--in: a shard's file is malformed (") + e.what() + ")");
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // `map --shard I/N` and `adaptune merge`: merged shards give the unsharded map file for file;
 // shards of another config, a missing or a repeated shard are refused; a shard spec is checked.
 #include <filesystem>
+#include <fstream>
+#include <functional>
 
 #include "evaluators/robust_map.h"
 #include "tests/test_util.h"
@@ -161,6 +163,27 @@ TEST(Shard, MergedShardsGiveTheUnshardedMap) {
   ASSERT_EQ(RunArgv(other).exit_code, 0);
   refuse({tmp / "s0", tmp / "o1", tmp / "s2"}, "differ in provenance.config.plant.Za");
   refuse({tmp / "unsharded"}, "not a `map --shard I/N` or `montecarlo --shard I/N` output");
+  // Damaged shard.json files, the same damage in every shard (so that they still agree with
+  // each other): exit 2 naming the field, never an internal error.
+  const auto damaged = [&](const std::string& tag, const std::function<void(Json*)>& edit) {
+    std::vector<std::string> in;
+    for (int i = 0; i < 3; ++i) {
+      const std::string dir = tmp / (tag + std::to_string(i));
+      fs::create_directories(dir);
+      for (const auto& e : fs::directory_iterator(tmp / ("s" + std::to_string(i))))
+        fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
+      Json j = Json::parse(ReadText(dir + "/shard.json"));
+      edit(&j);
+      std::ofstream(dir + "/shard.json") << j.dump();
+      in.push_back(dir);
+    }
+    return in;
+  };
+  refuse(damaged("c", [](Json* j) { (*j)["controllers"] = Json::array({1}); }),
+         "shard.json.controllers[0]: expected a controller name");
+  refuse(damaged("w", [](Json* j) { (*j)["timing"]["wall_time_s"] = "x"; }),
+         "shard.json.timing.wall_time_s: expected a number");
+  refuse(damaged("a", [](Json* j) { (*j)["axes"] = 3; }), "shard.json.axes: expected an array");
   // A re-run of one shard rewrites that shard only: the merge is the same again.
   auto again = common;
   again.insert(again.end(), {"--shard", "1/3", "--out", tmp / "s1"});
