@@ -5,10 +5,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <initializer_list>
 #include <iostream>
 #include <stdexcept>
+#include <string>
 #include <thread>
+
+#include "src/config_error.h"
 
 #ifdef ADAPTUNE_WITH_MPI
 #include <mpi.h>
@@ -39,6 +43,8 @@ namespace {
 
 // Tags: rank 0 -> worker: an item, or the end; worker -> rank 0: a result.
 constexpr int kTagItem = 1, kTagStop = 2, kTagResult = 3;
+// The status byte of a result: the item's result, an error, or bad input (path, NUL, message).
+constexpr uint8_t kItemFailed = 0, kItemOk = 1, kItemConfigError = 2;
 
 int g_rank = 0, g_size = 1;
 bool g_initialised = false;
@@ -96,23 +102,47 @@ RemoteBatch Distributor() {
       ++next;
     };
     for (int r = 1; r < g_size && next < items.size(); ++r) hand_out(r);
-    while (received < items.size()) {
+    // After a failure no more items go out, but every item handed out is still received, so
+    // that no worker is left blocked in a send (a result above the eager limit) when rank 0
+    // stops the job; the first failure is thrown then.
+    size_t answered = 0;
+    std::exception_ptr failure;
+    while (answered < next) {
       MPI_Status st;
       const std::string msg = Receive(MPI_ANY_SOURCE, &st, 500);
+      ++answered;
       ByteReader in(msg);
       const auto index = in.Get<uint64_t>();
-      const auto ok = in.Get<uint8_t>();
+      const auto status = in.Get<uint8_t>();
       std::string body = msg.substr(sizeof(uint64_t) + 1);
-      if (!ok)
-        throw std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) + " failed on item " +
-                                 std::to_string(index) + ": " + body);
-      if (index >= items.size() || !results[index].empty())
-        throw std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) +
-                                 " returned an unexpected item " + std::to_string(index));
+      if (failure) continue;
+      if (status == kItemConfigError) {
+        // Bad input met on a worker is bad input (exit 2), as it would be on rank 0.
+        const size_t cut = body.find('\0');
+        failure = std::make_exception_ptr(ConfigError(
+            body.substr(0, cut), cut == std::string::npos ? body : body.substr(cut + 1)));
+        continue;
+      }
+      if (status != kItemOk) {
+        failure = std::make_exception_ptr(
+            std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) + " failed on item " +
+                               std::to_string(index) + ": " + body));
+        continue;
+      }
+      if (index >= items.size() || !results[index].empty()) {
+        failure = std::make_exception_ptr(
+            std::runtime_error("rank " + std::to_string(st.MPI_SOURCE) +
+                               " returned an unexpected item " + std::to_string(index)));
+        continue;
+      }
       results[index] = std::move(body);
       ++received;
       if (next < items.size()) hand_out(st.MPI_SOURCE);
     }
+    if (failure) std::rethrow_exception(failure);
+    if (received != items.size())
+      throw std::logic_error("a distributed batch ended with " + std::to_string(received) + " of " +
+                             std::to_string(items.size()) + " results");
     return results;
   };
 }
@@ -127,14 +157,17 @@ int Serve(const std::function<std::string(const std::string& item)>& run) {
     ByteWriter out;
     out.Put<uint64_t>(index);
     std::string result;
-    uint8_t ok = 1;
+    uint8_t status = kItemOk;
     try {
       result = run(msg.substr(sizeof(uint64_t)));
+    } catch (const ConfigError& e) {
+      status = kItemConfigError;
+      result = e.path() + '\0' + e.what();
     } catch (const std::exception& e) {
-      ok = 0;
+      status = kItemFailed;
       result = e.what();
     }
-    out.Put<uint8_t>(ok);
+    out.Put<uint8_t>(status);
     Send(out.str() + result, 0, kTagResult);
   }
 }
