@@ -15,8 +15,11 @@ if(CCACHE_PROGRAM)
 endif()
 
 # No -ffast-math and no -march=native: results must be bit-identical across machines of the
-# same kind and across thread counts.
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# same kind and across thread counts. No contraction of a * b + c into a fused multiply-add
+# either: the x86-64 baseline has no FMA instructions, but the batched kernel's AVX-512 variant
+# (src/loop_kernel.h, a function-level target) does, and its lanes must compute what the single
+# run computes.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 
 # -DADAPTUNE_SANITIZE=ON (scripts/test-sanitizers.sh, its own build dir build-asan/): every target
 # compiled and linked with AddressSanitizer (and LeakSanitizer), UndefinedBehaviorSanitizer and

@@ -7,6 +7,9 @@
 
 namespace adaptune {
 
+template <int B>
+struct CoreLanes;
+
 /// Table 2: u_cmd -> [pure delay tau] -> structural filter -> computer delay -> actuator -> eta.
 struct InputChannelParams {
   TransferFunction actuator{{5.0, 19800.0}, {1.0, 81.0, 3564.0, 19800.0}};
@@ -31,6 +34,9 @@ inline constexpr int kMaxChannelOrder = 16;
 /// realisation against the product of the blocks' own frequency responses, so a chain too
 /// ill-conditioned for one companion form is rejected rather than simulated wrongly.
 class InputChannel {
+  template <int B>
+  friend struct CoreLanes;  // the batched kernel gathers the numbers (src/lanes.h)
+
  public:
   InputChannel() = default;
   /// @param blocks transfer functions in signal order.

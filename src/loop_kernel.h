@@ -61,6 +61,13 @@ class Loop final : public LoopBase {
     return 3 + core_.channel.order() + C::States(core_.channel.order());
   }
 
+  /// The batched lockstep kernel (src/loop_lanes.h), instantiated in C's own *_lanes.cc file so
+  /// that this translation unit, and with it the single-run kernel's code, stays as it was.
+  void RunLanes(const LoopBase* const* loops, const std::vector<double>* const* r, int n, int width,
+                const SimOptions& opt, SimulationResult* out) const override;
+  /// C, for the batched kernel.
+  const C& controller() const { return ctrl_; }
+
   SimulationResult Run(const std::vector<double>& r, const SimOptions& opt) const override {
     // The orders a short-period input channel has in practice (the paper's is 5); others run
     // through the general kernel. Without a pure delay the controllers' model of the channel

@@ -5,6 +5,9 @@
 
 namespace adaptune {
 
+template <int B>
+struct CoreLanes;
+
 /// Short-period coefficients (paper Table 1). Used both for the true plant and, in
 /// `DesignModel`, for the controllers' nominal model.
 struct ShortPeriodCoefficients {
@@ -42,6 +45,9 @@ Json ToJson(const PlantParams& p);
 /// simulator's critical path, which ends in eta. A zero bias is held as -0.0, and x + (-0.0) is x
 /// for every x, -0.0 included, so with d = 0 every number is the one of the model without d.
 class ShortPeriodPlant {
+  template <int B>
+  friend struct CoreLanes;  // the batched kernel gathers the numbers (src/lanes.h)
+
  public:
   explicit ShortPeriodPlant(const PlantParams& p);
 

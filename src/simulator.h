@@ -47,6 +47,8 @@ struct SimOptions {
   /// (its states are the real channel's, bit for bit, so they are not integrated twice). false:
   /// integrate it on its own anyway; the same numbers, slower (a check of the tied kernel).
   bool tie_model_channel = true;
+  /// The instruction set of SimulateBatch's lanes (the same bits with each; a test runs each).
+  LanesIsa lanes_isa = LanesIsa::kBest;
 };
 
 /// The case's integration options (sim.dt, sim.divergence_nz), keeping `record`.
@@ -64,6 +66,23 @@ inline SimOptions OptionsFor(const CaseConfig& cfg, Record record) {
 /// clipped. A non-finite state or |nz| > divergence_nz ends the run with status kDiverged.
 SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
                           const SimOptions& options);
+
+/// Runs every loops[i] over its command samples *r[i] (a run may have its own horizon) and
+/// returns what Simulate(*loops[i], *r[i], options) returns, bit for bit, in loops' order: the
+/// loops that share a kernel (LoopBase::BatchesWith: controller type and form, channel order 3..7,
+/// tied or not) run `width` at a time in lockstep lanes (src/lanes.h), the others one by one. A
+/// lane that diverges or finishes drops out; the others go on. width: 1 (one by one), 2, 4 or 8
+/// (at most one register of the CPU's instruction set per kernel: LanesFor); 0: BestBatchWidth()
+/// (4 with AVX2, else 2). Serial; the results do not depend on width or on how the loops are
+/// grouped. @throws std::invalid_argument if r.size() != loops.size() or width is not 0, 1, 2, 4
+/// or 8, or options.lanes_isa names an instruction set this CPU lacks.
+std::vector<SimulationResult> SimulateBatch(const std::vector<const ClosedLoop*>& loops,
+                                            const std::vector<const std::vector<double>*>& r,
+                                            const SimOptions& options, int width = 0);
+/// The same with one command for every loop.
+std::vector<SimulationResult> SimulateBatch(const std::vector<const ClosedLoop*>& loops,
+                                            const std::vector<double>& r, const SimOptions& options,
+                                            int width = 0);
 
 /// Number of steps for `horizon` seconds at `dt`.
 int StepsFor(double horizon, double dt);

@@ -96,6 +96,99 @@ template <int O>
   core.projection.Clip(x + L.theta, x + L.lambda);
 }
 
+// ---- The same laws for B lanes (the batched kernel, src/lanes.h), operation by operation. ----
+
+/// AdaptiveLayout for a channel of order O > 0, at compile time.
+template <int O>
+struct AdaptiveLanesLayout {
+  static constexpr int model = 3 + O, ref = model + O, theta = ref + 3, lambda = theta + 3,
+                       end = lambda + 1;
+};
+
+/// AdaptiveParams of B lanes.
+template <int B>
+struct AdaptiveLanes {
+  using V = lanes::Vec<B>;
+  V minus_gamma[3], sigma_theta, gamma_lambda, sigma_lambda;
+  static AdaptiveLanes Gather(const AdaptiveParams* const* p) {
+    AdaptiveLanes a;
+    for (int j = 0; j < B; ++j) {
+      for (int i = 0; i < 3; ++i) a.minus_gamma[i][j] = -p[j]->gamma[i];
+      a.sigma_theta[j] = p[j]->sigma_theta;
+      a.gamma_lambda[j] = p[j]->gamma_lambda;
+      a.sigma_lambda[j] = p[j]->sigma_lambda;
+    }
+    return a;
+  }
+};
+
+/// EvaluateAdaptive for B lanes.
+template <int O, bool kTied, int B>
+[[gnu::always_inline]] inline void EvaluateAdaptiveLanes(const CoreLanes<B>& core,
+                                                         const lanes::Vec<B>* x, lanes::Vec<B> r,
+                                                         SignalLanes<B>* s) {
+  using L = AdaptiveLanesLayout<O>;
+  using V = lanes::Vec<B>;
+  const V* ky = core.ky;
+  const V kr_r = core.kr * r;
+  const V* th = x + L::theta;
+  for (int i = 0; i < 3; ++i) s->theta[i] = th[i];
+  s->lambda_hat = x[L::lambda];
+  const V inv_lambda = 1.0 / s->lambda_hat;
+  s->eta_hat = core.template ModelOutput<O, kTied>(x, L::model, s);
+  s->nz_m = x[L::ref];
+  s->q_m = x[L::ref + 1];
+  s->u_c = (((ky[1] + th[1]) * s->q + (ky[2] + th[2]) * s->eI + kr_r) + (ky[0] + th[0]) * s->nz) *
+           inv_lambda;
+}
+
+/// AdaptiveDerivatives for B lanes. The 3-vector expressions are written as Eigen evaluates
+/// them for Vector3d: a dot product as (x0 y0 + x1 y1) + x2 y2, A_M y as CoreLanes::RefProduct,
+/// and a sum of vector terms left to right.
+template <int O, ReferenceForm kForm, bool kTied, int B>
+[[gnu::always_inline]] inline void AdaptiveDerivativesLanes(
+    const CoreLanes<B>& core, const AdaptiveLanes<B>& a, lanes::Vec<B> hedge,
+    const lanes::Vec<B>* x, lanes::Vec<B> r, const SignalLanes<B>* s, lanes::Vec<B>* dx) {
+  using L = AdaptiveLanesLayout<O>;
+  using V = lanes::Vec<B>;
+  const V y_star[3] = {s->nz, s->q, s->eI};
+  core.template ModelDerivatives<O, kTied>(x, L::model, s->u_cmd, dx);
+  const V* y_m = x + L::ref;
+  const V lh = s->lambda_hat;
+  for (int i = 0; i < 3; ++i) {
+    const V base = core.RefProduct(i, y_m) + core.b_M[i] * r;
+    if constexpr (kForm == ReferenceForm::kHedged) {
+      dx[L::ref + i] = base + core.b[i] * (lh * (s->eta_hat - s->u_c));
+    } else if constexpr (kForm == ReferenceForm::kHedgedScaled) {
+      dx[L::ref + i] = base + core.b[i] * (hedge * (lh * (s->eta_hat - s->u_c)));
+    } else if constexpr (kForm == ReferenceForm::kUnhedged) {
+      dx[L::ref + i] = base;
+    } else {
+      const V dot =
+          ((core.ky[0] + s->theta[0]) * y_star[0] + (core.ky[1] + s->theta[1]) * y_star[1]) +
+          (core.ky[2] + s->theta[2]) * y_star[2];
+      dx[L::ref + i] = base + core.b[i] * (lh * s->eta_hat - dot - core.kr * r);
+    }
+  }
+  const V ePb = ((y_star[0] - y_m[0]) * core.Pb[0] + (y_star[1] - y_m[1]) * core.Pb[1]) +
+                (y_star[2] - y_m[2]) * core.Pb[2];
+  for (int i = 0; i < 3; ++i) {
+    const V d = a.minus_gamma[i] * (y_star[i] * ePb + a.sigma_theta * s->theta[i]);
+    dx[L::theta + i] =
+        CoreLanes<B>::Limit(s->theta[i], d, core.minus_theta_max[i], core.theta_max[i]);
+  }
+  const V dl = a.gamma_lambda * (s->eta_hat * ePb - a.sigma_lambda * (lh - 1.0));
+  dx[L::lambda] = CoreLanes<B>::Limit(lh, dl, core.lambda_min, core.lambda_max);
+}
+
+/// ProjectAdaptive for B lanes.
+template <int O, int B>
+[[gnu::always_inline]] inline void ProjectAdaptiveLanes(const CoreLanes<B>& core,
+                                                        lanes::Vec<B>* x) {
+  using L = AdaptiveLanesLayout<O>;
+  core.Clip(x + L::theta, x + L::lambda);
+}
+
 /// The tunable gains of a law whose config section is `section`: Gamma (log, [1e-9, 1e-3]:
 /// the theta leakage Gamma_i sigma_theta dt must stay below about 2.7 for RK4) and
 /// gamma_lambda (log, [1e-6, 10]).

@@ -34,6 +34,26 @@ struct Baseline {
                                                  LoopSignals*, double*) const {}
   template <int O>
   [[gnu::always_inline]] inline void AfterStep(const LoopCore&, double*, int, double) const {}
+
+  /// The same for B lanes (src/lanes.h).
+  template <int B>
+  struct Lanes {
+    using V = lanes::Vec<B>;
+    explicit Lanes(const Baseline* const*) {}
+    void Initial(V*) const {}
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Evaluate(const CoreLanes<B>&, const V*, V,
+                                         SignalLanes<B>* s) const {
+      s->u_c = s->u_cmd = s->u_bl;
+      s->eta_hat = s->eta;
+      s->nz_m = s->q_m = lanes::Splat<B>(0.0);
+    }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Derivatives(const CoreLanes<B>&, const V*, V, SignalLanes<B>*,
+                                            V*) const {}
+    template <int O>
+    [[gnu::always_inline]] void AfterStep(const CoreLanes<B>&, V*, int, double) const {}
+  };
 };
 
 }  // namespace adaptune::controllers

@@ -14,6 +14,7 @@
 #include "src/baseline.h"
 #include "src/config.h"
 #include "src/input_channel.h"
+#include "src/lanes.h"
 #include "src/plant.h"
 #include "src/reference_model.h"
 

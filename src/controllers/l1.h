@@ -63,6 +63,42 @@ struct L1Law {
     ProjectAdaptive<O>(core, x);
   }
 
+  /// The same for B lanes, each with its own gains (src/lanes.h).
+  template <int B>
+  struct Lanes {
+    using V = lanes::Vec<B>;
+    AdaptiveLanes<B> adapt;
+    V minus_k;
+    int order;
+    explicit Lanes(const L1Law* const* c) : order(c[0]->order_) {
+      const AdaptiveParams* p[B];
+      for (int j = 0; j < B; ++j) {
+        p[j] = &c[j]->p_.adapt;
+        minus_k[j] = -c[j]->p_.k;
+      }
+      adapt = AdaptiveLanes<B>::Gather(p);
+    }
+    void Initial(V* xc) const { xc[order + 6] = lanes::Splat<B>(1.0); }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Evaluate(const CoreLanes<B>& core, const V* x, V r,
+                                         SignalLanes<B>* s) const {
+      EvaluateAdaptiveLanes<O, kTied>(core, x, r, s);
+      s->u_cmd = x[AdaptiveLanesLayout<O>::end];
+    }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Derivatives(const CoreLanes<B>& core, const V* x, V r,
+                                            SignalLanes<B>* s, V* dx) const {
+      AdaptiveDerivativesLanes<O, kForm, kTied>(core, adapt, lanes::Splat<B>(1.0), x, r, s, dx);
+      constexpr int ul1 = AdaptiveLanesLayout<O>::end;
+      const V dot = (s->theta[0] * s->nz + s->theta[1] * s->q) + s->theta[2] * s->eI;
+      dx[ul1] = minus_k * (s->lambda_hat * x[ul1] - (s->u_bl + dot));
+    }
+    template <int O>
+    [[gnu::always_inline]] void AfterStep(const CoreLanes<B>& core, V* x, int, double) const {
+      ProjectAdaptiveLanes<O>(core, x);
+    }
+  };
+
  private:
   Params p_;
   int order_;

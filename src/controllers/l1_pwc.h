@@ -119,6 +119,73 @@ struct L1Pwc {
     for (int i = 0; i < 3; ++i) x[L.sigma + i] = -gain_ * (x[L.yhat + i] - y_star[i]);
   }
 
+  /// The same for B lanes, each with its own Ts (M), a_s and k (src/lanes.h); the sampled update
+  /// is a per-lane select of step % M == 0.
+  template <int B>
+  struct Lanes {
+    using V = lanes::Vec<B>;
+    using Mk = lanes::Mask<B>;
+    V a_s, minus_k, minus_gain, b_unit[3];
+    int M[B];
+    explicit Lanes(const L1Pwc* const* c) {
+      for (int j = 0; j < B; ++j) {
+        a_s[j] = c[j]->p_.a_s;
+        minus_k[j] = -c[j]->p_.k;
+        minus_gain[j] = -c[j]->gain_;
+        for (int i = 0; i < 3; ++i) b_unit[i][j] = c[j]->b_unit_[i];
+        M[j] = c[j]->M_;
+      }
+    }
+    void Initial(V*) const {}
+    template <int O>
+    struct L {
+      static constexpr int model = 3 + O, yhat = model + O, u_l1 = yhat + 3, sigma = u_l1 + 1;
+    };
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Evaluate(const CoreLanes<B>& core, const V* x, V,
+                                         SignalLanes<B>* s) const {
+      const V* sh = x + L<O>::sigma;
+      for (int i = 0; i < 3; ++i) s->theta[i] = sh[i];
+      s->lambda_hat = lanes::Splat<B>(1.0);
+      s->eta_hat = core.template ModelOutput<O, kTied>(x, L<O>::model, s);
+      s->nz_m = x[L<O>::yhat];
+      s->q_m = x[L<O>::yhat + 1];
+      const V sigma_m = (b_unit[0] * sh[0] + b_unit[1] * sh[1]) + b_unit[2] * sh[2];
+      s->u_c = s->u_bl - sigma_m;
+      s->u_cmd = x[L<O>::u_l1];
+    }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Derivatives(const CoreLanes<B>& core, const V* x, V r,
+                                            SignalLanes<B>* s, V* dx) const {
+      core.template ModelDerivatives<O, kTied>(x, L<O>::model, s->u_cmd, dx);
+      const V y_star[3] = {s->nz, s->q, s->eI};
+      const V* y_hat = x + L<O>::yhat;
+      const V c = s->eta_hat - s->u_bl;
+      for (int i = 0; i < 3; ++i)
+        dx[L<O>::yhat + i] =
+            (((core.RefProduct(i, y_star) + core.b_M[i] * r) + core.b[i] * c) + s->theta[i]) -
+            a_s * (y_hat[i] - y_star[i]);
+      dx[L<O>::u_l1] = minus_k * (x[L<O>::u_l1] - s->u_c);
+      for (int i = 0; i < 3; ++i) dx[L<O>::sigma + i] = lanes::Splat<B>(0.0);
+    }
+    template <int O>
+    [[gnu::always_inline]] void AfterStep(const CoreLanes<B>& core, V* x, int step, double) const {
+      Mk update;
+      bool any = false;
+      for (int j = 0; j < B; ++j) {
+        const bool u = step % M[j] == 0;
+        update[j] = u ? -1 : 0;
+        any |= u;
+      }
+      if (!any) return;
+      const V nz = core.LoadFactor(x[0], core.template ChannelOutput<O>(x + 3));
+      const V y_star[3] = {nz, x[1], x[2]};
+      for (int i = 0; i < 3; ++i)
+        x[L<O>::sigma + i] = lanes::Select<B>(update, minus_gain * (x[L<O>::yhat + i] - y_star[i]),
+                                              x[L<O>::sigma + i]);
+    }
+  };
+
  private:
   /// Offsets of the blocks for channel order O (O = 0: the loop's order at run time).
   struct Layout {

@@ -49,6 +49,35 @@ struct MracNoHedge {
     ProjectAdaptive<O>(core, x);
   }
 
+  /// The same for B lanes, each with its own gains (src/lanes.h).
+  template <int B>
+  struct Lanes {
+    using V = lanes::Vec<B>;
+    AdaptiveLanes<B> adapt;
+    int order;
+    explicit Lanes(const MracNoHedge* const* c) : order(c[0]->order_) {
+      const AdaptiveParams* p[B];
+      for (int j = 0; j < B; ++j) p[j] = &c[j]->p_;
+      adapt = AdaptiveLanes<B>::Gather(p);
+    }
+    void Initial(V* xc) const { xc[order + 6] = lanes::Splat<B>(1.0); }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Evaluate(const CoreLanes<B>& core, const V* x, V r,
+                                         SignalLanes<B>* s) const {
+      EvaluateAdaptiveLanes<O, kTied>(core, x, r, s);
+      s->u_cmd = s->u_c;
+    }
+    template <int O, bool kTied>
+    [[gnu::always_inline]] void Derivatives(const CoreLanes<B>& core, const V* x, V r,
+                                            SignalLanes<B>* s, V* dx) const {
+      AdaptiveDerivativesLanes<O, ReferenceForm::kUnhedged, kTied>(core, adapt, V{}, x, r, s, dx);
+    }
+    template <int O>
+    [[gnu::always_inline]] void AfterStep(const CoreLanes<B>& core, V* x, int, double) const {
+      ProjectAdaptiveLanes<O>(core, x);
+    }
+  };
+
  private:
   Params p_;
   int order_;

@@ -1,6 +1,8 @@
 #pragma once
 // The registered controllers. Adding one: its file pair under src/controllers/ (a type that
-// satisfies LoopController, see controller.h), its test, its config section, and one line in
+// satisfies LoopController, see controller.h) and its <name>_lanes.cc instantiating the batched
+// kernel's Loop<C>::RunLanes (src/loop_lanes.h; with C::Lanes<B> the lanes run in lockstep,
+// without it one by one), its test, its config section, and one line in
 // registry.cc. Everything that lists controllers (the CLI's --controller, the tuner, map, frf,
 // reproduce, the report) reads this registry.
 #include <any>
@@ -47,6 +49,17 @@ class LoopBase {
   virtual SimulationResult Run(const std::vector<double>& r, const SimOptions& opt) const = 0;
   virtual const LoopCore& core() const = 0;
   virtual int num_states() const = 0;
+  /// Runs loops[i] over the command samples *r[i] into out[i], i < n, in lockstep lanes of
+  /// `width` (1, 2, 4 or 8) where this loop's type has a batched kernel (src/lanes.h) and the
+  /// channel order is 3..7, else one by one; out[i] is what loops[i]->Run(*r[i], opt) returns,
+  /// bit for bit. Every loops[i] must be BatchesWith this loop. This default runs them one by one.
+  virtual void RunLanes(const LoopBase* const* loops, const std::vector<double>* const* r, int n,
+                        int width, const SimOptions& opt, SimulationResult* out) const;
+  /// Whether `other` can share lanes with this loop: the same kernel (controller type and form)
+  /// and channel order, and both tied or both untied (a pure delay, or !opt.tie_model_channel).
+  bool BatchesWith(const LoopBase& other, const SimOptions& opt) const;
+  /// The loop runs the tied kernel (no pure delay and opt.tie_model_channel).
+  bool Tied(const SimOptions& opt) const;
 };
 
 /// What the registry knows of one controller, type-erased (the functions are C's statics).

@@ -1,0 +1,10 @@
+// The batched lockstep kernel of the baseline controller (src/loop_lanes.h), in a translation unit
+// of its own.
+#include "src/controllers/baseline.h"
+#include "src/loop_lanes.h"
+
+namespace adaptune {
+template void Loop<controllers::Baseline>::RunLanes(const LoopBase* const*,
+                                                    const std::vector<double>* const*, int, int,
+                                                    const SimOptions&, SimulationResult*) const;
+}  // namespace adaptune
