@@ -18,6 +18,7 @@ struct BenchOptions {
   std::string what = "sim";
   int runs = 20;
   int threads = 1;
+  int batch = 1;
   CommonFlags f;
 };
 
@@ -28,16 +29,30 @@ int Run(const BenchOptions& o) {
   Require(o.threads >= 1, "--threads", o.threads, "--threads >= 1");
   RequireThat(o.what == "sim" || o.what == "cost" || o.what == "tdm_check" || o.what == "tdm",
               "--what", "must be one of sim, cost, tdm_check, tdm");
+  RequireThat(o.batch == 1 || o.batch == 2 || o.batch == 4 || o.batch == 8, "--batch",
+              "must be one of 1, 2, 4, 8 (got " + std::to_string(o.batch) + ")");
+  RequireThat(o.batch == 1 || o.what == "sim", "--batch",
+              "lanes other than 1 need --what sim (got --what " + o.what + ")");
+  RequireThat(o.runs % o.batch == 0, "--runs",
+              "must be a multiple of --batch (" + std::to_string(o.runs) + " runs, --batch " +
+                  std::to_string(o.batch) + ")");
   const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
   const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
   const DesiredResponse des = RequireDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
   const SimOptions opt = OptionsFor(cfg, Record::kCost);
 
+  // --batch B: B lanes of this loop in the batched lockstep kernel per call, the call repeated
+  // runs / B times; seconds_per_run is per run-equivalent (one lane's run).
+  const std::vector<const ClosedLoop*> lanes(o.batch, &loop);
   double checksum = 0.0;
   int sims = 0;
   auto once = [&] {
-    if (o.what == "sim") {
+    if (o.what == "sim" && o.batch > 1) {
+      for (const SimulationResult& res : SimulateBatch(lanes, r, opt, o.batch))
+        checksum += res.final_signals.nz;
+      sims += o.batch;
+    } else if (o.what == "sim") {
       checksum += Simulate(loop, r, opt).final_signals.nz;
       ++sims;
     } else if (o.what == "cost") {
@@ -60,7 +75,7 @@ int Run(const BenchOptions& o) {
     once();  // warm-up
     sims = 0;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < o.runs; ++i) once();
+    for (int i = 0; i < o.runs / o.batch; ++i) once();
     s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   });
   Json line = {
@@ -68,6 +83,8 @@ int Run(const BenchOptions& o) {
       {"what", o.what},
       {"runs", o.runs},
       {"threads", o.threads},
+      {"batch", o.batch},
+      {"lanes", LanesFor(o.batch, BestLanesIsa())},
       {"seconds_per_run", s / o.runs},
       {"simulations_per_run", static_cast<double>(sims) / o.runs},
       {"steps_per_simulation",
@@ -89,6 +106,10 @@ void RegisterBench(CLI::App& app, int* exit_code) {
   sub->add_option("--what", o->what, "sim, cost, tdm_check or tdm")->capture_default_str();
   sub->add_option("--runs", o->runs, "timed repetitions")
       ->check(IntegerIn(1, 10000000))
+      ->capture_default_str();
+  sub->add_option("--batch", o->batch,
+                  "lanes of the batched lockstep kernel (1, 2, 4 or 8; 1: the single-run kernel); "
+                  "--runs counts run-equivalents and must be a multiple")
       ->capture_default_str();
   sub->add_option("--threads", o->threads,
                   "threads for the margin searches' delayed runs (sim and cost use one)")
