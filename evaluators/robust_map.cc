@@ -456,11 +456,9 @@ std::vector<double> SampleTimes(double dt, int steps) {
 
 // A run of `loop` on the step samples `r` at times `t` (precomputed, so that a map shares them
 // between runs instead of allocating them per run).
-CellOutcome EvaluateLoopOn(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
-                           double amplitude, const std::vector<double>& r,
-                           const std::vector<double>& t) {
-  const SimOptions opt = OptionsFor(cfg, Record::kNz);
-  const SimulationResult run = Simulate(loop, r, opt);
+// The outcome of the step run `run` at times `t`.
+CellOutcome OutcomeOfRun(const CaseConfig& cfg, const MapParams& p, double amplitude,
+                         const SimulationResult& run, const std::vector<double>& t) {
   const std::vector<double>& nz = run.traj.nz;
   CellOutcome out;
   out.status = run.status;
@@ -473,13 +471,21 @@ CellOutcome EvaluateLoopOn(const CaseConfig& cfg, const MapParams& p, const Clos
   return out;
 }
 
+CellOutcome EvaluateLoopOn(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
+                           double amplitude, const std::vector<double>& r,
+                           const std::vector<double>& t) {
+  return OutcomeOfRun(cfg, p, amplitude, Simulate(loop, r, OptionsFor(cfg, Record::kNz)), t);
+}
+
+ClosedLoop LoopOn(const CaseConfig& cfg, ControllerKind kind, const MapCell& cell) {
+  return kind == ControllerKind::kDesired ? DesiredLoop(cfg)
+                                          : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
+}
+
 CellOutcome EvaluateOn(const CaseConfig& cfg, const MapParams& p, ControllerKind kind,
                        const MapCell& cell, const std::vector<double>& r,
                        const std::vector<double>& t) {
-  const ClosedLoop loop = kind == ControllerKind::kDesired
-                              ? DesiredLoop(cfg)
-                              : ClosedLoop(cfg, kind, cell.truth, cfg.input.tau);
-  return EvaluateLoopOn(cfg, p, loop, cell.amplitude, r, t);
+  return EvaluateLoopOn(cfg, p, LoopOn(cfg, kind, cell), cell.amplitude, r, t);
 }
 
 }  // namespace
@@ -618,6 +624,12 @@ size_t MapRunner::num_cells() const { return s_->grid.num_cells(); }
 CellOutcome MapRunner::Run(ControllerKind kind, const MapCell& cell) const {
   const State& s = *s_;
   CellOutcome out = EvaluateOn(s.cfg, s.p, kind, cell, s.commands.at(cell.amplitude), s.times);
+  AddCriterion(kind, cell, &out);
+  return out;
+}
+
+void MapRunner::AddCriterion(ControllerKind kind, const MapCell& cell, CellOutcome* out) const {
+  const State& s = *s_;
   if (s.p.criterion && kind != ControllerKind::kDesired) {
     MapParams pulse = s.p;
     pulse.step_amplitude = cell.amplitude;
@@ -625,7 +637,32 @@ CellOutcome MapRunner::Run(ControllerKind kind, const MapCell& cell) const {
     const HqEvaluation e =
         EvaluateHq(s.cfg, *s.hq, chirp ? *s.frf : FrfParams{}, pulse,
                    ClosedLoop(s.cfg, kind, cell.truth, s.cfg.input.tau), cell.truth, chirp, !chirp);
-    out.criterion = OutcomeOf(e, *s.p.criterion);
+    out->criterion = OutcomeOf(e, *s.p.criterion);
+  }
+}
+
+std::vector<CellOutcome> MapRunner::RunCells(size_t controller, size_t k_begin,
+                                             size_t k_end) const {
+  const State& s = *s_;
+  const ControllerKind kind = s.controllers.at(controller);
+  std::vector<MapCell> cells;
+  std::vector<ClosedLoop> loops;
+  for (size_t k = k_begin; k < k_end; ++k) {
+    cells.push_back(MakeCell(s.cfg, s.p, s.axes, s.grid.Coordinates(k)));
+    loops.push_back(LoopOn(s.cfg, kind, cells.back()));
+  }
+  std::vector<const ClosedLoop*> lanes;
+  std::vector<const std::vector<double>*> commands;
+  for (size_t i = 0; i < loops.size(); ++i) {
+    lanes.push_back(&loops[i]);
+    commands.push_back(&s.commands.at(cells[i].amplitude));
+  }
+  const std::vector<SimulationResult> runs =
+      SimulateBatch(lanes, commands, OptionsFor(s.cfg, Record::kNz));
+  std::vector<CellOutcome> out;
+  for (size_t i = 0; i < loops.size(); ++i) {
+    out.push_back(OutcomeOfRun(s.cfg, s.p, cells[i].amplitude, runs[i], s.times));
+    AddCriterion(kind, cells[i], &out.back());
   }
   return out;
 }
@@ -664,18 +701,35 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
   res.cell_end = std::min(std::max(options.cell_end, res.cell_begin), ncell);
   const size_t nrange = res.cell_end - res.cell_begin;
   // Tasks: every (controller, cell), then the nominal cell per controller, then the desired
-  // loop. Each writes only its own slot.
+  // loop. Each writes only its own slot. Run here, the grid's cells go in chunks of one
+  // controller's consecutive cells, each chunk the lanes of the batched kernel (RunCells).
   const size_t grid_tasks = nc * nrange;
   const size_t total = grid_tasks + nc + 1;
+  const size_t chunk = static_cast<size_t>(BestBatchWidth());
+  const size_t chunks_per_controller = (nrange + chunk - 1) / chunk;
   const MapCell nominal = MakeCell(cfg, p, {}, {});
   std::atomic<size_t> done{0};
   // With `remote`, the grid's runs go there (MPI ranks) and the few others run here.
   const bool remote = static_cast<bool>(options.remote) && grid_tasks > 0;
-  auto run = [&](size_t task) {
-    if (task < grid_tasks) {
-      const size_t c = task / nrange, k = res.cell_begin + task % nrange;
-      res.outcomes[c][k] = runner.RunCell(c, k);
-    } else if (task < grid_tasks + nc) {
+  // Local task i: grid chunk i (i < nc * chunks_per_controller), then the nominal cells and the
+  // desired loop.
+  const size_t local_grid = remote ? 0 : nc * chunks_per_controller;
+  const size_t local_total = local_grid + nc + 1;
+  auto run = [&](size_t local) {
+    if (local < local_grid) {
+      const size_t c = local / chunks_per_controller;
+      const size_t k0 = res.cell_begin + (local % chunks_per_controller) * chunk;
+      const size_t k1 = std::min(k0 + chunk, res.cell_end);
+      const std::vector<CellOutcome> o = runner.RunCells(c, k0, k1);
+      for (size_t k = k0; k < k1; ++k) {
+        res.outcomes[c][k] = o[k - k0];
+        const size_t d = ++done;
+        if (options.progress) options.progress(d, total);
+      }
+      return;
+    }
+    const size_t task = grid_tasks + (local - local_grid);
+    if (task < grid_tasks + nc) {
       const size_t c = task - grid_tasks;
       res.nominal[c] = runner.Run(controllers[c], nominal);
     } else {
@@ -684,9 +738,8 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
     const size_t d = ++done;
     if (options.progress) options.progress(d, total);
   };
-  const size_t first = remote ? grid_tasks : 0;
   auto parallel = [&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(first, total, 1),
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, local_total, 1),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = r.begin(); i != r.end(); ++i) run(i);
                       });
@@ -705,7 +758,7 @@ MapResult EvaluateMap(const CaseConfig& cfg, const MapParams& p, const std::vect
     }
   }
   if (options.threads == 1) {
-    for (size_t i = first; i < total; ++i) run(i);
+    for (size_t i = 0; i < local_total; ++i) run(i);
   } else if (options.threads <= 0) {
     parallel();
   } else {

@@ -212,12 +212,17 @@ class MapRunner {
   CellOutcome Run(ControllerKind kind, const MapCell& cell) const;
   /// controllers[controller] on grid cell k.
   CellOutcome RunCell(size_t controller, size_t k) const;
+  /// controllers[controller] on grid cells k_begin..k_end-1, their step runs in the lanes of
+  /// the batched kernel (SimulateBatch): each outcome is RunCell's, bit for bit.
+  std::vector<CellOutcome> RunCells(size_t controller, size_t k_begin, size_t k_end) const;
   /// A grid run as a work item, and its evaluation (the outcome as ToExactJson text).
   static std::string Task(size_t controller, size_t k);
   std::string RunTask(const std::string& task) const;
 
  private:
   struct State;  // the inputs and what is built from them (robust_map.cc)
+  /// map.criterion's outcome of `kind` on `cell` into out->criterion (when set).
+  void AddCriterion(ControllerKind kind, const MapCell& cell, CellOutcome* out) const;
   std::shared_ptr<const State> s_;
 };
 
