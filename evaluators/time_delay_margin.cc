@@ -57,9 +57,10 @@ double PeakAbs(const std::vector<double>& y, std::pair<int, int> range) {
 
 }  // namespace
 
-DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau) {
-  const ClosedLoop loop(cfg, kind, MarginPlant(cfg, kind), tau);
-  const SimulationResult run = Simulate(loop, cfg, cfg.command, cfg.tdm.horizon, Record::kNz);
+namespace {
+
+// The verdict on a finished delayed run.
+DelayVerdict Verdict(const CaseConfig& cfg, double tau, const SimulationResult& run) {
   DelayVerdict v;
   v.tau = tau;
   if (!run.ok()) {
@@ -72,6 +73,45 @@ DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau) 
   v.peak_last = PeakAbs(run.traj.nz, WindowSamples(cfg.tdm.last_window, cfg.sim.dt, n));
   v.stable = v.peak_last < cfg.tdm.quiet_g || v.peak_last <= v.peak_first;
   return v;
+}
+
+}  // namespace
+
+DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau) {
+  const ClosedLoop loop(cfg, kind, MarginPlant(cfg, kind), tau);
+  return Verdict(cfg, tau, Simulate(loop, cfg, cfg.command, cfg.tdm.horizon, Record::kNz));
+}
+
+std::vector<DelayVerdict> CheckDelays(const CaseConfig& cfg, ControllerKind kind,
+                                      const std::vector<double>& taus, bool stop_at_unstable) {
+  std::vector<DelayVerdict> out;
+  if (taus.empty()) return out;
+  try {
+    cfg.sim.CheckHorizon(cfg.tdm.horizon, "horizon");
+    const PlantParams plant = MarginPlant(cfg, kind);
+    std::vector<ClosedLoop> loops;
+    loops.reserve(taus.size());
+    for (double tau : taus) loops.emplace_back(cfg, kind, plant, tau);
+    std::vector<const ClosedLoop*> lanes;
+    for (const ClosedLoop& l : loops) lanes.push_back(&l);
+    const std::vector<double> r =
+        cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.tdm.horizon, cfg.sim.dt));
+    const std::vector<SimulationResult> runs =
+        SimulateBatch(lanes, r, OptionsFor(cfg, Record::kNz));
+    for (size_t i = 0; i < runs.size(); ++i) {
+      out.push_back(Verdict(cfg, taus[i], runs[i]));
+      if (stop_at_unstable && !out.back().stable) break;
+    }
+    return out;
+  } catch (...) {
+    // What the delays one by one throw, and where, is what the caller gets: run them so.
+  }
+  out.clear();
+  for (double tau : taus) {
+    out.push_back(CheckDelay(cfg, kind, tau));
+    if (stop_at_unstable && !out.back().stable) break;
+  }
+  return out;
 }
 
 namespace {
@@ -135,11 +175,32 @@ std::vector<T> OrderedScan(size_t n, const Run& run, const Stops& stops) {
   return out;
 }
 
+// The delays in chunks of one register's lanes (BestBatchWidth()), each chunk one task of
+// OrderedScan run by CheckDelays; a chunk stops at its first unstable delay and the scan at the
+// first chunk that did. The verdicts are those of the sequential scan, one delay after the
+// other, bit for bit: lanes compute what single runs compute, and what a chunk runs past the
+// first unstable delay is dropped (at most width - 1 runs of speculation per scan).
+std::vector<DelayVerdict> ChunkedScan(const CaseConfig& cfg, ControllerKind kind,
+                                      const std::vector<double>& taus, bool stop_at_unstable) {
+  const size_t width = static_cast<size_t>(BestBatchWidth());
+  const size_t chunks = (taus.size() + width - 1) / width;
+  const std::vector<std::vector<DelayVerdict>> parts = OrderedScan<std::vector<DelayVerdict>>(
+      chunks,
+      [&](size_t c) {
+        const auto begin = taus.begin() + static_cast<long>(c * width);
+        const auto end = taus.begin() + static_cast<long>(std::min(taus.size(), (c + 1) * width));
+        return CheckDelays(cfg, kind, std::vector<double>(begin, end), stop_at_unstable);
+      },
+      [&](const std::vector<DelayVerdict>& v) { return stop_at_unstable && !v.back().stable; });
+  std::vector<DelayVerdict> out;
+  out.reserve(taus.size());
+  for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
 std::vector<DelayVerdict> Scan(const CaseConfig& cfg, ControllerKind kind,
                                const std::vector<double>& taus) {
-  return OrderedScan<DelayVerdict>(
-      taus.size(), [&](size_t i) { return CheckDelay(cfg, kind, taus[i]); },
-      [](const DelayVerdict& v) { return !v.stable; });
+  return ChunkedScan(cfg, kind, taus, true);
 }
 
 // The scan over taus (ascending, taus[0] = 0), then, if a delay failed, the bisection of the
@@ -226,9 +287,7 @@ std::vector<double> ParseDelayStrip(const std::string& spec, double max_delay,
 
 std::vector<DelayVerdict> StabilityStrip(const CaseConfig& cfg, ControllerKind kind,
                                          const std::vector<double>& taus) {
-  return OrderedScan<DelayVerdict>(
-      taus.size(), [&](size_t i) { return CheckDelay(cfg, kind, taus[i]); },
-      [](const DelayVerdict&) { return false; });
+  return ChunkedScan(cfg, kind, taus, false);
 }
 
 GridCheck CheckDelayGrid(const CaseConfig& cfg, ControllerKind kind, double required, double grid) {

@@ -43,8 +43,15 @@ std::vector<double> DelayGrid(double step, int n);
 
 /// One delayed run of `kind` on MarginPlant.
 DelayVerdict CheckDelay(const CaseConfig& cfg, ControllerKind kind, double tau);
+/// CheckDelay of each of `taus`, in order, as lanes of the batched kernel (SimulateBatch: the
+/// same bits); with `stop_at_unstable`, cut after the first unstable delay. If any run throws,
+/// the delays are run one by one, so that what is thrown is what the sequential loop throws.
+std::vector<DelayVerdict> CheckDelays(const CaseConfig& cfg, ControllerKind kind,
+                                      const std::vector<double>& taus, bool stop_at_unstable);
 
-/// The full margin search. The scan's runs are oneTBB tasks that an idle thread of the current
+/// The full margin search. The scan runs in chunks of BestBatchWidth() consecutive delays, each
+/// the lanes of one batched kernel (CheckDelays: the single runs' bits); the chunks are oneTBB
+/// tasks that an idle thread of the current
 /// arena may take; the result is the sequential search's whatever the number of threads.
 TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind);
 
@@ -71,7 +78,8 @@ std::vector<double> ParseDelayStrip(const std::string& spec, double max_delay,
                                     const std::string& field);
 
 /// Every delay of `taus` (no early stop), in order: the stability strip, which shows pockets of
-/// instability that a scan steps over. Runs are oneTBB tasks of the current arena.
+/// instability that a scan steps over. Runs in chunks of BestBatchWidth() delays, each chunk
+/// the lanes of one batched kernel (CheckDelays) and a oneTBB task of the current arena.
 std::vector<DelayVerdict> StabilityStrip(const CaseConfig& cfg, ControllerKind kind,
                                          const std::vector<double>& taus);
 

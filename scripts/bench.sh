@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The speed figures of the project, from a Release build (scripts/build.sh), on this machine:
-#   1. the simulation kernel: one 25 s tuning-scenario run per controller (target <= 5 ms),
-#   2. the tuner's margin check and the full margin search, 1 and 2 threads,
+#   1. the simulation kernel: one 25 s tuning-scenario run per controller (target <= 2 ms),
+#      and the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes),
+#   2. the tuner's margin check and the full margin search, 1 and 2 threads; the Ma x Mq map
+#      with 1 and 2 threads (the same map.csv) and its speedup,
 #   3. the tuning benchmark: GA tuning of MRAC and of L1 on the paper case (population 50, until
 #      stall or 60 generations, seed 1), 1 thread then 2 threads (targets: both 2-thread tunings
 #      together <= 300 s, speedup >= 1.8, identical results).
@@ -49,10 +51,41 @@ for c in baseline mrac l1; do
     echo "{\"cpu\":$cpu,${line#\{}"
   done
 done
+# Value of a numeric key in a one-line JSON object (nlohmann::json's dump).
+num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
+# The batched lockstep kernel (B lanes per call) against the single-run kernel (B = 1), pinned
+# to the last CPU of this process, measured here, one after the other: throughput per run.
+cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' | awk -F- '{ print ($2 == "" ? $1 : $2) }' |
+  tail -1)
+for c in baseline mrac l1; do
+  single=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch 1)
+  echo "$single"
+  for b in 2 4 8; do
+    line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch "$b")
+    echo "$line"
+    awk -v c="$c" -v b="$b" -v s1="$(num "$single" seconds_per_run)" \
+      -v sb="$(num "$line" seconds_per_run)" 'BEGIN {
+      printf "{\"what\":\"batch_throughput\",\"controller\":\"%s\",\"batch\":%d,", c, b
+      printf "\"single_run_s\":%.4g,\"per_lane_run_s\":%.4g,\"ratio\":%.3f}\n", s1, sb, s1 / sb }'
+  done
+done
 for th in 1 2; do
   "$bin" bench --controller mrac --what tdm_check --runs 20 --threads "$th"
   "$bin" bench --controller l1 --what tdm --runs 10 --threads "$th"
 done
+# The paper case's Ma x Mq map, 1 then 2 threads: the same map.csv, and the speedup.
+declare -A mapwall
+for th in 1 2; do
+  "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th" >&2
+  mapwall[$th]=$(grep -m1 '"wall_time_s":' "$out/map-$th/map.json" | sed -E 's/^[^:]*: *//; s/,$//')
+done
+cmp -s "$out/map-1/map.csv" "$out/map-2/map.csv" || {
+  echo "bench: map.csv differs between 1 and 2 threads" >&2
+  exit 1
+}
+awk -v w1="${mapwall[1]}" -v w2="${mapwall[2]}" 'BEGIN {
+  printf "{\"what\":\"map_speedup\",\"wall_1_thread_s\":%.3f,\"wall_2_threads_s\":%.3f,", w1, w2
+  printf "\"speedup\":%.3f}\n", w1 / w2 }'
 
 # The JSON value of a key of result.json (nlohmann::json's dump, one key per line, keys sorted:
 # the first match is the best individual's). Fails loudly if the key is missing.

@@ -338,6 +338,47 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
   EXPECT_FALSE(early.satisfied);
 }
 
+// The scans run their delays as lanes of the batched kernel (CheckDelays, in chunks of one
+// register's width): every verdict equals the single run's, bit for bit, and the search records
+// what the one-delay-after-the-other scan records, for every registered controller (the default
+// gains of mrac_nohedge diverge at every delay: a chunk of diverged lanes).
+TEST(CheckDelays, LanesGiveTheSingleRunsVerdictsAndTheSequentialScan) {
+  const CaseConfig cfg = PaperCase();
+  const std::vector<double> taus = DelayGrid(0.05, 13);  // 0 to 0.6 s
+  for (ControllerKind kind : AllControllers()) {
+    SCOPED_TRACE(Name(kind));
+    const std::vector<DelayVerdict> all = CheckDelays(cfg, kind, taus, false);
+    ASSERT_EQ(all.size(), taus.size());
+    size_t first_unstable = taus.size();
+    for (size_t i = 0; i < taus.size(); ++i) {
+      const DelayVerdict one = CheckDelay(cfg, kind, taus[i]);
+      EXPECT_EQ(all[i].tau, one.tau) << i;
+      EXPECT_EQ(all[i].stable, one.stable) << i;
+      EXPECT_EQ(all[i].diverged, one.diverged) << i;
+      EXPECT_EQ(all[i].peak_first, one.peak_first) << i;
+      EXPECT_EQ(all[i].peak_last, one.peak_last) << i;
+      if (!one.stable && first_unstable == taus.size()) first_unstable = i;
+    }
+    const std::vector<DelayVerdict> cut = CheckDelays(cfg, kind, taus, true);
+    EXPECT_EQ(cut.size(), std::min(first_unstable + 1, taus.size()));
+    // The full search's scan: the sequential loop up to its first unstable delay.
+    const TdmResult r = TimeDelayMargin(cfg, kind);
+    const double step = cfg.tdm.scan_step;
+    std::vector<DelayVerdict> sequential;
+    for (int k = 0; k * step <= cfg.tdm.max_delay + 1e-9; ++k) {
+      sequential.push_back(CheckDelay(cfg, kind, DelayGrid(step, k + 1).back()));
+      if (!sequential.back().stable) break;
+    }
+    ASSERT_GE(r.tried.size(), sequential.size());
+    for (size_t i = 0; i < sequential.size(); ++i) {
+      EXPECT_EQ(r.tried[i].tau, sequential[i].tau) << i;
+      EXPECT_EQ(r.tried[i].peak_last, sequential[i].peak_last) << i;
+      EXPECT_EQ(r.tried[i].stable, sequential[i].stable) << i;
+    }
+    if (!r.at_least) EXPECT_FALSE(r.tried[sequential.size() - 1].stable);
+  }
+}
+
 // One verdict by hand: the peaks of the two windows, read off a recorded run.
 TEST(CheckDelay, VerdictReadsTheTwoWindows) {
   const CaseConfig cfg = PaperCase();
