@@ -506,6 +506,27 @@ CellOutcome EvaluateStep(const CaseConfig& cfg, const MapParams& p, const Closed
                         SampleTimes(cfg.sim.dt, steps));
 }
 
+std::vector<CellOutcome> EvaluateSteps(const std::vector<const CaseConfig*>& cfgs,
+                                       const MapParams& p,
+                                       const std::vector<const ClosedLoop*>& loops,
+                                       double amplitude) {
+  if (cfgs.size() != loops.size()) throw std::invalid_argument("EvaluateSteps: one case per loop");
+  std::vector<CellOutcome> out;
+  if (cfgs.empty()) return out;
+  const CaseConfig& first = *cfgs[0];
+  for (const CaseConfig* c : cfgs)
+    if (c->sim.dt != first.sim.dt || c->sim.divergence_nz != first.sim.divergence_nz)
+      throw std::invalid_argument("EvaluateSteps: cases with different sim.dt or divergence_nz");
+  const int steps = StepsFor(p.horizon(), first.sim.dt);
+  const std::vector<double> r = StepCommand(p.step_time, amplitude).Sample(first.sim.dt, steps);
+  const std::vector<double> t = SampleTimes(first.sim.dt, steps);
+  const std::vector<SimulationResult> runs =
+      SimulateBatch(loops, r, OptionsFor(first, Record::kNz));
+  for (size_t i = 0; i < runs.size(); ++i)
+    out.push_back(OutcomeOfRun(*cfgs[i], p, amplitude, runs[i], t));
+  return out;
+}
+
 size_t MapResult::num_cells() const {
   size_t n = axes.empty() ? 0 : 1;
   for (const auto& a : axes) n *= a.values.size();

@@ -136,6 +136,13 @@ CellOutcome EvaluateCell(const CaseConfig& cfg, const MapParams& p, ControllerKi
 /// EvaluateCell does once it has built its loop; the HQ delay margin uses it with a delay.
 CellOutcome EvaluateStep(const CaseConfig& cfg, const MapParams& p, const ClosedLoop& loop,
                          double amplitude);
+/// EvaluateStep(*cfgs[i], p, *loops[i], amplitude) of every i, the same outcomes bit for bit,
+/// the runs as lanes of the batched kernel (SimulateBatch). @throws std::invalid_argument if the
+/// cases differ in sim.dt or sim.divergence_nz.
+std::vector<CellOutcome> EvaluateSteps(const std::vector<const CaseConfig*>& cfgs,
+                                       const MapParams& p,
+                                       const std::vector<const ClosedLoop*>& loops,
+                                       double amplitude);
 
 /// A cell where an adaptive controller's level is worse (larger) than the baseline's.
 struct Regression {

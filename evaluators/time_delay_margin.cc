@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "evaluators/robust_map.h"
+#include "src/simulate_in_tasks.h"
 #include "src/simulator.h"
 
 namespace adaptune {
@@ -116,10 +117,15 @@ std::vector<DelayVerdict> CheckDelays(const CaseConfig& cfg, ControllerKind kind
 
 namespace {
 
+// Whether the bisection of (lo stable, hi unstable) needs another midpoint.
+bool BisectionGoesOn(const CaseConfig& cfg, double lo, double hi) {
+  return hi - lo > cfg.tdm.resolution * (1.0 + 1e-9);
+}
+
 // Bisects (lo stable, hi unstable) until hi - lo <= resolution; returns the stable end.
 double Bisect(const CaseConfig& cfg, ControllerKind kind, double lo, double hi,
               std::vector<DelayVerdict>* tried) {
-  while (hi - lo > cfg.tdm.resolution * (1.0 + 1e-9)) {
+  while (BisectionGoesOn(cfg, lo, hi)) {
     const double mid = 0.5 * (lo + hi);
     tried->push_back(CheckDelay(cfg, kind, mid));
     if (tried->back().stable)
@@ -217,36 +223,191 @@ std::optional<double> ScanThenBisect(const CaseConfig& cfg, ControllerKind kind,
 
 }  // namespace
 
-TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
-  TdmResult res;
+namespace {
+
+// The full search's scan: every scan_step up to max_delay.
+std::vector<double> FullScan(const CaseConfig& cfg) {
   const double step = cfg.tdm.scan_step;
   const int kmax = static_cast<int>(std::floor(cfg.tdm.max_delay / step + 1e-9));
-  const std::vector<double> taus = DelayGrid(step, kmax + 1);
-  if (const auto margin = ScanThenBisect(cfg, kind, taus, &res.tried)) {
-    res.margin_s = *margin;
-    return res;
-  }
-  res.margin_s = taus.back();
-  res.at_least = true;
+  return DelayGrid(step, kmax + 1);
+}
+
+TdmResult FullResult(const std::vector<double>& taus, std::optional<double> margin,
+                     std::vector<DelayVerdict> tried) {
+  TdmResult res;
+  res.tried = std::move(tried);
+  res.margin_s = margin ? *margin : taus.back();
+  res.at_least = !margin;
   return res;
 }
 
-TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required) {
+TdmCheck CheckResult(double required, std::optional<double> margin,
+                     std::vector<DelayVerdict> tried) {
   TdmCheck res;
   res.required = required;
-  const double step = cfg.tdm.scan_step;
+  res.tried = std::move(tried);
+  res.satisfied = !margin;
+  res.margin_s = margin ? *margin : required;
+  return res;
+}
+
+void CheckRequired(double required) {
   if (!(required >= 0.0))
     throw std::invalid_argument("CheckDelayMargin: required = " + FormatNumber(required) +
                                 " must be >= 0");
-  const std::vector<double> taus = GridUpTo(required, step);
-  if (const auto margin = ScanThenBisect(cfg, kind, taus, &res.tried)) {
-    res.margin_s = *margin;
-    res.satisfied = false;
-    return res;
+}
+
+// One case's search in ScanThenBisectAll: ScanThenBisect's state between rounds.
+struct Search {
+  std::vector<double> taus;  // the scan
+  size_t next = 0;           // the next scan delay to run
+  enum Phase { kScanning, kBisecting, kDone } phase = kScanning;
+  double lo = 0.0, hi = 0.0;     // the bisection's interval (lo stable, hi unstable)
+  std::optional<double> margin;  // set once a delay failed and the bisection ended
+  std::vector<DelayVerdict> tried;
+};
+
+// Whether the cases' runs can share kernels: one step, divergence bound and horizon.
+bool ShareRuns(const std::vector<CaseConfig>& cfgs) {
+  for (const CaseConfig& c : cfgs)
+    if (c.sim.dt != cfgs[0].sim.dt || c.sim.divergence_nz != cfgs[0].sim.divergence_nz ||
+        c.tdm.horizon != cfgs[0].tdm.horizon)
+      return false;
+  return true;
+}
+
+// ScanThenBisect of every case at once, round by round (CheckDelayMargins): a case's verdicts,
+// and what it concludes from them, are those of its own search, in its own order.
+void ScanThenBisectAll(const std::vector<CaseConfig>& cfgs, ControllerKind kind,
+                       std::vector<Search>* searches) {
+  const size_t n = cfgs.size();
+  const size_t width = static_cast<size_t>(BestBatchWidth());
+  std::vector<PlantParams> plants;
+  std::vector<std::vector<double>> r;
+  for (const CaseConfig& cfg : cfgs) {
+    cfg.sim.CheckHorizon(cfg.tdm.horizon, "horizon");
+    plants.push_back(MarginPlant(cfg, kind));
+    r.push_back(cfg.command.Sample(cfg.sim.dt, StepsFor(cfg.tdm.horizon, cfg.sim.dt)));
   }
-  res.satisfied = true;
-  res.margin_s = required;
-  return res;
+  const SimOptions opt = OptionsFor(cfgs[0], Record::kNz);
+  struct Job {
+    size_t c;
+    double tau;
+  };
+  for (;;) {
+    std::vector<Job> jobs;
+    for (size_t c = 0; c < n; ++c) {
+      const Search& s = (*searches)[c];
+      if (s.phase == Search::kScanning)
+        for (size_t k = s.next; k < std::min(s.taus.size(), s.next + width); ++k)
+          jobs.push_back({c, s.taus[k]});
+      else if (s.phase == Search::kBisecting)
+        jobs.push_back({c, 0.5 * (s.lo + s.hi)});
+    }
+    if (jobs.empty()) return;
+    std::vector<ClosedLoop> loops;
+    loops.reserve(jobs.size());
+    std::vector<const ClosedLoop*> lanes;
+    std::vector<const std::vector<double>*> lanes_r;
+    for (const Job& j : jobs) {
+      loops.emplace_back(cfgs[j.c], kind, plants[j.c], j.tau);
+      lanes.push_back(&loops.back());
+      lanes_r.push_back(&r[j.c]);
+    }
+    std::vector<DelayVerdict> verdicts(jobs.size());
+    SimulateInTasks(lanes, lanes_r, opt, [&](size_t i, SimulationResult&& run) {
+      verdicts[i] = Verdict(cfgs[jobs[i].c], jobs[i].tau, run);
+    });
+    // Each case's jobs are consecutive: its scan delays in order, or its one midpoint.
+    for (size_t i = 0; i < jobs.size();) {
+      const size_t c = jobs[i].c;
+      Search& s = (*searches)[c];
+      if (s.phase == Search::kBisecting) {
+        const DelayVerdict& v = verdicts[i++];
+        s.tried.push_back(v);
+        (v.stable ? s.lo : s.hi) = v.tau;
+      } else {
+        bool failed = false;
+        for (; i < jobs.size() && jobs[i].c == c; ++i) {
+          if (failed) continue;  // past the first unstable delay: dropped
+          s.tried.push_back(verdicts[i]);
+          const size_t k = s.next++;
+          if (verdicts[i].stable) continue;
+          failed = true;
+          if (k == 0) {
+            s.margin = 0.0;
+            s.phase = Search::kDone;
+          } else {
+            s.lo = s.taus[k - 1];
+            s.hi = s.taus[k];
+            s.phase = Search::kBisecting;
+          }
+        }
+        if (!failed && s.next == s.taus.size()) s.phase = Search::kDone;  // all stable
+      }
+      if (s.phase == Search::kBisecting && !BisectionGoesOn(cfgs[c], s.lo, s.hi)) {
+        s.margin = s.lo;
+        s.phase = Search::kDone;
+      }
+    }
+  }
+}
+
+// The searches of `cfgs` with the scans `taus(cfg)` at once, or nullopt if they are to be run
+// one by one.
+template <class Taus>
+std::optional<std::vector<Search>> SearchAll(const std::vector<CaseConfig>& cfgs,
+                                             ControllerKind kind, const Taus& taus) {
+  if (cfgs.size() < 2 || !ShareRuns(cfgs)) return std::nullopt;
+  std::vector<Search> searches(cfgs.size());
+  for (size_t c = 0; c < cfgs.size(); ++c) searches[c].taus = taus(cfgs[c]);
+  try {
+    ScanThenBisectAll(cfgs, kind, &searches);
+  } catch (...) {
+    // What the searches one by one throw, and where, is what the caller gets: run them so.
+    return std::nullopt;
+  }
+  return searches;
+}
+
+}  // namespace
+
+TdmResult TimeDelayMargin(const CaseConfig& cfg, ControllerKind kind) {
+  const std::vector<double> taus = FullScan(cfg);
+  std::vector<DelayVerdict> tried;
+  const std::optional<double> margin = ScanThenBisect(cfg, kind, taus, &tried);
+  return FullResult(taus, margin, std::move(tried));
+}
+
+TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required) {
+  CheckRequired(required);
+  std::vector<DelayVerdict> tried;
+  const std::optional<double> margin =
+      ScanThenBisect(cfg, kind, GridUpTo(required, cfg.tdm.scan_step), &tried);
+  return CheckResult(required, margin, std::move(tried));
+}
+
+std::vector<TdmCheck> CheckDelayMargins(const std::vector<CaseConfig>& cfgs, ControllerKind kind,
+                                        double required) {
+  CheckRequired(required);
+  std::vector<TdmCheck> out;
+  if (auto all = SearchAll(
+          cfgs, kind, [&](const CaseConfig& c) { return GridUpTo(required, c.tdm.scan_step); })) {
+    for (Search& s : *all) out.push_back(CheckResult(required, s.margin, std::move(s.tried)));
+    return out;
+  }
+  for (const CaseConfig& cfg : cfgs) out.push_back(CheckDelayMargin(cfg, kind, required));
+  return out;
+}
+
+std::vector<TdmResult> TimeDelayMargins(const std::vector<CaseConfig>& cfgs, ControllerKind kind) {
+  std::vector<TdmResult> out;
+  if (auto all = SearchAll(cfgs, kind, FullScan)) {
+    for (Search& s : *all) out.push_back(FullResult(s.taus, s.margin, std::move(s.tried)));
+    return out;
+  }
+  for (const CaseConfig& cfg : cfgs) out.push_back(TimeDelayMargin(cfg, kind));
+  return out;
 }
 
 std::vector<double> ParseDelayStrip(const std::string& spec, double max_delay,
@@ -312,12 +473,42 @@ HqDelayMargin HqDelayMargins(const CaseConfig& cfg, ControllerKind kind) {
   h.grid_s = cfg.tdm.hq_grid;
   const int kmax = static_cast<int>(std::floor(cfg.tdm.max_delay / h.grid_s + 1e-9));
   const std::vector<double> grid = DelayGrid(h.grid_s, kmax + 1);
-  const std::vector<CellOutcome> runs = OrderedScan<CellOutcome>(
-      grid.size(),
-      [&](size_t i) {
-        return EvaluateStep(cfg, p, ClosedLoop(cfg, kind, truth, grid[i]), p.step_amplitude);
-      },
-      [](const CellOutcome& c) { return c.level > 3; });
+  // The scan in chunks of one kernel's lanes (as ChunkedScan): a chunk ends at its first delay
+  // worse than level 3, the scan at the first chunk that did; the outcomes are the sequential
+  // scan's, bit for bit (EvaluateSteps).
+  const size_t width = static_cast<size_t>(BestBatchWidth());
+  auto worse = [](const CellOutcome& c) { return c.level > 3; };
+  auto chunk = [&](size_t c) {
+    const size_t begin = c * width, end = std::min(grid.size(), begin + width);
+    std::vector<CellOutcome> out;
+    try {
+      std::vector<ClosedLoop> loops;
+      loops.reserve(end - begin);
+      std::vector<const ClosedLoop*> lanes;
+      for (size_t i = begin; i < end; ++i) {
+        loops.emplace_back(cfg, kind, truth, grid[i]);
+        lanes.push_back(&loops.back());
+      }
+      out = EvaluateSteps(std::vector<const CaseConfig*>(lanes.size(), &cfg), p, lanes,
+                          p.step_amplitude);
+    } catch (...) {
+      // What the delays one by one throw, and where, is what the caller gets: run them so.
+      out.clear();
+      for (size_t i = begin; i < end; ++i) {
+        out.push_back(
+            EvaluateStep(cfg, p, ClosedLoop(cfg, kind, truth, grid[i]), p.step_amplitude));
+        if (worse(out.back())) break;
+      }
+    }
+    const auto first = std::find_if(out.begin(), out.end(), worse);
+    if (first != out.end()) out.erase(first + 1, out.end());
+    return out;
+  };
+  const std::vector<std::vector<CellOutcome>> parts = OrderedScan<std::vector<CellOutcome>>(
+      (grid.size() + width - 1) / width, chunk,
+      [&](const std::vector<CellOutcome>& v) { return worse(v.back()); });
+  std::vector<CellOutcome> runs;
+  for (const auto& part : parts) runs.insert(runs.end(), part.begin(), part.end());
   for (size_t i = 0; i < runs.size(); ++i) {
     h.taus.push_back(grid[i]);
     h.levels.push_back(runs[i].level);

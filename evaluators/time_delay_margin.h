@@ -69,6 +69,18 @@ struct TdmCheck {
 };
 TdmCheck CheckDelayMargin(const CaseConfig& cfg, ControllerKind kind, double required);
 
+/// CheckDelayMargin(cfgs[i], kind, required) of every case, and TimeDelayMargin(cfgs[i], kind):
+/// the same results, bit for bit, with the runs of all the cases (a tuner generation's
+/// individuals) sharing the batched kernel's lanes. Round by round, every case still scanning
+/// runs its next BestBatchWidth() scan delays (what it runs past its first unstable delay is
+/// dropped, as the single search's chunked scan drops it), and every case still bisecting its
+/// next midpoint; a round's kernels are oneTBB tasks of the current arena (SimulateInTasks).
+/// Cases that differ in sim.dt, sim.divergence_nz or tdm.horizon, or a run that throws, make
+/// it search the cases one by one, so that what is thrown is what the single search throws.
+std::vector<TdmCheck> CheckDelayMargins(const std::vector<CaseConfig>& cfgs, ControllerKind kind,
+                                        double required);
+std::vector<TdmResult> TimeDelayMargins(const std::vector<CaseConfig>& cfgs, ControllerKind kind);
+
 /// At most this many delays in a strip (each a full margin-horizon run).
 inline constexpr long kMaxStripPoints = 100000;
 /// Parses a strip `MIN:MAX:N`: N delays from MIN to MAX (both included, 0 <= MIN < MAX <=

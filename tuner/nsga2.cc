@@ -21,6 +21,14 @@ double OrInf(double v) { return std::isnan(v) ? kInf : v; }
 
 }  // namespace
 
+std::vector<MultiObjectiveProblem::Value> MultiObjectiveProblem::EvaluateBatch(
+    const std::vector<Genes>& points) const {
+  std::vector<Value> out;
+  out.reserve(points.size());
+  for (const Genes& x : points) out.push_back(Evaluate(x));
+  return out;
+}
+
 std::vector<std::string> MultiObjectiveProblem::GeneNames() const {
   std::vector<std::string> names;
   for (int i = 0; i < Bounds().size(); ++i) names.push_back("x" + std::to_string(i));
@@ -241,17 +249,17 @@ class Packed final : public Problem {
  public:
   explicit Packed(const MultiObjectiveProblem& p)
       : p_(p), m_(p.ObjectiveNames().size()), e_(p.ExtraNames().size()) {}
-  FitnessValue Fitness(const Genes& genes) const override {
-    MultiObjectiveProblem::Value v = p_.Evaluate(genes);
-    if (v.objectives.size() != m_ || v.extras.size() != e_)
-      throw std::logic_error(p_.Name() + ": wrong number of objectives or extras");
-    FitnessValue f;
-    f.J = 0.0;
-    f.violation = 0.0;
-    f.extras = std::move(v.objectives);
-    f.extras.insert(f.extras.end(), v.extras.begin(), v.extras.end());
-    return f;
+  FitnessValue Fitness(const Genes& genes) const override { return Pack(p_.Evaluate(genes)); }
+  std::vector<FitnessValue> BatchFitness(const std::vector<Genes>& points) const override {
+    std::vector<MultiObjectiveProblem::Value> v = p_.EvaluateBatch(points);
+    if (v.size() != points.size())
+      throw std::logic_error(p_.Name() + ": EvaluateBatch gave a wrong number of values");
+    std::vector<FitnessValue> out;
+    out.reserve(v.size());
+    for (auto& one : v) out.push_back(Pack(std::move(one)));
+    return out;
   }
+  bool HasBatchFitness() const override { return p_.HasEvaluateBatch(); }
   tuner::Bounds Bounds() const override { return p_.Bounds(); }
   std::string Name() const override { return p_.Name(); }
   std::vector<std::string> ExtraNames() const override {
@@ -261,6 +269,17 @@ class Packed final : public Problem {
   }
 
  private:
+  FitnessValue Pack(MultiObjectiveProblem::Value v) const {
+    if (v.objectives.size() != m_ || v.extras.size() != e_)
+      throw std::logic_error(p_.Name() + ": wrong number of objectives or extras");
+    FitnessValue f;
+    f.J = 0.0;
+    f.violation = 0.0;
+    f.extras = std::move(v.objectives);
+    f.extras.insert(f.extras.end(), v.extras.begin(), v.extras.end());
+    return f;
+  }
+
   const MultiObjectiveProblem& p_;
   size_t m_, e_;
 };

@@ -32,6 +32,10 @@ class MultiObjectiveProblem {
     std::vector<double> extras;      // ExtraNames().size() by-products kept with the point
   };
   virtual Value Evaluate(const Genes& genes) const = 0;
+  /// Evaluate of every point, the same values, for a problem that shares work across points
+  /// (Problem::BatchFitness). Called only when HasEvaluateBatch(); the default runs Evaluate.
+  virtual std::vector<Value> EvaluateBatch(const std::vector<Genes>& points) const;
+  virtual bool HasEvaluateBatch() const { return false; }
   virtual tuner::Bounds Bounds() const = 0;
   virtual std::string Name() const = 0;
   virtual std::vector<std::string> GeneNames() const;

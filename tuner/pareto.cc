@@ -1,5 +1,6 @@
 #include "tuner/pareto.h"
 
+#include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_invoke.h>
 
 #include <algorithm>
@@ -215,23 +216,16 @@ double ParetoProblem::Natural(const std::vector<double>& f, size_t i) const {
   return objectives_[i] == ObjectiveKind::kJ ? f[i] : -f[i];
 }
 
-ParetoProblem::Value ParetoProblem::Evaluate(const Genes& genes) const {
-  CaseConfig c = base_;
-  tuning_.ApplyTo(&c, genes);
-  const ControllerKind kind = tuning_.kind();
-  const bool hq = std::find(objectives_.begin(), objectives_.end(),
-                            ObjectiveKind::kHqDelayMargin) != objectives_.end();
-  CostTerms cost;
-  TdmResult margin;
-  HqDelayMargin hqm;
-  oneapi::tbb::parallel_invoke([&] { margin = TimeDelayMargin(c, kind); },
-                               [&] { cost = TuningCost(c, kind, tuning_.desired()); },
-                               [&] {
-                                 if (hq) hqm = HqDelayMargins(c, kind);
-                               });
+bool ParetoProblem::HasHq() const {
+  return std::find(objectives_.begin(), objectives_.end(), ObjectiveKind::kHqDelayMargin) !=
+         objectives_.end();
+}
+
+ParetoProblem::Value ParetoProblem::Assemble(const CostTerms& cost, const TdmResult& margin,
+                                             const HqDelayMargin& hqm) const {
   Value v;
   v.objectives = {cost.J, -std::min(margin.margin_s, max_margin_s_)};
-  if (hq) v.objectives.push_back(-(hqm.margin_s[1] ? *hqm.margin_s[1] : -c.tdm.hq_grid));
+  if (HasHq()) v.objectives.push_back(-(hqm.margin_s[1] ? *hqm.margin_s[1] : -base_.tdm.hq_grid));
   v.extras = {cost.linf,
               cost.rms,
               cost.control,
@@ -240,6 +234,42 @@ ParetoProblem::Value ParetoProblem::Evaluate(const Genes& genes) const {
               static_cast<double>(margin.simulations()),
               static_cast<double>(hqm.simulations())};
   return v;
+}
+
+ParetoProblem::Value ParetoProblem::Evaluate(const Genes& genes) const {
+  CaseConfig c = base_;
+  tuning_.ApplyTo(&c, genes);
+  const ControllerKind kind = tuning_.kind();
+  CostTerms cost;
+  TdmResult margin;
+  HqDelayMargin hqm;
+  oneapi::tbb::parallel_invoke([&] { margin = TimeDelayMargin(c, kind); },
+                               [&] { cost = TuningCost(c, kind, tuning_.desired()); },
+                               [&] {
+                                 if (HasHq()) hqm = HqDelayMargins(c, kind);
+                               });
+  return Assemble(cost, margin, hqm);
+}
+
+std::vector<ParetoProblem::Value> ParetoProblem::EvaluateBatch(
+    const std::vector<Genes>& points) const {
+  std::vector<CaseConfig> cases(points.size(), base_);
+  for (size_t i = 0; i < points.size(); ++i) tuning_.ApplyTo(&cases[i], points[i]);
+  const ControllerKind kind = tuning_.kind();
+  std::vector<CostTerms> costs;
+  std::vector<TdmResult> margins;
+  std::vector<HqDelayMargin> hqm(points.size());
+  oneapi::tbb::parallel_invoke(
+      [&] { margins = TimeDelayMargins(cases, kind); }, [&] { costs = tuning_.Costs(cases); },
+      [&] {
+        if (!HasHq()) return;
+        oneapi::tbb::parallel_for(size_t{0}, cases.size(),
+                                  [&](size_t i) { hqm[i] = HqDelayMargins(cases[i], kind); });
+      });
+  std::vector<Value> out;
+  out.reserve(points.size());
+  for (size_t i = 0; i < points.size(); ++i) out.push_back(Assemble(costs[i], margins[i], hqm[i]));
+  return out;
 }
 
 std::optional<size_t> BestJAtMargin(const std::vector<double>& J, const std::vector<double>& margin,

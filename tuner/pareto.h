@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "evaluators/time_delay_margin.h"
 #include "src/config.h"
 #include "tuner/nsga2.h"
 #include "tuner/tuning_problem.h"
@@ -53,6 +54,11 @@ class ParetoProblem final : public MultiObjectiveProblem {
   ParetoProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes,
                 const ParetoOptions& options);
   Value Evaluate(const Genes& genes) const override;
+  /// Evaluate of every point, the same values bit for bit: the cost runs and the margin
+  /// searches of all the points share the batched kernel's lanes (TuningProblem::Costs,
+  /// TimeDelayMargins); the HQ delay margins run point by point, as tasks.
+  std::vector<Value> EvaluateBatch(const std::vector<Genes>& points) const override;
+  bool HasEvaluateBatch() const override { return true; }
   tuner::Bounds Bounds() const override { return tuning_.Bounds(); }
   std::string Name() const override;
   std::vector<std::string> GeneNames() const override { return tuning_.GeneNames(); }
@@ -65,6 +71,9 @@ class ParetoProblem final : public MultiObjectiveProblem {
   enum Extra { kLinf, kRms, kControl, kDiverged, kMarginAtCap, kMarginRuns, kHqRuns, kNumExtras };
 
  private:
+  bool HasHq() const;
+  Value Assemble(const CostTerms& cost, const TdmResult& margin, const HqDelayMargin& hqm) const;
+
   TuningProblem tuning_;
   CaseConfig base_;  // the case the runs use (Stripped: tdm.max_delay at the cap)
   std::vector<ObjectiveKind> objectives_;

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace adaptune::tuner {
 namespace {
@@ -28,12 +29,42 @@ std::vector<std::string> Problem::GeneNames() const {
   return names;
 }
 
+std::vector<FitnessValue> Problem::BatchFitness(const std::vector<Genes>& points) const {
+  std::vector<FitnessValue> out;
+  out.reserve(points.size());
+  for (const Genes& x : points) out.push_back(Fitness(x));
+  return out;
+}
+
+namespace {
+
+FitnessValue NanToInf(FitnessValue f) {
+  if (std::isnan(f.J)) f.J = std::numeric_limits<double>::infinity();
+  if (std::isnan(f.violation)) f.violation = std::numeric_limits<double>::infinity();
+  return f;
+}
+
+}  // namespace
+
+std::vector<FitnessValue> SafeBatchFitness(const Problem& p, const std::vector<Genes>& points) {
+  std::vector<FitnessValue> out;
+  try {
+    out = p.BatchFitness(points);
+  } catch (...) {
+    out.clear();
+    for (const Genes& x : points) out.push_back(SafeFitness(p, x));
+    return out;
+  }
+  if (out.size() != points.size())
+    throw std::logic_error(p.Name() + ": BatchFitness returned " + std::to_string(out.size()) +
+                           " values for " + std::to_string(points.size()) + " points");
+  for (FitnessValue& f : out) f = NanToInf(std::move(f));
+  return out;
+}
+
 FitnessValue SafeFitness(const Problem& p, const Genes& genes) {
   try {
-    FitnessValue f = p.Fitness(genes);
-    if (std::isnan(f.J)) f.J = std::numeric_limits<double>::infinity();
-    if (std::isnan(f.violation)) f.violation = std::numeric_limits<double>::infinity();
-    return f;
+    return NanToInf(p.Fitness(genes));
   } catch (const std::exception& e) {
     FitnessValue f;
     f.error = e.what();
@@ -66,6 +97,10 @@ std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
   // Each task writes only its own slot; grain 1 because one point costs tens of ms. A Fitness
   // may itself run tasks (the tuning problem does), which the arena's threads share.
   auto body = [&] {
+    if (p.HasBatchFitness() && points.size() > 1) {
+      out = SafeBatchFitness(p, points);
+      return;
+    }
     if (threads_ == 1 || points.size() <= 1) {
       for (size_t i = 0; i < points.size(); ++i) out[i] = SafeFitness(p, points[i]);
       return;

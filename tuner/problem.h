@@ -47,13 +47,21 @@ class Problem {
   virtual std::vector<std::string> GeneNames() const;
   /// Names of FitnessValue::extras, in order.
   virtual std::vector<std::string> ExtraNames() const { return {}; }
+  /// pagmo's batch_fitness: Fitness of every point, the same values, for a problem that shares
+  /// work across points (the tuning problem runs its individuals' simulations side by side in
+  /// the batched kernel's lanes). It may run oneTBB tasks, and must be thread-safe as Fitness.
+  /// Called only when HasBatchFitness(); the default runs Fitness point by point.
+  virtual std::vector<FitnessValue> BatchFitness(const std::vector<Genes>& points) const;
+  virtual bool HasBatchFitness() const { return false; }
 };
 
 /// Evaluates a batch of points, as pagmo's thread_bfe: `threads` = 1 runs a plain loop in the
 /// caller's thread, otherwise oneTBB's parallel_for in an arena of that many threads (0 = oneTBB's
-/// default). Tasks that a Fitness starts run in the same arena, so `threads` bounds them too. Each
-/// point's result depends only on that point, so the output is the same whatever the thread count.
-/// An exception from Fitness is caught per point and recorded in FitnessValue::error.
+/// default). A problem with HasBatchFitness() gets the whole batch in one SafeBatchFitness call
+/// in that arena, and spreads its work over the arena's threads itself. Tasks that a Fitness starts
+/// run in the same arena, so `threads` bounds them too. Each point's result depends only on that
+/// point, so the output is the same whatever the thread count. An exception from Fitness is caught
+/// per point and recorded in FitnessValue::error.
 ///
 /// With `remote` (the ranks of an MPI job), the points go there as EncodeGenes and come back as
 /// EncodeFitness; the other side evaluates each with SafeFitness on the same problem.
@@ -77,5 +85,8 @@ FitnessValue DecodeFitness(const std::string& bytes);
 
 /// Fitness with exceptions turned into a ranked failure (what BatchEvaluator does per point).
 FitnessValue SafeFitness(const Problem& p, const Genes& genes);
+/// BatchFitness as SafeFitness does it: NaN J or violation become +inf; if BatchFitness throws,
+/// every point is evaluated by SafeFitness, so that a failure is recorded where it belongs.
+std::vector<FitnessValue> SafeBatchFitness(const Problem& p, const std::vector<Genes>& points);
 
 }  // namespace adaptune::tuner

@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 #include "evaluators/time_delay_margin.h"
+#include "src/simulate_in_tasks.h"
 
 namespace adaptune::tuner {
 
@@ -195,16 +197,11 @@ std::vector<std::string> TuningProblem::AtBound(const Genes& genes) const {
   return out;
 }
 
-FitnessValue TuningProblem::Fitness(const Genes& genes) const {
-  CaseConfig c = Apply(genes);
-  c.tdm.scan_step = screen_scan_step_;
+namespace {
+
+// The fitness of one individual from its cost run and its margin check.
+FitnessValue Assemble(const CostTerms& cost, const TdmCheck& margin, const CaseConfig& c) {
   const double required = c.tdm.required;
-  // The cost run and the margin check are independent: two tasks, so that an idle thread at
-  // the end of a generation can take one (the check's own runs are tasks too).
-  CostTerms cost;
-  TdmCheck margin;
-  oneapi::tbb::parallel_invoke([&] { margin = CheckDelayMargin(c, kind_, required); },
-                               [&] { cost = TuningCost(c, kind_, desired_); });
   FitnessValue f;
   f.J = cost.J;
   f.violation = margin.satisfied ? 0.0 : std::max(0.0, required - margin.margin_s);
@@ -217,6 +214,60 @@ FitnessValue TuningProblem::Fitness(const Genes& genes) const {
               cost.diverged ? 1.0 : 0.0,
               static_cast<double>(margin.tried.size())};
   return f;
+}
+
+}  // namespace
+
+FitnessValue TuningProblem::Fitness(const Genes& genes) const {
+  CaseConfig c = Apply(genes);
+  c.tdm.scan_step = screen_scan_step_;
+  // The cost run and the margin check are independent: two tasks, so that an idle thread at
+  // the end of a generation can take one (the check's own runs are tasks too).
+  CostTerms cost;
+  TdmCheck margin;
+  oneapi::tbb::parallel_invoke([&] { margin = CheckDelayMargin(c, kind_, c.tdm.required); },
+                               [&] { cost = TuningCost(c, kind_, desired_); });
+  return Assemble(cost, margin, c);
+}
+
+std::vector<CostTerms> TuningProblem::Costs(const std::vector<CaseConfig>& cases) const {
+  std::vector<ClosedLoop> loops;
+  loops.reserve(cases.size());
+  std::vector<const ClosedLoop*> lanes;
+  for (const CaseConfig& c : cases) {
+    if (c.sim.dt != base_.sim.dt || c.sim.divergence_nz != base_.sim.divergence_nz)
+      throw std::invalid_argument(
+          "TuningProblem::Costs: a case with another sim.dt or "
+          "sim.divergence_nz than the problem's");
+    loops.emplace_back(c, kind_);
+    lanes.push_back(&loops.back());
+  }
+  std::vector<CostTerms> costs(cases.size());
+  SimulateInTasks(lanes, std::vector<const std::vector<double>*>(lanes.size(), &desired_.r),
+                  OptionsFor(base_, Record::kCost), [&](size_t i, SimulationResult&& run) {
+                    costs[i] = TrackingCost(run, desired_, cases[i].cost);
+                  });
+  return costs;
+}
+
+std::vector<FitnessValue> TuningProblem::BatchFitness(const std::vector<Genes>& points) const {
+  std::vector<CaseConfig> cases;
+  cases.reserve(points.size());
+  for (const Genes& x : points) {
+    cases.push_back(Apply(x));
+    cases.back().tdm.scan_step = screen_scan_step_;
+  }
+  // Every individual's cost run, as lanes of the tied kernels; their margin checks, round by
+  // round as lanes across the individuals (CheckDelayMargins). Both are oneTBB tasks.
+  std::vector<CostTerms> costs;
+  std::vector<TdmCheck> margins;
+  oneapi::tbb::parallel_invoke(
+      [&] { margins = CheckDelayMargins(cases, kind_, base_.tdm.required); },
+      [&] { costs = Costs(cases); });
+  std::vector<FitnessValue> out;
+  out.reserve(cases.size());
+  for (size_t i = 0; i < cases.size(); ++i) out.push_back(Assemble(costs[i], margins[i], cases[i]));
+  return out;
 }
 
 }  // namespace adaptune::tuner

@@ -55,6 +55,14 @@ class TuningProblem final : public Problem {
                 double screen_scan_step = 0.0);
 
   FitnessValue Fitness(const Genes& genes) const override;
+  /// Fitness of every point, the same values bit for bit: the individuals' cost runs and margin
+  /// checks share the batched kernel's lanes (CheckDelayMargins), in oneTBB tasks.
+  std::vector<FitnessValue> BatchFitness(const std::vector<Genes>& points) const override;
+  bool HasBatchFitness() const override { return true; }
+  /// TuningCost(cases[i], kind(), desired()) of every case (gains set by Apply or ApplyTo), the
+  /// same bits, the runs as lanes of the batched kernel in oneTBB tasks (SimulateInTasks).
+  /// @throws std::invalid_argument if a case has another sim.dt or sim.divergence_nz.
+  std::vector<CostTerms> Costs(const std::vector<CaseConfig>& cases) const;
   tuner::Bounds Bounds() const override;
   std::string Name() const override;
   std::vector<std::string> GeneNames() const override;

@@ -182,10 +182,12 @@ TEST(TimeDelayMargin, VersionOneThroughConfigValues) {
 
 // The HQ delay margin against the levels of single runs of the map's 1 g step: the margin of
 // level L is the last grid delay before the first one worse than L, the margins grow with L
-// and lie below the stability margin.
+// and lie below the stability margin. The scan runs in chunks of the batched kernel's lanes:
+// every delay's outcome is the single run's, bit for bit.
 TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
   const CaseConfig cfg = PaperCase();
-  for (ControllerKind kind : {ControllerKind::kBaseline, ControllerKind::kL1}) {
+  for (ControllerKind kind :
+       {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
     SCOPED_TRACE(Name(kind));
     const HqDelayMargin h = HqDelayMargins(cfg, kind);
     ASSERT_FALSE(h.taus.empty());
@@ -193,10 +195,12 @@ TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
     EXPECT_EQ(h.levels.back(), 4);  // the scan stops at the first delay worse than level 3
     const MapParams p = ReadMapParams(cfg);
     const PlantParams truth = MakeCell(cfg, p, {}, {}).truth;
-    for (size_t i = 0; i < h.taus.size(); i += 7) {
+    for (size_t i = 0; i < h.taus.size(); ++i) {
+      EXPECT_EQ(h.taus[i], DelayGrid(h.grid_s, static_cast<int>(i) + 1).back());
       const CellOutcome c =
           EvaluateStep(cfg, p, ClosedLoop(cfg, kind, truth, h.taus[i]), p.step_amplitude);
       EXPECT_EQ(c.level, h.levels[i]) << "tau " << h.taus[i];
+      if (i + 1 < h.taus.size()) EXPECT_LE(h.levels[i], 3) << "tau " << h.taus[i];
     }
     std::optional<double> previous;
     const double margin = TimeDelayMargin(cfg, kind).margin_s;
@@ -376,6 +380,83 @@ TEST(CheckDelays, LanesGiveTheSingleRunsVerdictsAndTheSequentialScan) {
       EXPECT_EQ(r.tried[i].stable, sequential[i].stable) << i;
     }
     if (!r.at_least) EXPECT_FALSE(r.tried[sequential.size() - 1].stable);
+  }
+}
+
+void ExpectSameVerdicts(const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].tau, b[i].tau) << i;
+    EXPECT_EQ(a[i].stable, b[i].stable) << i;
+    EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
+    EXPECT_EQ(a[i].peak_first, b[i].peak_first) << i;
+    EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
+  }
+}
+
+// A generation's margin checks share the lanes across individuals, round by round; each case's
+// result is its own search's, verdict for verdict and in its order: cases that pass, that fail
+// after a bisection, that fail at a delay of their own, with 1 and 2 threads, and the fallbacks
+// (cases with different horizons; a single case).
+TEST(CheckDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
+  std::vector<CaseConfig> cases;
+  for (const std::string g : {"1e-6", "4e-6", "1e-5", "3e-7", "2e-5"})
+    cases.push_back(PaperCase({"mrac.gamma=[" + g + "," + g + "," + g + "]"}));
+  cases.push_back(PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]", "mrac.sigma_theta=0.01"}));
+  for (CaseConfig& c : cases) c.tdm.scan_step = 0.05;  // the tuner's screen
+  const double required = cases[0].tdm.required;
+  std::vector<TdmCheck> one;
+  int passed = 0, bisected = 0;
+  for (const CaseConfig& c : cases) {
+    one.push_back(CheckDelayMargin(c, ControllerKind::kMrac, required));
+    passed += one.back().satisfied;
+    bisected += !one.back().satisfied && one.back().margin_s > 0.0;
+  }
+  EXPECT_GE(passed, 1);    // a mix of outcomes, or the comparison shows little
+  EXPECT_GE(bisected, 2);  // the default MRAC (0.264 s) and the version-1 sigma
+  for (int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    const std::vector<TdmCheck> all = oneapi::tbb::task_arena(threads).execute(
+        [&] { return CheckDelayMargins(cases, ControllerKind::kMrac, required); });
+    ASSERT_EQ(all.size(), cases.size());
+    for (size_t i = 0; i < cases.size(); ++i) {
+      SCOPED_TRACE(i);
+      EXPECT_EQ(all[i].satisfied, one[i].satisfied);
+      EXPECT_EQ(all[i].required, one[i].required);
+      EXPECT_EQ(all[i].margin_s, one[i].margin_s);
+      ExpectSameVerdicts(all[i].tried, one[i].tried);
+    }
+  }
+  // Different horizons cannot share kernels: each case searched on its own, the same results.
+  std::vector<CaseConfig> mixed = {cases[0], cases[1]};
+  mixed[1].tdm.horizon = 40;
+  mixed[1].tdm.first_window = {10, 20};
+  mixed[1].tdm.last_window = {30, 40};
+  const std::vector<TdmCheck> m = CheckDelayMargins(mixed, ControllerKind::kMrac, required);
+  ASSERT_EQ(m.size(), 2u);
+  ExpectSameVerdicts(m[0].tried, one[0].tried);
+  ExpectSameVerdicts(m[1].tried, CheckDelayMargin(mixed[1], ControllerKind::kMrac, required).tried);
+  ExpectSameVerdicts(CheckDelayMargins({cases[0]}, ControllerKind::kMrac, required)[0].tried,
+                     one[0].tried);
+  EXPECT_TRUE(CheckDelayMargins({}, ControllerKind::kMrac, required).empty());
+  EXPECT_THROW(CheckDelayMargins(cases, ControllerKind::kMrac, -1.0), std::invalid_argument);
+}
+
+// The full searches of several cases at once (the Pareto generation's) likewise, over every
+// registered controller at its default gains and at a second set.
+TEST(TimeDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
+  for (ControllerKind kind : AllControllers()) {
+    SCOPED_TRACE(Name(kind));
+    std::vector<CaseConfig> cases = {PaperCase({"tdm.max_delay=0.6"}),
+                                     PaperCase({"tdm.max_delay=0.6", "plant.lambda=0.5"})};
+    const std::vector<TdmResult> all = TimeDelayMargins(cases, kind);
+    ASSERT_EQ(all.size(), cases.size());
+    for (size_t i = 0; i < cases.size(); ++i) {
+      const TdmResult one = TimeDelayMargin(cases[i], kind);
+      EXPECT_EQ(all[i].margin_s, one.margin_s) << i;
+      EXPECT_EQ(all[i].at_least, one.at_least) << i;
+      ExpectSameVerdicts(all[i].tried, one.tried);
+    }
   }
 }
 

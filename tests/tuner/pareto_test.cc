@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <set>
 
 #include "evaluators/time_delay_margin.h"
 #include "evaluators/tracking_cost.h"
@@ -61,6 +62,41 @@ TEST(ParetoProblem, MarginIsCappedAndTheHqObjectiveIsLevel2) {
   ASSERT_TRUE(hq.margin_s[1].has_value());
   EXPECT_EQ(v.objectives[2], -*hq.margin_s[1]);
   EXPECT_NEAR(*hq.margin_s[1], 0.08, 1e-9);  // what `adaptune tdm` reports for these gains
+}
+
+// A generation evaluated as one batch (cost runs and full margin searches as lanes across the
+// points, TimeDelayMargins) gives every point exactly what Evaluate gives, with the HQ margin
+// objective too, and through the NSGA-II evaluator with 1 and 2 threads.
+TEST(ParetoProblem, EvaluateBatchIsEvaluateBitForBit) {
+  const CaseConfig cfg = PaperCase({"pareto.max_margin_s=0.5", "pareto.read_margins_s=[0.3]",
+                                    "pareto.objectives=[\"J\",\"time_delay_margin\","
+                                    "\"hq_delay_margin\"]"});
+  const ParetoProblem p = MakeProblem(cfg, ControllerKind::kMrac);
+  ASSERT_TRUE(p.HasEvaluateBatch());
+  std::vector<Genes> points = {p.tuning().ConfigGenes()};
+  for (double g : {-5.0, -5.5, -7.0}) {
+    Genes x = p.tuning().ConfigGenes();
+    for (int i = 0; i < 3; ++i) x[i] = g;
+    points.push_back(x);
+  }
+  std::vector<ParetoProblem::Value> one;
+  std::set<double> margins;
+  for (const Genes& x : points) {
+    one.push_back(p.Evaluate(x));
+    margins.insert(one.back().objectives[1]);
+  }
+  EXPECT_GE(margins.size(), 3u);  // points with different margins, some below the cap
+  const std::vector<ParetoProblem::Value> all = p.EvaluateBatch(points);
+  ASSERT_EQ(all.size(), points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    EXPECT_EQ(all[i].objectives, one[i].objectives) << i;
+    EXPECT_EQ(all[i].extras, one[i].extras) << i;
+  }
+  for (int threads : {1, 2}) {
+    const std::vector<MoIndividual> ev = EvaluateAll(p, BatchEvaluator(threads), points);
+    ASSERT_EQ(ev.size(), points.size());
+    for (size_t i = 0; i < points.size(); ++i) EXPECT_EQ(ev[i].f, one[i].objectives) << i;
+  }
 }
 
 TEST(ParetoOptions, BadFieldsAreNamed) {

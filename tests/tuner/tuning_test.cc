@@ -164,6 +164,38 @@ TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
       0.01);
 }
 
+// A generation evaluated as one batch (the individuals' runs side by side in the batched
+// kernel's lanes, CheckDelayMargins) scores every individual exactly as Fitness does: feasible
+// and infeasible ones, a diverging one, through BatchEvaluator with 1 and 2 threads.
+TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
+  const CaseConfig cfg =
+      PaperCase({"sim.divergence_nz=20", "mrac.sigma_theta=0.01", "l1.sigma_theta=0.01"});
+  const TunerOptions o = ReadTunerOptions(cfg.tuner);
+  for (ControllerKind kind : {ControllerKind::kMrac, ControllerKind::kL1}) {
+    SCOPED_TRACE(Name(kind));
+    const TuningProblem p(cfg, kind, o.genes(kind), o.screen_scan_step);
+    ASSERT_TRUE(p.HasBatchFitness());
+    std::vector<Genes> points = {p.ConfigGenes()};
+    for (double g : {-3.0, -5.0, -5.5, -6.5, -7.0}) {
+      Genes x = p.ConfigGenes();
+      for (int i = 0; i < 3; ++i) x[i] = g;
+      points.push_back(x);
+    }
+    std::vector<FitnessValue> one;
+    int feasible = 0, diverged = 0;
+    for (const Genes& x : points) {
+      one.push_back(SafeFitness(p, x));
+      feasible += one.back().feasible();
+      diverged += one.back().extras[TuningProblem::kDiverged] == 1.0;
+    }
+    EXPECT_GE(feasible, 1);
+    EXPECT_LT(feasible, static_cast<int>(points.size()));
+    if (kind == ControllerKind::kMrac) EXPECT_GE(diverged, 1);  // Gamma = 1e-3 at 20 g
+    EXPECT_EQ(p.BatchFitness(points), one);
+    for (int threads : {1, 2}) EXPECT_EQ(BatchEvaluator(threads)(p, points), one) << threads;
+  }
+}
+
 TEST(TuningProblem, GainsOnTheirBoundsAreNamed) {
   const CaseConfig cfg = PaperCase();
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
