@@ -7,12 +7,14 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "evaluators/statistics.h"
 #include "src/closed_loop.h"
 #include "src/input_channel.h"
+#include "src/simulator.h"
 
 namespace adaptune {
 namespace {
@@ -415,6 +417,103 @@ DispersedResult EvaluatePoint(const CaseConfig& cfg, const MapParams& map,
   return res;
 }
 
+std::vector<DispersedResult> EvaluatePointBatch(const CaseConfig& cfg, const MapParams& map,
+                                                const MonteCarloParams& mc,
+                                                const std::vector<ControllerKind>& controllers,
+                                                const std::vector<std::vector<double>>& values,
+                                                const std::vector<std::uint64_t>& indices) {
+  if (values.size() != indices.size())
+    throw std::logic_error("EvaluatePointBatch: one index per point");
+  const size_t n = values.size();
+  auto one_by_one = [&] {
+    std::vector<DispersedResult> out;
+    for (size_t i = 0; i < n; ++i)
+      out.push_back(EvaluatePoint(cfg, map, mc, controllers, values[i], indices[i]));
+    return out;
+  };
+  if (n < 2) return one_by_one();
+  std::vector<DispersedResult> out(n);
+  std::vector<std::optional<CaseConfig>> steps(n);
+  try {
+    for (size_t i = 0; i < n; ++i) {
+      out[i].index = indices[i];
+      out[i].point = MakePoint(cfg, map, mc, values[i]);
+      try {
+        steps[i] = ParsePointCase(PointJson(cfg, map, mc, values[i], true));
+      } catch (const ConfigError& e) {
+        out[i].point.error = e.what();  // as EvaluatePoint records it
+      }
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (!steps[i]) continue;
+      out[i].outcomes.assign(controllers.size(), DispersedOutcome{});
+      if (!mc.tuning_command) continue;
+      // The tuning command's cost runs one by one, as EvaluatePoint runs them.
+      const CaseConfig tune = ParsePointCase(PointJson(cfg, map, mc, values[i], false));
+      const DesiredResponse des = RequireDesired(
+          tune, tune.command.Sample(tune.sim.dt, StepsFor(tune.sim.horizon, tune.sim.dt)));
+      for (size_t k = 0; k < controllers.size(); ++k) {
+        const CostTerms c = TuningCost(tune, controllers[k], des);
+        out[i].outcomes[k].J = c.J;
+        out[i].outcomes[k].J_diverged = c.diverged;
+      }
+    }
+    std::vector<const CaseConfig*> cases;
+    for (const auto& c : steps)
+      if (c) cases.push_back(&*c);
+    for (size_t k = 0; k < controllers.size(); ++k) {
+      std::vector<ClosedLoop> loops;
+      loops.reserve(cases.size());
+      std::vector<const ClosedLoop*> lanes;
+      for (const CaseConfig* c : cases) {
+        loops.emplace_back(*c, controllers[k], c->plant, c->input.tau);
+        lanes.push_back(&loops.back());
+      }
+      const std::vector<CellOutcome> o = EvaluateSteps(cases, map, lanes, map.step_amplitude);
+      for (size_t i = 0, j = 0; i < n; ++i)
+        if (steps[i]) out[i].outcomes[k].step = o[j++];
+    }
+  } catch (...) {
+    // Whatever a point throws (a ConfigError of its tuning case, cases that cannot share
+    // kernels), EvaluatePoint of each point records or throws it as it does alone.
+    return one_by_one();
+  }
+  return out;
+}
+
+namespace {
+
+// Result i of `rows` is EvaluatePoint of points(i) with index index(i), in chunks of
+// BestBatchWidth() points (EvaluatePointBatch), the chunks as parallel tasks.
+template <class Point, class Index>
+std::vector<DispersedResult> EvaluateInChunks(const CaseConfig& cfg, const MapParams& map,
+                                              const MonteCarloParams& mc,
+                                              const std::vector<ControllerKind>& controllers,
+                                              size_t n, const Point& point, const Index& index,
+                                              const MonteCarloOptions& options) {
+  std::vector<DispersedResult> rows(n);
+  const size_t width = static_cast<size_t>(BestBatchWidth());
+  std::atomic<size_t> done{0};
+  ParallelFor((n + width - 1) / width, options.threads, [&](size_t chunk) {
+    const size_t begin = chunk * width, end = std::min(n, begin + width);
+    std::vector<std::vector<double>> values;
+    std::vector<std::uint64_t> indices;
+    for (size_t i = begin; i < end; ++i) {
+      values.push_back(point(i));
+      indices.push_back(index(i));
+    }
+    std::vector<DispersedResult> r = EvaluatePointBatch(cfg, map, mc, controllers, values, indices);
+    for (size_t i = begin; i < end; ++i) {
+      rows[i] = std::move(r[i - begin]);
+      const size_t d = ++done;
+      if (options.progress) options.progress(d, n);
+    }
+  });
+  return rows;
+}
+
+}  // namespace
+
 std::vector<DispersedResult> EvaluateSamples(const CaseConfig& cfg, const MapParams& map,
                                              const MonteCarloParams& mc,
                                              const std::vector<ControllerKind>& controllers,
@@ -422,15 +521,10 @@ std::vector<DispersedResult> EvaluateSamples(const CaseConfig& cfg, const MapPar
                                              const std::vector<std::uint64_t>& indices,
                                              const MonteCarloOptions& options) {
   RequireThat(!controllers.empty(), "--controllers", "no controller given");
-  std::vector<DispersedResult> rows(indices.size());
-  std::atomic<size_t> done{0};
-  ParallelFor(indices.size(), options.threads, [&](size_t i) {
-    rows[i] =
-        EvaluatePoint(cfg, map, mc, controllers, DrawSample(mc, seed, indices[i]), indices[i]);
-    const size_t d = ++done;
-    if (options.progress) options.progress(d, indices.size());
-  });
-  return rows;
+  return EvaluateInChunks(
+      cfg, map, mc, controllers, indices.size(),
+      [&](size_t i) { return DrawSample(mc, seed, indices[i]); },
+      [&](size_t i) { return indices[i]; }, options);
 }
 
 std::vector<DispersedResult> EvaluatePoints(const CaseConfig& cfg, const MapParams& map,
@@ -438,14 +532,9 @@ std::vector<DispersedResult> EvaluatePoints(const CaseConfig& cfg, const MapPara
                                             const std::vector<ControllerKind>& controllers,
                                             const std::vector<std::vector<double>>& points,
                                             const MonteCarloOptions& options) {
-  std::vector<DispersedResult> rows(points.size());
-  std::atomic<size_t> done{0};
-  ParallelFor(points.size(), options.threads, [&](size_t i) {
-    rows[i] = EvaluatePoint(cfg, map, mc, controllers, points[i], i);
-    const size_t d = ++done;
-    if (options.progress) options.progress(d, points.size());
-  });
-  return rows;
+  return EvaluateInChunks(
+      cfg, map, mc, controllers, points.size(), [&](size_t i) { return points[i]; },
+      [&](size_t i) { return static_cast<std::uint64_t>(i); }, options);
 }
 
 const char* Name(Objective o) {

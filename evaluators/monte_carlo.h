@@ -130,6 +130,16 @@ DispersedResult EvaluatePoint(const CaseConfig& cfg, const MapParams& map,
                               const std::vector<ControllerKind>& controllers,
                               const std::vector<double>& values, std::uint64_t index = 0);
 
+/// EvaluatePoint(cfg, map, mc, controllers, values[i], indices[i]) of every point, the same
+/// results bit for bit, each controller's step runs of the points side by side in the batched
+/// kernel's lanes (EvaluateSteps). Serial; EvaluateSamples and EvaluatePoints run it on chunks
+/// of BestBatchWidth() points.
+std::vector<DispersedResult> EvaluatePointBatch(const CaseConfig& cfg, const MapParams& map,
+                                                const MonteCarloParams& mc,
+                                                const std::vector<ControllerKind>& controllers,
+                                                const std::vector<std::vector<double>>& values,
+                                                const std::vector<std::uint64_t>& indices);
+
 using MonteCarloProgress = std::function<void(size_t done, size_t total)>;
 
 struct MonteCarloOptions {
@@ -138,8 +148,9 @@ struct MonteCarloOptions {
 };
 
 /// Evaluates the samples `indices` (any list, in any order; a shard is a sub-range): result i is
-/// sample indices[i], DrawSample(mc, seed, indices[i]) evaluated by EvaluatePoint. Each sample
-/// writes only its own slot, so the result does not depend on the thread count.
+/// sample indices[i], DrawSample(mc, seed, indices[i]) evaluated by EvaluatePoint (in chunks of
+/// BestBatchWidth() samples, each chunk's runs in the batched kernel's lanes: EvaluatePointBatch).
+/// Each chunk writes only its own slots, so the result does not depend on the thread count.
 std::vector<DispersedResult> EvaluateSamples(const CaseConfig& cfg, const MapParams& map,
                                              const MonteCarloParams& mc,
                                              const std::vector<ControllerKind>& controllers,

@@ -1,5 +1,8 @@
 #include "tuner/worst_case.h"
 
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -71,7 +74,24 @@ std::vector<double> WorstCaseProblem::Values(const Genes& genes) const {
 }
 
 FitnessValue WorstCaseProblem::Fitness(const Genes& genes) const {
-  const DispersedResult r = EvaluatePoint(cfg_, map_, mc_, {controller_}, Values(genes));
+  return FitnessOf(EvaluatePoint(cfg_, map_, mc_, {controller_}, Values(genes)));
+}
+
+std::vector<FitnessValue> WorstCaseProblem::BatchFitness(const std::vector<Genes>& points) const {
+  std::vector<FitnessValue> out(points.size());
+  const size_t width = static_cast<size_t>(BestBatchWidth());
+  oneapi::tbb::parallel_for(size_t{0}, (points.size() + width - 1) / width, [&](size_t chunk) {
+    const size_t begin = chunk * width, end = std::min(points.size(), begin + width);
+    std::vector<std::vector<double>> values;
+    for (size_t i = begin; i < end; ++i) values.push_back(Values(points[i]));
+    const std::vector<DispersedResult> r = EvaluatePointBatch(
+        cfg_, map_, mc_, {controller_}, values, std::vector<std::uint64_t>(values.size(), 0));
+    for (size_t i = begin; i < end; ++i) out[i] = FitnessOf(r[i - begin]);
+  });
+  return out;
+}
+
+FitnessValue WorstCaseProblem::FitnessOf(const DispersedResult& r) const {
   FitnessValue f;
   if (!r.ok()) {
     f.error = r.point.error;

@@ -40,6 +40,10 @@ class WorstCaseProblem : public Problem {
   WorstCaseProblem(const CaseConfig& cfg, const MapParams& map, const MonteCarloParams& mc,
                    ControllerKind controller, Objective objective);
   FitnessValue Fitness(const Genes& genes) const override;
+  /// Fitness of every point, the same values bit for bit: chunks of BestBatchWidth() points,
+  /// each chunk's step runs in the batched kernel's lanes (EvaluatePointBatch), as oneTBB tasks.
+  std::vector<FitnessValue> BatchFitness(const std::vector<Genes>& points) const override;
+  bool HasBatchFitness() const override { return true; }
   tuner::Bounds Bounds() const override;
   std::string Name() const override;
   std::vector<std::string> GeneNames() const override;
@@ -48,6 +52,8 @@ class WorstCaseProblem : public Problem {
   std::vector<double> Values(const Genes& genes) const;
 
  private:
+  FitnessValue FitnessOf(const DispersedResult& r) const;
+
   const CaseConfig& cfg_;
   const MapParams& map_;
   const MonteCarloParams& mc_;

@@ -238,6 +238,57 @@ TEST(MontecarloEvaluation, ResultsDoNotDependOnThreadsOrOnWhichIndicesRun) {
   EXPECT_EQ(s.counts[0] + s.counts[1] + s.counts[2] + s.counts[3], 8u);
 }
 
+// Samples evaluated in chunks (each controller's step runs of a chunk side by side in the
+// batched kernel's lanes) get exactly what each gets alone: outcomes, tuning-command costs, and
+// an inadmissible point's error among admissible ones.
+TEST(MontecarloEvaluation, ChunksInLanesAreThePointsOneByOne) {
+  const CaseConfig cfg =
+      PaperCase({kTwoParameters, "map.after_step=10", "montecarlo.tuning_command=true"});
+  const MapParams map = ReadMapParams(cfg);
+  const MonteCarloParams mc = ReadMonteCarloParams(cfg);
+  const std::vector<ControllerKind> ks = {ControllerKind::kBaseline, ControllerKind::kMrac,
+                                          ControllerKind::kL1};
+  std::vector<std::vector<double>> values;
+  std::vector<std::uint64_t> indices;
+  for (std::uint64_t i = 0; i < 5; ++i) {
+    values.push_back(DrawSample(mc, 3, i));
+    indices.push_back(i);
+  }
+  values.insert(values.begin() + 2, std::vector<double>{-0.484, -0.01});  // tau < 0: refused
+  indices.insert(indices.begin() + 2, 99);
+  const std::vector<DispersedResult> all = EvaluatePointBatch(cfg, map, mc, ks, values, indices);
+  ASSERT_EQ(all.size(), values.size());
+  for (size_t i = 0; i < values.size(); ++i) {
+    SCOPED_TRACE(i);
+    const DispersedResult one = EvaluatePoint(cfg, map, mc, ks, values[i], indices[i]);
+    EXPECT_EQ(all[i].index, one.index);
+    EXPECT_EQ(all[i].point.values, one.point.values);
+    EXPECT_EQ(all[i].point.overrides, one.point.overrides);
+    EXPECT_EQ(all[i].point.error, one.point.error);
+    EXPECT_EQ(all[i].ok(), i != 2);
+    ASSERT_EQ(all[i].outcomes.size(), one.outcomes.size());
+    for (size_t k = 0; k < one.outcomes.size(); ++k) {
+      EXPECT_EQ(ToExactJson(all[i].outcomes[k].step), ToExactJson(one.outcomes[k].step)) << k;
+      EXPECT_EQ(all[i].outcomes[k].J, one.outcomes[k].J) << k;
+      EXPECT_TRUE(one.outcomes[k].J.has_value());
+      EXPECT_EQ(all[i].outcomes[k].J_diverged, one.outcomes[k].J_diverged) << k;
+    }
+  }
+  // Through EvaluatePoints, in chunks of BestBatchWidth() points, with 1 and 2 threads.
+  for (int threads : {1, 2}) {
+    MonteCarloOptions o;
+    o.threads = threads;
+    const std::vector<DispersedResult> p = EvaluatePoints(cfg, map, mc, ks, values, o);
+    ASSERT_EQ(p.size(), values.size());
+    for (size_t i = 0; i < values.size(); ++i) {
+      EXPECT_EQ(p[i].point.error, all[i].point.error);
+      ASSERT_EQ(p[i].outcomes.size(), all[i].outcomes.size());
+      for (size_t k = 0; k < p[i].outcomes.size(); ++k)
+        EXPECT_EQ(ToExactJson(p[i].outcomes[k].step), ToExactJson(all[i].outcomes[k].step));
+    }
+  }
+}
+
 TEST(MontecarloConfig, BadDistributionsAndPathsNameTheField) {
   auto with = [](const std::string& params) {
     return ErrorOf([&] { ReadMonteCarloParams(PaperCase({"montecarlo.parameters=" + params})); });

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "tests/test_util.h"
 
 namespace adaptune::tuner {
@@ -48,6 +50,37 @@ TEST(WorstCaseSearch, FindsAtLeastTheWorstGridCellOfTheSameBox) {
       EXPECT_EQ(w1.objective, w.objective);
     }
   }
+}
+
+// Bit for bit, NaN included (the extras' J is NaN without the tuning command).
+void ExpectSameBits(const std::vector<FitnessValue>& a, const std::vector<FitnessValue>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].J, b[i].J) << i;
+    EXPECT_EQ(a[i].violation, b[i].violation) << i;
+    EXPECT_EQ(a[i].error, b[i].error) << i;
+    ASSERT_EQ(a[i].extras.size(), b[i].extras.size()) << i;
+    EXPECT_EQ(std::memcmp(a[i].extras.data(), b[i].extras.data(), a[i].extras.size() * 8), 0) << i;
+  }
+}
+
+// The search's generations are evaluated in chunks of lanes (BatchFitness): every point scores
+// exactly what Fitness gives it alone.
+TEST(WorstCaseProblem, BatchFitnessIsFitnessBitForBit) {
+  const CaseConfig cfg = PaperCase(
+      {R"(montecarlo.parameters=[{"path": "plant.Ma", "distribution": "normal", "mean": -0.484,)"
+       R"( "sigma": 0.25, "truncation": [-1.0, 0.5]}, {"path": "input.tau", "distribution":)"
+       R"( "uniform", "min": 0.0, "max": 0.05}])",
+       "map.after_step=10"});
+  const MapParams map = ReadMapParams(cfg);
+  const MonteCarloParams mc = ReadMonteCarloParams(cfg);
+  const WorstCaseProblem p(cfg, map, mc, ControllerKind::kMrac, Objective::kOvershoot);
+  ASSERT_TRUE(p.HasBatchFitness());
+  const std::vector<Genes> points = {{0.0, 0.0}, {1.0, 1.0}, {0.5, 0.2}, {0.9, 0.7}, {0.1, 0.95}};
+  std::vector<FitnessValue> one;
+  for (const Genes& x : points) one.push_back(SafeFitness(p, x));
+  ExpectSameBits(p.BatchFitness(points), one);
+  for (int threads : {1, 2}) ExpectSameBits(BatchEvaluator(threads)(p, points), one);
 }
 
 TEST(WorstCaseSearch, OptionsNameTheField) {
