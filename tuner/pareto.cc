@@ -253,22 +253,24 @@ ParetoProblem::Value ParetoProblem::Evaluate(const Genes& genes) const {
 
 std::vector<ParetoProblem::Value> ParetoProblem::EvaluateBatch(
     const std::vector<Genes>& points) const {
-  std::vector<CaseConfig> cases(points.size(), base_);
-  for (size_t i = 0; i < points.size(); ++i) tuning_.ApplyTo(&cases[i], points[i]);
   const ControllerKind kind = tuning_.kind();
-  std::vector<CostTerms> costs;
-  std::vector<TdmResult> margins;
-  std::vector<HqDelayMargin> hqm(points.size());
-  oneapi::tbb::parallel_invoke(
-      [&] { margins = TimeDelayMargins(cases, kind); }, [&] { costs = tuning_.Costs(cases); },
-      [&] {
-        if (!HasHq()) return;
-        oneapi::tbb::parallel_for(size_t{0}, cases.size(),
-                                  [&](size_t i) { hqm[i] = HqDelayMargins(cases[i], kind); });
-      });
-  std::vector<Value> out;
-  out.reserve(points.size());
-  for (size_t i = 0; i < points.size(); ++i) out.push_back(Assemble(costs[i], margins[i], hqm[i]));
+  std::vector<Value> out(points.size());
+  ForEachGroup(points.size(), BatchGroupSize(), [&](size_t begin, size_t end) {
+    std::vector<CaseConfig> cases(end - begin, base_);
+    for (size_t i = begin; i < end; ++i) tuning_.ApplyTo(&cases[i - begin], points[i]);
+    std::vector<CostTerms> costs;
+    std::vector<TdmResult> margins;
+    std::vector<HqDelayMargin> hqm(cases.size());
+    oneapi::tbb::parallel_invoke(
+        [&] { margins = TimeDelayMargins(cases, kind); }, [&] { costs = tuning_.Costs(cases); },
+        [&] {
+          if (!HasHq()) return;
+          oneapi::tbb::parallel_for(size_t{0}, cases.size(),
+                                    [&](size_t i) { hqm[i] = HqDelayMargins(cases[i], kind); });
+        });
+    for (size_t i = begin; i < end; ++i)
+      out[i] = Assemble(costs[i - begin], margins[i - begin], hqm[i - begin]);
+  });
   return out;
 }
 

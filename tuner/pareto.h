@@ -54,8 +54,8 @@ class ParetoProblem final : public MultiObjectiveProblem {
   ParetoProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes,
                 const ParetoOptions& options);
   Value Evaluate(const Genes& genes) const override;
-  /// Evaluate of every point, the same values bit for bit: the cost runs and the margin
-  /// searches of all the points share the batched kernel's lanes (TuningProblem::Costs,
+  /// Evaluate of every point, the same values bit for bit: in groups of BatchGroupSize()
+  /// points, the cost runs and the margin searches share the batched kernel's lanes (Costs,
   /// TimeDelayMargins); the HQ delay margins run point by point, as tasks.
   std::vector<Value> EvaluateBatch(const std::vector<Genes>& points) const override;
   bool HasEvaluateBatch() const override { return true; }

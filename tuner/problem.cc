@@ -4,9 +4,12 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include "src/lanes.h"
 
 namespace adaptune::tuner {
 namespace {
@@ -120,6 +123,14 @@ std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,
   }
   return out;
 }
+
+void ForEachGroup(size_t n, size_t size, const std::function<void(size_t, size_t)>& group) {
+  if (size == 0) throw std::invalid_argument("ForEachGroup: size 0");
+  oneapi::tbb::parallel_for(size_t{0}, (n + size - 1) / size,
+                            [&](size_t g) { group(g * size, std::min(n, (g + 1) * size)); });
+}
+
+size_t BatchGroupSize() { return 3 * static_cast<size_t>(BestBatchWidth()); }
 
 std::string EncodeGenes(const Genes& x) { return ByteWriter().PutDoubles(x).str(); }
 

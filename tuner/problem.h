@@ -1,4 +1,5 @@
 #pragma once
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -76,6 +77,15 @@ class BatchEvaluator {
   int threads_;
   RemoteBatch remote_;
 };
+
+/// Runs group(begin, end) for the consecutive groups [begin, end) of `size` points (the last
+/// one shorter) of [0, n), each a oneTBB task of the current arena: how a BatchFitness spreads a
+/// generation over the threads. The points of a group share the batched kernel's lanes; the
+/// groups do not wait for one another, so that no thread idles at the end of a group's round of
+/// runs while the other group still has work.
+void ForEachGroup(size_t n, size_t size, const std::function<void(size_t, size_t)>& group);
+/// The group size of the paper problems' BatchFitness: 3 kernels of BestBatchWidth() lanes.
+size_t BatchGroupSize();
 
 /// Byte-exact encodings of a point and of its fitness, for RemoteBatch.
 std::string EncodeGenes(const Genes& x);

@@ -251,22 +251,24 @@ std::vector<CostTerms> TuningProblem::Costs(const std::vector<CaseConfig>& cases
 }
 
 std::vector<FitnessValue> TuningProblem::BatchFitness(const std::vector<Genes>& points) const {
-  std::vector<CaseConfig> cases;
-  cases.reserve(points.size());
-  for (const Genes& x : points) {
-    cases.push_back(Apply(x));
-    cases.back().tdm.scan_step = screen_scan_step_;
-  }
-  // Every individual's cost run, as lanes of the tied kernels; their margin checks, round by
-  // round as lanes across the individuals (CheckDelayMargins). Both are oneTBB tasks.
-  std::vector<CostTerms> costs;
-  std::vector<TdmCheck> margins;
-  oneapi::tbb::parallel_invoke(
-      [&] { margins = CheckDelayMargins(cases, kind_, base_.tdm.required); },
-      [&] { costs = Costs(cases); });
-  std::vector<FitnessValue> out;
-  out.reserve(cases.size());
-  for (size_t i = 0; i < cases.size(); ++i) out.push_back(Assemble(costs[i], margins[i], cases[i]));
+  std::vector<FitnessValue> out(points.size());
+  ForEachGroup(points.size(), BatchGroupSize(), [&](size_t begin, size_t end) {
+    std::vector<CaseConfig> cases;
+    cases.reserve(end - begin);
+    for (size_t i = begin; i < end; ++i) {
+      cases.push_back(Apply(points[i]));
+      cases.back().tdm.scan_step = screen_scan_step_;
+    }
+    // The group's cost runs, as lanes of the tied kernels; its margin checks, round by round
+    // as lanes across the individuals (CheckDelayMargins). Both are oneTBB tasks.
+    std::vector<CostTerms> costs;
+    std::vector<TdmCheck> margins;
+    oneapi::tbb::parallel_invoke(
+        [&] { margins = CheckDelayMargins(cases, kind_, base_.tdm.required); },
+        [&] { costs = Costs(cases); });
+    for (size_t i = begin; i < end; ++i)
+      out[i] = Assemble(costs[i - begin], margins[i - begin], cases[i - begin]);
+  });
   return out;
 }
 

@@ -55,8 +55,9 @@ class TuningProblem final : public Problem {
                 double screen_scan_step = 0.0);
 
   FitnessValue Fitness(const Genes& genes) const override;
-  /// Fitness of every point, the same values bit for bit: the individuals' cost runs and margin
-  /// checks share the batched kernel's lanes (CheckDelayMargins), in oneTBB tasks.
+  /// Fitness of every point, the same values bit for bit: in groups of BatchGroupSize() points
+  /// (ForEachGroup), the individuals' cost runs and margin checks share the batched kernel's
+  /// lanes (Costs, CheckDelayMargins), in oneTBB tasks.
   std::vector<FitnessValue> BatchFitness(const std::vector<Genes>& points) const override;
   bool HasBatchFitness() const override { return true; }
   /// TuningCost(cases[i], kind(), desired()) of every case (gains set by Apply or ApplyTo), the

@@ -175,12 +175,16 @@ TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
     SCOPED_TRACE(Name(kind));
     const TuningProblem p(cfg, kind, o.genes(kind), o.screen_scan_step);
     ASSERT_TRUE(p.HasBatchFitness());
+    // More points than BatchGroupSize(), so that the generation is cut into groups.
     std::vector<Genes> points = {p.ConfigGenes()};
-    for (double g : {-3.0, -5.0, -5.5, -6.5, -7.0}) {
+    for (double g : {-3.0, -5.0, -5.5, -6.5, -7.0, -4.0, -6.0, -7.5, -8.0}) {
       Genes x = p.ConfigGenes();
       for (int i = 0; i < 3; ++i) x[i] = g;
       points.push_back(x);
+      x[3] = -1.0;  // another gamma_lambda
+      if (g > -6.0) points.push_back(x);
     }
+    ASSERT_GT(points.size(), BatchGroupSize());
     std::vector<FitnessValue> one;
     int feasible = 0, diverged = 0;
     for (const Genes& x : points) {
