@@ -14,6 +14,7 @@
 #include "evaluators/statistics.h"
 #include "src/closed_loop.h"
 #include "src/input_channel.h"
+#include "src/simulate_in_tasks.h"
 #include "src/simulator.h"
 
 namespace adaptune {
@@ -476,6 +477,7 @@ std::vector<DispersedResult> EvaluatePointBatch(const CaseConfig& cfg, const Map
   } catch (...) {
     // Whatever a point throws (a ConfigError of its tuning case, cases that cannot share
     // kernels), EvaluatePoint of each point records or throws it as it does alone.
+    CountBatchFallback();
     return one_by_one();
   }
   return out;

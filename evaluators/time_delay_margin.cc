@@ -365,6 +365,7 @@ std::optional<std::vector<Search>> SearchAll(const std::vector<CaseConfig>& cfgs
     ScanThenBisectAll(cfgs, kind, &searches);
   } catch (...) {
     // What the searches one by one throw, and where, is what the caller gets: run them so.
+    CountBatchFallback();
     return std::nullopt;
   }
   return searches;
@@ -493,6 +494,7 @@ HqDelayMargin HqDelayMargins(const CaseConfig& cfg, ControllerKind kind) {
                           p.step_amplitude);
     } catch (...) {
       // What the delays one by one throw, and where, is what the caller gets: run them so.
+      CountBatchFallback();
       out.clear();
       for (size_t i = begin; i < end; ++i) {
         out.push_back(

@@ -5,6 +5,7 @@
 #include <oneapi/tbb/partitioner.h>
 
 #include <algorithm>
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -34,6 +35,7 @@ void SimulateInTasks(const std::vector<const ClosedLoop*>& loops,
       groups.emplace_back(same.begin() + static_cast<long>(b),
                           same.begin() + static_cast<long>(std::min(same.size(), b + width)));
   }
+  std::atomic<size_t> finished{0};
   // One group costs a full run's time (milliseconds): grain 1, one task each.
   oneapi::tbb::parallel_for(
       oneapi::tbb::blocked_range<size_t>(0, groups.size(), 1),
@@ -48,9 +50,21 @@ void SimulateInTasks(const std::vector<const ClosedLoop*>& loops,
           std::vector<SimulationResult> runs =
               SimulateBatch(lanes, lanes_r, opt, static_cast<int>(width));
           for (size_t j = 0; j < runs.size(); ++j) done(groups[g][j], std::move(runs[j]));
+          finished += runs.size();
         }
       },
       oneapi::tbb::simple_partitioner());
+  // A cancelled task group (a sibling of the caller threw) skips tasks without an exception.
+  if (finished.load() != loops.size())
+    throw std::runtime_error("SimulateInTasks: cancelled after " + std::to_string(finished.load()) +
+                             " of " + std::to_string(loops.size()) + " runs");
 }
+
+namespace {
+std::atomic<std::uint64_t> batch_fallbacks{0};
+}  // namespace
+
+std::uint64_t BatchFallbacks() { return batch_fallbacks.load(); }
+void CountBatchFallback() { ++batch_fallbacks; }
 
 }  // namespace adaptune

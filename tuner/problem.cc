@@ -10,6 +10,7 @@
 #include <string>
 
 #include "src/lanes.h"
+#include "src/simulate_in_tasks.h"
 
 namespace adaptune::tuner {
 namespace {
@@ -54,6 +55,7 @@ std::vector<FitnessValue> SafeBatchFitness(const Problem& p, const std::vector<G
   try {
     out = p.BatchFitness(points);
   } catch (...) {
+    CountBatchFallback();
     out.clear();
     for (const Genes& x : points) out.push_back(SafeFitness(p, x));
     return out;

@@ -96,7 +96,9 @@ FitnessValue DecodeFitness(const std::string& bytes);
 /// Fitness with exceptions turned into a ranked failure (what BatchEvaluator does per point).
 FitnessValue SafeFitness(const Problem& p, const Genes& genes);
 /// BatchFitness as SafeFitness does it: NaN J or violation become +inf; if BatchFitness throws,
-/// every point is evaluated by SafeFitness, so that a failure is recorded where it belongs.
+/// every point is evaluated by SafeFitness, so that a failure is recorded where it belongs
+/// (counted by BatchFallbacks()). @throws std::logic_error if BatchFitness returns another
+/// number of values than points (a defect of the problem, not of a point).
 std::vector<FitnessValue> SafeBatchFitness(const Problem& p, const std::vector<Genes>& points);
 
 }  // namespace adaptune::tuner

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "evaluators/statistics.h"
+#include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
 namespace adaptune {
@@ -242,6 +243,7 @@ TEST(MontecarloEvaluation, ResultsDoNotDependOnThreadsOrOnWhichIndicesRun) {
 // batched kernel's lanes) get exactly what each gets alone: outcomes, tuning-command costs, and
 // an inadmissible point's error among admissible ones.
 TEST(MontecarloEvaluation, ChunksInLanesAreThePointsOneByOne) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   const CaseConfig cfg =
       PaperCase({kTwoParameters, "map.after_step=10", "montecarlo.tuning_command=true"});
   const MapParams map = ReadMapParams(cfg);
@@ -283,10 +285,15 @@ TEST(MontecarloEvaluation, ChunksInLanesAreThePointsOneByOne) {
     for (size_t i = 0; i < values.size(); ++i) {
       EXPECT_EQ(p[i].point.error, all[i].point.error);
       ASSERT_EQ(p[i].outcomes.size(), all[i].outcomes.size());
-      for (size_t k = 0; k < p[i].outcomes.size(); ++k)
+      EXPECT_EQ(p[i].index, i);
+      for (size_t k = 0; k < p[i].outcomes.size(); ++k) {
         EXPECT_EQ(ToExactJson(p[i].outcomes[k].step), ToExactJson(all[i].outcomes[k].step));
+        EXPECT_EQ(p[i].outcomes[k].J, all[i].outcomes[k].J);
+        EXPECT_EQ(p[i].outcomes[k].J_diverged, all[i].outcomes[k].J_diverged);
+      }
     }
   }
+  EXPECT_EQ(BatchFallbacks(), fallbacks);  // the batched path did the work
 }
 
 TEST(MontecarloConfig, BadDistributionsAndPathsNameTheField) {

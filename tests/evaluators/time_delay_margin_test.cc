@@ -10,6 +10,7 @@
 #include "evaluators/analytic_margins.h"
 #include "evaluators/robust_map.h"
 #include "src/config.h"
+#include "src/simulate_in_tasks.h"
 #include "src/simulator.h"
 #include "tests/test_util.h"
 
@@ -185,6 +186,7 @@ TEST(TimeDelayMargin, VersionOneThroughConfigValues) {
 // and lie below the stability margin. The scan runs in chunks of the batched kernel's lanes:
 // every delay's outcome is the single run's, bit for bit.
 TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   const CaseConfig cfg = PaperCase();
   for (ControllerKind kind :
        {ControllerKind::kBaseline, ControllerKind::kMrac, ControllerKind::kL1}) {
@@ -225,6 +227,7 @@ TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
   // delay against a 10 s bound), level 2 at 0.07 s and level 3 at 0.19 s.
   const HqDelayMargin b = HqDelayMargins(cfg, ControllerKind::kBaseline);
   EXPECT_EQ(b.MarginJson(), Json({{"level_1", 0.01}, {"level_2", 0.06}, {"level_3", 0.18}}));
+  EXPECT_EQ(BatchFallbacks(), fallbacks);
 }
 
 // The tuner's question costs ceil(required / scan_step) + 1 simulations for a loop that meets
@@ -399,10 +402,12 @@ void ExpectSameVerdicts(const std::vector<DelayVerdict>& a, const std::vector<De
 // after a bisection, that fail at a delay of their own, with 1 and 2 threads, and the fallbacks
 // (cases with different horizons; a single case).
 TEST(CheckDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   std::vector<CaseConfig> cases;
   for (const std::string g : {"1e-6", "4e-6", "1e-5", "3e-7", "2e-5"})
     cases.push_back(PaperCase({"mrac.gamma=[" + g + "," + g + "," + g + "]"}));
   cases.push_back(PaperCase({"mrac.gamma=[4e-6,4e-6,4e-6]", "mrac.sigma_theta=0.01"}));
+  cases.push_back(PaperCase({"plant.Ma=10"}));         // unstable without delay
   for (CaseConfig& c : cases) c.tdm.scan_step = 0.05;  // the tuner's screen
   const double required = cases[0].tdm.required;
   std::vector<TdmCheck> one;
@@ -412,8 +417,10 @@ TEST(CheckDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
     passed += one.back().satisfied;
     bisected += !one.back().satisfied && one.back().margin_s > 0.0;
   }
-  EXPECT_GE(passed, 1);    // a mix of outcomes, or the comparison shows little
-  EXPECT_GE(bisected, 2);  // the default MRAC (0.264 s) and the version-1 sigma
+  EXPECT_GE(passed, 1);                    // a mix of outcomes, or the comparison shows little
+  EXPECT_GE(bisected, 2);                  // the default MRAC (0.264 s) and the version-1 sigma
+  EXPECT_EQ(one.back().tried.size(), 1u);  // fails at tau = 0: margin 0, no bisection
+  EXPECT_EQ(one.back().margin_s, 0.0);
   for (int threads : {1, 2}) {
     SCOPED_TRACE(threads);
     const std::vector<TdmCheck> all = oneapi::tbb::task_arena(threads).execute(
@@ -438,6 +445,7 @@ TEST(CheckDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
   ExpectSameVerdicts(m[1].tried, CheckDelayMargin(mixed[1], ControllerKind::kMrac, required).tried);
   ExpectSameVerdicts(CheckDelayMargins({cases[0]}, ControllerKind::kMrac, required)[0].tried,
                      one[0].tried);
+  EXPECT_EQ(BatchFallbacks(), fallbacks);  // the batched path did the work
   EXPECT_TRUE(CheckDelayMargins({}, ControllerKind::kMrac, required).empty());
   EXPECT_THROW(CheckDelayMargins(cases, ControllerKind::kMrac, -1.0), std::invalid_argument);
 }
@@ -445,19 +453,35 @@ TEST(CheckDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
 // The full searches of several cases at once (the Pareto generation's) likewise, over every
 // registered controller at its default gains and at a second set.
 TEST(TimeDelayMargins, EachCaseGetsItsOwnSearchBitForBit) {
+  const std::uint64_t fallbacks = BatchFallbacks();
+  int at_least = 0, at_zero = 0, bisected = 0;
   for (ControllerKind kind : AllControllers()) {
     SCOPED_TRACE(Name(kind));
     std::vector<CaseConfig> cases = {PaperCase({"tdm.max_delay=0.6"}),
-                                     PaperCase({"tdm.max_delay=0.6", "plant.lambda=0.5"})};
-    const std::vector<TdmResult> all = TimeDelayMargins(cases, kind);
-    ASSERT_EQ(all.size(), cases.size());
-    for (size_t i = 0; i < cases.size(); ++i) {
-      const TdmResult one = TimeDelayMargin(cases[i], kind);
-      EXPECT_EQ(all[i].margin_s, one.margin_s) << i;
-      EXPECT_EQ(all[i].at_least, one.at_least) << i;
-      ExpectSameVerdicts(all[i].tried, one.tried);
+                                     PaperCase({"tdm.max_delay=0.6", "plant.lambda=0.5"}),
+                                     PaperCase({"tdm.max_delay=0.6", "plant.Ma=10"})};
+    std::vector<TdmResult> one;
+    for (const CaseConfig& c : cases) {
+      one.push_back(TimeDelayMargin(c, kind));
+      at_least += one.back().at_least;
+      at_zero += !one.back().at_least && one.back().margin_s == 0.0;
+      bisected += !one.back().at_least && one.back().margin_s > 0.0;
+    }
+    for (int threads : {1, 2}) {
+      const std::vector<TdmResult> all =
+          oneapi::tbb::task_arena(threads).execute([&] { return TimeDelayMargins(cases, kind); });
+      ASSERT_EQ(all.size(), cases.size());
+      for (size_t i = 0; i < cases.size(); ++i) {
+        EXPECT_EQ(all[i].margin_s, one[i].margin_s) << i;
+        EXPECT_EQ(all[i].at_least, one[i].at_least) << i;
+        ExpectSameVerdicts(all[i].tried, one[i].tried);
+      }
     }
   }
+  EXPECT_GE(at_least, 1);  // the baseline beyond the 0.6 s cap
+  EXPECT_GE(at_zero, 1);   // the unstable airframe
+  EXPECT_GE(bisected, 1);
+  EXPECT_EQ(BatchFallbacks(), fallbacks);
 }
 
 // One verdict by hand: the peaks of the two windows, read off a recorded run.

@@ -10,6 +10,7 @@
 
 #include "evaluators/time_delay_margin.h"
 #include "evaluators/tracking_cost.h"
+#include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 #include "tuner/tune.h"
 
@@ -68,6 +69,7 @@ TEST(ParetoProblem, MarginIsCappedAndTheHqObjectiveIsLevel2) {
 // points, TimeDelayMargins) gives every point exactly what Evaluate gives, with the HQ margin
 // objective too, and through the NSGA-II evaluator with 1 and 2 threads.
 TEST(ParetoProblem, EvaluateBatchIsEvaluateBitForBit) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   const CaseConfig cfg = PaperCase({"pareto.max_margin_s=0.5", "pareto.read_margins_s=[0.3]",
                                     "pareto.objectives=[\"J\",\"time_delay_margin\","
                                     "\"hq_delay_margin\"]"});
@@ -97,6 +99,7 @@ TEST(ParetoProblem, EvaluateBatchIsEvaluateBitForBit) {
     ASSERT_EQ(ev.size(), points.size());
     for (size_t i = 0; i < points.size(); ++i) EXPECT_EQ(ev[i].f, one[i].objectives) << i;
   }
+  EXPECT_EQ(BatchFallbacks(), fallbacks);
 }
 
 TEST(ParetoOptions, BadFieldsAreNamed) {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "evaluators/tracking_cost.h"
+#include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 #include "tuner/checkpoint.h"
 #include "tuner/tune.h"
@@ -168,6 +169,7 @@ TEST(TuningProblem, DefaultGainsScoredOnTheScreeningScan) {
 // kernel's lanes, CheckDelayMargins) scores every individual exactly as Fitness does: feasible
 // and infeasible ones, a diverging one, through BatchEvaluator with 1 and 2 threads.
 TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   const CaseConfig cfg =
       PaperCase({"sim.divergence_nz=20", "mrac.sigma_theta=0.01", "l1.sigma_theta=0.01"});
   const TunerOptions o = ReadTunerOptions(cfg.tuner);
@@ -198,6 +200,7 @@ TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
     EXPECT_EQ(p.BatchFitness(points), one);
     for (int threads : {1, 2}) EXPECT_EQ(BatchEvaluator(threads)(p, points), one) << threads;
   }
+  EXPECT_EQ(BatchFallbacks(), fallbacks);  // the batched path did the work
 }
 
 TEST(TuningProblem, GainsOnTheirBoundsAreNamed) {

@@ -4,6 +4,7 @@
 
 #include <cstring>
 
+#include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
 namespace adaptune::tuner {
@@ -67,6 +68,7 @@ void ExpectSameBits(const std::vector<FitnessValue>& a, const std::vector<Fitnes
 // The search's generations are evaluated in chunks of lanes (BatchFitness): every point scores
 // exactly what Fitness gives it alone.
 TEST(WorstCaseProblem, BatchFitnessIsFitnessBitForBit) {
+  const std::uint64_t fallbacks = BatchFallbacks();
   const CaseConfig cfg = PaperCase(
       {R"(montecarlo.parameters=[{"path": "plant.Ma", "distribution": "normal", "mean": -0.484,)"
        R"( "sigma": 0.25, "truncation": [-1.0, 0.5]}, {"path": "input.tau", "distribution":)"
@@ -81,6 +83,7 @@ TEST(WorstCaseProblem, BatchFitnessIsFitnessBitForBit) {
   for (const Genes& x : points) one.push_back(SafeFitness(p, x));
   ExpectSameBits(p.BatchFitness(points), one);
   for (int threads : {1, 2}) ExpectSameBits(BatchEvaluator(threads)(p, points), one);
+  EXPECT_EQ(BatchFallbacks(), fallbacks);
 }
 
 TEST(WorstCaseSearch, OptionsNameTheField) {
