@@ -1,8 +1,5 @@
 #include "tuner/worst_case.h"
 
-#include <oneapi/tbb/parallel_for.h>
-
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -79,9 +76,7 @@ FitnessValue WorstCaseProblem::Fitness(const Genes& genes) const {
 
 std::vector<FitnessValue> WorstCaseProblem::BatchFitness(const std::vector<Genes>& points) const {
   std::vector<FitnessValue> out(points.size());
-  const size_t width = static_cast<size_t>(BestBatchWidth());
-  oneapi::tbb::parallel_for(size_t{0}, (points.size() + width - 1) / width, [&](size_t chunk) {
-    const size_t begin = chunk * width, end = std::min(points.size(), begin + width);
+  ForEachGroup(points.size(), static_cast<size_t>(BestBatchWidth()), [&](size_t begin, size_t end) {
     std::vector<std::vector<double>> values;
     for (size_t i = begin; i < end; ++i) values.push_back(Values(points[i]));
     const std::vector<DispersedResult> r = EvaluatePointBatch(

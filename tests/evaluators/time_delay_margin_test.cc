@@ -302,21 +302,23 @@ TEST(TimeDelayMargin, BeyondTheScanIsReportedAsALowerBound) {
   EXPECT_EQ(ToJson(r).at("time_delay_margin_s"), Json(">= 0.5"));
 }
 
+// Verdict for verdict, every field.
+void ExpectSameVerdicts(const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].tau, b[i].tau) << i;
+    EXPECT_EQ(a[i].stable, b[i].stable) << i;
+    EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
+    EXPECT_EQ(a[i].peak_first, b[i].peak_first) << i;
+    EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
+  }
+}
+
 // The scan's delayed runs are tasks that a second thread may take ahead of order; what it runs
 // past the first unstable delay is dropped, so the search records exactly the sequential
 // search's verdicts. Checked where the scan stops early (the default MRAC fails at 0.27 s, the
 // full searches fail mid-scan) and where it does not (the baseline's check).
 TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
-  auto same = [](const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
-    ASSERT_EQ(a.size(), b.size());
-    for (size_t i = 0; i < a.size(); ++i) {
-      EXPECT_EQ(a[i].tau, b[i].tau) << i;
-      EXPECT_EQ(a[i].stable, b[i].stable) << i;
-      EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
-      EXPECT_EQ(a[i].peak_first, b[i].peak_first) << i;
-      EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
-    }
-  };
   oneapi::tbb::task_arena one(1), two(2);
   const CaseConfig paper = PaperCase();
   const CaseConfig& high = paper;
@@ -336,9 +338,9 @@ TEST(TimeDelayMargin, SameVerdictsWithOneOrTwoThreads) {
     });
     EXPECT_EQ(c1.satisfied, c2.satisfied);
     EXPECT_EQ(c1.margin_s, c2.margin_s);
-    same(c1.tried, c2.tried);
+    ExpectSameVerdicts(c1.tried, c2.tried);
     EXPECT_EQ(r1.margin_s, r2.margin_s);
-    same(r1.tried, r2.tried);
+    ExpectSameVerdicts(r1.tried, r2.tried);
   }
   // The first case stops its check's scan early; the others scan past the requirement.
   const TdmCheck early = CheckDelayMargin(high, ControllerKind::kMrac, high.tdm.required);
@@ -383,17 +385,6 @@ TEST(CheckDelays, LanesGiveTheSingleRunsVerdictsAndTheSequentialScan) {
       EXPECT_EQ(r.tried[i].stable, sequential[i].stable) << i;
     }
     if (!r.at_least) EXPECT_FALSE(r.tried[sequential.size() - 1].stable);
-  }
-}
-
-void ExpectSameVerdicts(const std::vector<DelayVerdict>& a, const std::vector<DelayVerdict>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].tau, b[i].tau) << i;
-    EXPECT_EQ(a[i].stable, b[i].stable) << i;
-    EXPECT_EQ(a[i].diverged, b[i].diverged) << i;
-    EXPECT_EQ(a[i].peak_first, b[i].peak_first) << i;
-    EXPECT_EQ(a[i].peak_last, b[i].peak_last) << i;
   }
 }
 
