@@ -118,6 +118,8 @@ class DelayLine {
  public:
   DelayLine(double tau, double dt, int expected_steps);
   bool active() const { return tau_ > 0.0; }
+  /// tau / dt, the delay in steps.
+  double tau_steps() const { return tau_steps_; }
   void Push(double u) { samples_.push_back(u); }
   /// Delayed value at time (step + fraction) * dt.
   double At(int step, double fraction) const {

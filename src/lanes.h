@@ -199,11 +199,7 @@ struct CoreLanes {
   /// LoopCore::ModelDerivatives<O, kTied>.
   template <int O, bool kTied>
   [[gnu::always_inline]] void ModelDerivatives(const V* x, int model, V u_cmd, V* dx) const {
-    if constexpr (kTied) {
-      for (int i = 0; i < O; ++i) dx[model + i] = dx[3 + i];
-    } else {
-      ChannelDerivatives<O>(x + model, u_cmd, dx + model);
-    }
+    if constexpr (!kTied) ChannelDerivatives<O>(x + model, u_cmd, dx + model);
   }
   /// LoopCore::Derivatives<O>.
   template <int O>

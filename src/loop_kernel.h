@@ -62,7 +62,7 @@ class Loop final : public LoopBase {
   }
 
   /// The batched lockstep kernel (src/loop_lanes.h), instantiated in C's own *_lanes.cc file so
-  /// that this translation unit, and with it the single-run kernel's code, stays as it was.
+  /// that the slow-to-compile lane kernels stay out of this translation unit.
   void RunLanes(const LoopBase* const* loops, const std::vector<double>* const* r, int n, int width,
                 const SimOptions& opt, SimulationResult* out) const override;
   /// C, for the batched kernel.
@@ -103,7 +103,8 @@ class Loop final : public LoopBase {
     core_.Evaluate<O>(x, r, s);
     ctrl_.template Evaluate<O, kTied>(core_, x, r, s);
   }
-  // The real channel's derivatives come first: a tied model copies them.
+  // The real channel's derivatives come first, then the controller's (in a tied kernel without
+  // the model's: it is not integrated).
   template <int O, bool kTied>
   [[gnu::always_inline]] inline void Deriv(const double* x, double r, double u_real, LoopSignals* s,
                                            double* dx) const {
@@ -131,21 +132,33 @@ class Loop final : public LoopBase {
     if (kTied && delay.active()) throw std::logic_error("a tied kernel run with a pure delay");
     const bool delayed = !kTied && delay.active();
 
+    // A tied kernel does not integrate the controllers' model of the channel: its states are the
+    // real channel's, and ModelOutput and ModelDerivatives never read them. The RK4 sums skip the
+    // block [skip_begin, skip_end), and the finiteness sum reads the real channel's states there
+    // (the same numbers, so the same sum).
+    static_assert(C::ModelStates(O) == 0 || C::ModelStates(O) == O,
+                  "the model of the channel is the whole channel, first in C's block");
+    constexpr int skip_begin = 3 + O;
+    constexpr int skip_end = kTied ? 3 + O + C::ModelStates(O) : skip_begin;
+    constexpr auto same_as = [](int i) { return i < skip_begin || i >= skip_end ? i : i - O; };
     Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{};
     ctrl_.Initial(x.data() + core_.ControllerOffset<O>());
-    LoopSignals s0, s;
+    // The signals of the samples n and n - 1 (the one a run that diverges at n ends with; before
+    // the first sample, the default), so that no step copies them.
+    LoopSignals sample[2], s;
     for (int n = 0;; ++n) {
       const double t = n * h;
       const double rn = r[n];
+      LoopSignals& s0 = sample[n & 1];
       Eval<O, kTied>(x.data(), rn, &s0);
       // One sum tells whether any state is non-finite; two partial sums, so that it vectorises.
       double sum0 = 0.0, sum1 = 0.0;
       int i = 0;
       for (; i + 1 < ns; i += 2) {
-        sum0 += x[i];
-        sum1 += x[i + 1];
+        sum0 += x[same_as(i)];
+        sum1 += x[same_as(i + 1)];
       }
-      if (i < ns) sum0 += x[i];
+      if (i < ns) sum0 += x[same_as(i)];
       const double sum = sum0 + sum1;
       const bool finite = std::isfinite(sum) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
       if (!finite || std::abs(s0.nz) > opt.divergence_nz) {
@@ -158,6 +171,7 @@ class Loop final : public LoopBase {
              << " g at t = " << t << " s";
         }
         res.message = os.str();
+        res.final_signals = sample[(n & 1) ^ 1];
         break;
       }
       if (delayed) delay.Push(s0.u_cmd);
@@ -165,19 +179,27 @@ class Loop final : public LoopBase {
       Deriv<O, kTied>(x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0, k1.data());
       kernel::Append(&res.traj, t, rn, s0, opt.record);
       res.t_end = t;
-      res.final_signals = s0;
-      if (n == N) break;
+      if (n == N) {
+        res.final_signals = s0;
+        break;
+      }
 
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
+      // Stages 2 and 3 read the record at the same time, t_n + h/2.
+      const double u_half = delayed ? delay.At(n, 0.5) : 0.0;
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k1[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
       Eval<O, kTied>(xs.data(), rn, &s);
-      Deriv<O, kTied>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k2.data());
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
+      Deriv<O, kTied>(xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k2.data());
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k2[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
       Eval<O, kTied>(xs.data(), rn, &s);
-      Deriv<O, kTied>(xs.data(), rn, delayed ? delay.At(n, 0.5) : s.u_cmd, &s, k3.data());
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h * k3[i];
+      Deriv<O, kTied>(xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k3.data());
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h * k3[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h * k3[i];
       Eval<O, kTied>(xs.data(), rn, &s);
       Deriv<O, kTied>(xs.data(), rn, delayed ? delay.At(n, 1.0) : s.u_cmd, &s, k4.data());
-      for (int i = 0; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+      for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+      for (int i = skip_end; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
       ctrl_.template AfterStep<O>(core_, x.data(), n + 1, h);
       res.steps = n + 1;
     }

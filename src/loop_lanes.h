@@ -72,6 +72,46 @@ inline std::string DivergedMessage(bool finite, double nz, double t, double dive
   return os.str();
 }
 
+/// The pure delays of B lanes: one record of every lane's u_cmd at each step boundary, and
+/// DelayLine::At lane by lane with its operations in lanes (the same numbers), so that a stage
+/// reads all lanes' delayed inputs at once instead of interpolating B records one by one.
+template <int B>
+class DelayLanes {
+ public:
+  using V = lanes::Vec<B>;
+  /// tau_steps: each lane's DelayLine::tau_steps(); steps: the most samples a run records.
+  DelayLanes(const V& tau_steps, int steps) : tau_steps_(tau_steps) {
+    samples_.reserve(static_cast<size_t>(steps) * B);
+  }
+  // Lane vectors by reference or inline only (the kernels that use this have other targets),
+  // and the record as doubles, B per step, which needs no over-aligned allocation.
+  [[gnu::always_inline]] void Push(const V& u) {
+    for (int j = 0; j < B; ++j) samples_.push_back(u[j]);
+  }
+  /// DelayLine::At(step, fraction) for every lane: 0 before the record starts, the newest sample
+  /// past it, else the linear interpolation.
+  [[gnu::always_inline]] V At(int step, double fraction) const {
+    const V s = lanes::Splat<B>(step + fraction) - tau_steps_;
+    const int newest = static_cast<int>(samples_.size() / B) - 1;
+    V i0, lo, hi;
+    for (int j = 0; j < B; ++j) {
+      i0[j] = std::floor(s[j]);
+      // Clamped before the conversion (s < 0 reads sample 0, and the select below discards it).
+      const int i = static_cast<int>(std::clamp(i0[j], 0.0, static_cast<double>(newest)));
+      lo[j] = samples_[static_cast<size_t>(i) * B + j];
+      hi[j] = samples_[static_cast<size_t>(std::min(i + 1, newest)) * B + j];
+    }
+    const V w = s - i0;
+    const V interpolated = lo + w * (hi - lo);
+    const V past = lanes::Select<B>(i0 >= lanes::Splat<B>(newest), lo, interpolated);
+    return lanes::Select<B>(s < lanes::Splat<B>(0.0), lanes::Splat<B>(0.0), past);
+  }
+
+ private:
+  V tau_steps_;
+  std::vector<double> samples_;  // lane j of step n at n B + j
+};
+
 }  // namespace kernel
 
 template <int B>
@@ -195,16 +235,6 @@ struct LanesKernel {
     KernelLanes<8, O, kTied>(loops, r, count, opt, out);
   }
 
-  /// The delayed input of lane j where it has a delay, else the stage's u_cmd.
-  template <int B>
-  [[gnu::always_inline]] static lanes::Vec<B> URealLanes(const bool* delayed,
-                                                         const std::vector<DelayLine>& delay, int n,
-                                                         double fraction, lanes::Vec<B> u_cmd) {
-    for (int j = 0; j < B; ++j)
-      if (delayed[j]) u_cmd[j] = delay[j].At(n, fraction);
-    return u_cmd;
-  }
-
   /// Kernel's steps for `count` <= B loops at once, lane j the run of loops[j] over *r[j]: the
   /// same operations in the same order on lane vectors, so that every lane's numbers are the
   /// single run's. Lanes beyond count repeat loop 0 and are never recorded. A lane whose run ends
@@ -231,39 +261,58 @@ struct LanesKernel {
     const double h6 = h / 6.0;
 
     int N[B];
-    bool active[B], delayed[B], ended[B];
-    std::vector<DelayLine> delay;
-    delay.reserve(B);
-    int live = 0;
+    bool active[B], ended[B];
+    lanes::Mask<B> delayed{};  // all bits set in a lane with a pure delay (0 once it drops out)
+    V tau_steps = lanes::Splat<B>(0.0);
+    bool any_delayed = false;
+    int live = 0, most_steps = 0;
     for (int j = 0; j < B; ++j) {
-      active[j] = delayed[j] = ended[j] = false;
+      active[j] = ended[j] = false;
       N[j] = 0;
-      if (j >= count) {
-        delay.emplace_back(0.0, h, 0);
-        continue;
-      }
+      if (j >= count) continue;
       SimulationResult& res = out[j];
       res = SimulationResult{};
       res.dt = opt.dt;
       N[j] = static_cast<int>(r[j]->size()) - 1;
+      most_steps = std::max(most_steps, N[j] + 1);
       kernel::Reserve(&res.traj, N[j] + 1, opt.record);
-      delay.emplace_back(cores[j]->tau, h, N[j] + 1);
-      if (kTied && delay[j].active()) throw std::logic_error("a tied kernel run with a pure delay");
-      delayed[j] = !kTied && delay[j].active();
+      const DelayLine line(cores[j]->tau, h, 0);
+      if (kTied && line.active()) throw std::logic_error("a tied kernel run with a pure delay");
+      if (!kTied && line.active()) {
+        delayed[j] = -1;
+        tau_steps[j] = line.tau_steps();
+        any_delayed = true;
+      }
       active[j] = true;
       ++live;
     }
+    kernel::DelayLanes<B> delay(tau_steps, any_delayed ? most_steps + 1 : 0);
+    const V divergence_nz = lanes::Splat<B>(opt.divergence_nz);
 
+    // A tied kernel does not integrate the controllers' model of the channel: its states are the
+    // real channel's, and ModelOutput and ModelDerivatives never read them. The RK4 sums skip the
+    // block [skip_begin, skip_end), and the finiteness sum reads the real channel's states there
+    // (the same numbers, so the same sum).
+    static_assert(C::ModelStates(O) == 0 || C::ModelStates(O) == O,
+                  "the model of the channel is the whole channel, first in C's block");
+    constexpr int skip_begin = 3 + O;
+    constexpr int skip_end = kTied ? 3 + O + C::ModelStates(O) : skip_begin;
+    constexpr auto same_as = [](int i) { return i < skip_begin || i >= skip_end ? i : i - O; };
     V x[ns] = {}, k1[ns] = {}, k2[ns] = {}, k3[ns] = {}, k4[ns] = {}, xs[ns] = {};
     ctrl.Initial(x + 3 + O);
     V trim[ns];
     for (int i = 0; i < ns; ++i) trim[i] = x[i];
-    SignalLanes<B> s0, s, last;
-    // The delayed input of lane j where it has a delay, else the stage's u_cmd.
-#define ADAPTUNE_U_REAL(n, fraction, u_cmd) \
-  (kTied ? (u_cmd) : URealLanes<B>(delayed, delay, n, fraction, u_cmd))
+    // The signals of the samples n and n - 1 (`last`, the one a lane that diverges at n ends
+    // with; before the first sample, the default), so that no step copies them.
+    SignalLanes<B> sample[2], s;
+    // The real channel's input: the delayed record in a lane with a delay, else the stage's
+    // u_cmd. `delayed_input` is DelayLanes::At of this step at the stage's fraction.
+#define ADAPTUNE_U_REAL(delayed_input, u_cmd) \
+  (kTied || !any_delayed ? (u_cmd) : lanes::Select<B>(delayed, (delayed_input), (u_cmd)))
     for (int n = 0;; ++n) {
       const double t = n * h;
+      SignalLanes<B>& s0 = sample[n & 1];
+      const SignalLanes<B>& last = sample[(n & 1) ^ 1];
       V rn;
       for (int j = 0; j < B; ++j) rn[j] = active[j] ? (*r[j])[n] : 0.0;
       core.template Evaluate<O>(x, rn, &s0);
@@ -271,12 +320,19 @@ struct LanesKernel {
       V sum0 = lanes::Splat<B>(0.0), sum1 = lanes::Splat<B>(0.0);
       int i = 0;
       for (; i + 1 < ns; i += 2) {
-        sum0 += x[i];
-        sum1 += x[i + 1];
+        sum0 += x[same_as(i)];
+        sum1 += x[same_as(i + 1)];
       }
-      if (i < ns) sum0 += x[i];
+      if (i < ns) sum0 += x[same_as(i)];
       const V sum = sum0 + sum1;
-      for (int j = 0; j < B; ++j) {
+      // Every lane finite and within the limit (the common case) in a few lane operations; only
+      // otherwise lane by lane, the single run's test.
+      const lanes::Mask<B> fine = lanes::IsFinite<B>(sum) & lanes::IsFinite<B>(s0.nz) &
+                                  lanes::IsFinite<B>(s0.u_cmd) &
+                                  ((s0.nz < 0.0 ? -s0.nz : s0.nz) <= divergence_nz);
+      bool all_fine = true;
+      for (int j = 0; j < B; ++j) all_fine &= fine[j] != 0;
+      for (int j = 0; j < B && !all_fine; ++j) {
         if (!active[j]) continue;
         const bool finite =
             std::isfinite(sum[j]) && std::isfinite(s0.nz[j]) && std::isfinite(s0.u_cmd[j]);
@@ -290,12 +346,9 @@ struct LanesKernel {
         }
       }
       if (live == 0) break;
-      if constexpr (!kTied) {
-        for (int j = 0; j < B; ++j)
-          if (delayed[j]) delay[j].Push(s0.u_cmd[j]);
-      }
+      if (!kTied && any_delayed) delay.Push(s0.u_cmd);
       // Stage 1 at t_n; its eta_rate belongs to the sample.
-      core.template Derivatives<O>(x, rn, ADAPTUNE_U_REAL(n, 0.0, s0.u_cmd), &s0, k1);
+      core.template Derivatives<O>(x, rn, ADAPTUNE_U_REAL(delay.At(n, 0.0), s0.u_cmd), &s0, k1);
       ctrl.template Derivatives<O, kTied>(core, x, rn, &s0, k1);
       for (int j = 0; j < B; ++j) {
         if (!active[j]) continue;
@@ -309,24 +362,29 @@ struct LanesKernel {
         }
       }
       if (live == 0) break;
-      last = s0;
 
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
+      // Stages 2 and 3 read the record at the same time, t_n + h/2.
+      const V u_half = !kTied && any_delayed ? delay.At(n, 0.5) : V{};
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k1[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
       core.template Evaluate<O>(xs, rn, &s);
       ctrl.template Evaluate<O, kTied>(core, xs, rn, &s);
-      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(n, 0.5, s.u_cmd), &s, k2);
+      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(u_half, s.u_cmd), &s, k2);
       ctrl.template Derivatives<O, kTied>(core, xs, rn, &s, k2);
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k2[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
       core.template Evaluate<O>(xs, rn, &s);
       ctrl.template Evaluate<O, kTied>(core, xs, rn, &s);
-      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(n, 0.5, s.u_cmd), &s, k3);
+      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(u_half, s.u_cmd), &s, k3);
       ctrl.template Derivatives<O, kTied>(core, xs, rn, &s, k3);
-      for (int i = 0; i < ns; ++i) xs[i] = x[i] + h * k3[i];
+      for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h * k3[i];
+      for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h * k3[i];
       core.template Evaluate<O>(xs, rn, &s);
       ctrl.template Evaluate<O, kTied>(core, xs, rn, &s);
-      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(n, 1.0, s.u_cmd), &s, k4);
+      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(delay.At(n, 1.0), s.u_cmd), &s, k4);
       ctrl.template Derivatives<O, kTied>(core, xs, rn, &s, k4);
-      for (int i = 0; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+      for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+      for (int i = skip_end; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
       ctrl.template AfterStep<O>(core, x, n + 1, h);
       for (int j = 0; j < B; ++j) {
         if (active[j]) {
@@ -334,7 +392,7 @@ struct LanesKernel {
         } else if (ended[j]) {
           // Dropped out in this step: back to trim, harmless until the others end.
           for (int i = 0; i < ns; ++i) x[i][j] = trim[i][j];
-          delayed[j] = false;
+          delayed[j] = 0;
           ended[j] = false;
         }
       }

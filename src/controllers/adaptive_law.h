@@ -21,6 +21,8 @@ struct AdaptiveLayout {
     return {c, c + order, c + order + 3, c + order + 6, c + order + 7};
   }
   static constexpr int States(int order) { return order + 7; }
+  /// The modelled channel's states, the first of the block.
+  static constexpr int ModelStates(int order) { return order; }
 };
 
 /// theta = 0 and lambda_hat = 1 at trim; everything else 0.

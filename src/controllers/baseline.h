@@ -19,6 +19,7 @@ struct Baseline {
   static std::vector<GeneDefault> Genes() { return {}; }
   static double* Gain(Params*, const std::string&) { return nullptr; }
   static constexpr int States(int) { return 0; }
+  static constexpr int ModelStates(int) { return 0; }
 
   Baseline(const CaseConfig&, const LoopCore&) {}
   void Initial(double*) const {}

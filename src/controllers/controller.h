@@ -81,17 +81,13 @@ struct LoopCore {
       return channel.Output<O>(x + model);
     }
   }
-  /// Derivatives of the model of the channel, driven by u_cmd; kTied: copied from the real
-  /// channel's (Derivatives below must have run).
+  /// Derivatives of the model of the channel, driven by u_cmd; kTied: none, for a tied kernel
+  /// does not integrate the model's states (the C::ModelStates(O) at `model`, src/loop_kernel.h):
+  /// they are the real channel's.
   template <int O, bool kTied>
   [[gnu::always_inline]] inline void ModelDerivatives(const double* x, int model, double u_cmd,
                                                       double* dx) const {
-    if constexpr (kTied) {
-      const int order = O > 0 ? O : channel.order();
-      for (int i = 0; i < order; ++i) dx[model + i] = dx[3 + i];
-    } else {
-      channel.Derivatives<O>(x + model, u_cmd, dx + model);
-    }
+    if constexpr (!kTied) channel.Derivatives<O>(x + model, u_cmd, dx + model);
   }
   /// Derivatives of [alpha, q, eI, real channel]; `u_real` is the real channel's input (u_cmd,
   /// or the delayed record when tau > 0). Fills s->eta_rate.
@@ -128,7 +124,9 @@ struct GeneDefault {
 ///      `Derivatives<O, kTied>(core, x, r, s, dx)`: its states' derivatives;
 ///      `AfterStep<O>(core, x, step, dt)`: after each RK4 step (projection, sampled updates);
 ///    a controller with a model of the channel reads and drives it through
-///    `core.ModelOutput<O, kTied>` and `core.ModelDerivatives<O, kTied>`.
+///    `core.ModelOutput<O, kTied>` and `core.ModelDerivatives<O, kTied>`, and holds its states
+///    first in its block: `static constexpr int ModelStates(int order)` of them (the order, or 0:
+///    no model), which a tied kernel does not integrate (the kernels static_assert it).
 template <class C>
 concept LoopController = requires(const C c, const LoopCore& core, double* x, const double* cx,
                                   LoopSignals* s, typename C::Params* p, JsonReader r) {
@@ -141,6 +139,7 @@ concept LoopController = requires(const C c, const LoopCore& core, double* x, co
   { C::Genes() } -> std::same_as<std::vector<GeneDefault>>;
   { C::Gain(p, std::string()) } -> std::same_as<double*>;
   { C::States(5) } -> std::same_as<int>;
+  { C::ModelStates(5) } -> std::same_as<int>;
   c.Initial(x);
   c.template Evaluate<5, false>(core, cx, 0.0, s);
   c.template Derivatives<5, false>(core, cx, 0.0, s, x);

@@ -38,6 +38,7 @@ struct L1Law {
     return AdaptiveGain(&p->adapt, kSection, path);
   }
   static constexpr int States(int order) { return AdaptiveLayout::States(order) + 1; }
+  static constexpr int ModelStates(int order) { return AdaptiveLayout::ModelStates(order); }
   /// The loop with the predictor form the parameters ask for.
   static std::shared_ptr<const LoopBase> Make(const CaseConfig& cfg, const PlantParams& truth,
                                               double tau);

@@ -76,6 +76,7 @@ struct L1Pwc {
   }
   /// The modelled channel, yhat (3), u_L1 and sigma_hat (3).
   static constexpr int States(int order) { return order + 7; }
+  static constexpr int ModelStates(int order) { return order; }
 
   L1Pwc(const CaseConfig& cfg, const LoopCore& core);
   void Initial(double*) const {}  // every state 0 at trim (the kernel zeroes the vector)

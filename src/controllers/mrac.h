@@ -44,6 +44,7 @@ struct MracLaw {
     return AdaptiveGain(&p->adapt, kSection, path);
   }
   static constexpr int States(int order) { return AdaptiveLayout::States(order); }
+  static constexpr int ModelStates(int order) { return AdaptiveLayout::ModelStates(order); }
   /// The loop with the form the parameters ask for.
   static std::shared_ptr<const LoopBase> Make(const CaseConfig& cfg, const PlantParams& truth,
                                               double tau);

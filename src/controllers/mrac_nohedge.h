@@ -30,6 +30,7 @@ struct MracNoHedge {
     return AdaptiveGain(p, kSection, path);
   }
   static constexpr int States(int order) { return AdaptiveLayout::States(order); }
+  static constexpr int ModelStates(int order) { return AdaptiveLayout::ModelStates(order); }
 
   MracNoHedge(const CaseConfig& cfg, const LoopCore& core);
   void Initial(double* xc) const { InitialAdaptive(xc, order_); }

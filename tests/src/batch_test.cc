@@ -87,19 +87,21 @@ struct LaneSpec {
   double horizon;
 };
 
-/// Seven lanes of `kind` that differ in their gains (a scale of the controller's genes), plant
+/// Ten lanes of `kind` that differ in their gains (a scale of the controller's genes), plant
 /// coefficients, delay and horizon; lane 3 has a violently unstable plant (Ma = +2000 1/s^2,
-/// its state overflows within 25 s), which diverges mid-run whatever the controller, and lane 5
-/// a long pure delay.
+/// its state overflows within 25 s), which diverges mid-run whatever the controller, lane 5 a
+/// long pure delay and lane 7 one shorter than a step (0.4 dt: the delayed record's read at the
+/// end of a step holds its newest sample). Ten, so that the last kernel of 4 or 8 lanes is part
+/// full (lanes 8 and 9, one without and one with a delay).
 std::vector<LaneSpec> Lanes(ControllerKind kind, bool delays) {
   const CaseConfig base = PaperCase();
-  const double scale[] = {1.0, 0.3, 3.0, 1.0, 2.0, 1.5, 0.5};
-  const double ma[] = {-0.484, -0.3, -0.8, 2000.0, -0.484, -0.6, -0.2};
-  const double lambda[] = {1.0, 0.6, 1.2, 1.0, 0.8, 1.0, 1.4};
-  const double tau[] = {0.0, 0.02, 0.05, 0.0, 0.0, 0.4, 0.01};
-  const double horizon[] = {25.0, 25.0, 12.0, 25.0, 25.0, 25.0, 7.5};
+  const double scale[] = {1.0, 0.3, 3.0, 1.0, 2.0, 1.5, 0.5, 1.2, 0.8, 1.1};
+  const double ma[] = {-0.484, -0.3, -0.8, 2000.0, -0.484, -0.6, -0.2, -0.484, -0.4, -0.5};
+  const double lambda[] = {1.0, 0.6, 1.2, 1.0, 0.8, 1.0, 1.4, 0.9, 1.1, 0.7};
+  const double tau[] = {0.0, 0.02, 0.05, 0.0, 0.0, 0.4, 0.01, 0.0004, 0.0, 0.03};
+  const double horizon[] = {25.0, 25.0, 12.0, 25.0, 25.0, 25.0, 7.5, 20.0, 15.0, 25.0};
   std::vector<LaneSpec> lanes;
-  for (int j = 0; j < 7; ++j) {
+  for (int j = 0; j < 10; ++j) {
     CaseConfig cfg = base;
     if (!kind.desired()) {
       std::any& params = cfg.controllers.at(kind.id());
@@ -225,7 +227,7 @@ TEST(Batch, PiecewiseConstantLanesSampleAtTheirOwnPeriods) {
   // l1_pwc lanes with M = 1, 3, 10, 7 steps per sample side by side.
   const ControllerKind kind = ParseController("l1_pwc");
   std::vector<LaneSpec> specs = Lanes(kind, false);
-  const double Ts[] = {0.001, 0.0025, 0.01, 0.007, 0.02, 0.004, 0.05};
+  const double Ts[] = {0.001, 0.0025, 0.01, 0.007, 0.02, 0.004, 0.05, 0.003, 0.006, 0.015};
   for (int j = 0; j < static_cast<int>(specs.size()); ++j)
     ParamsOf<controllers::L1Pwc>(&specs[j].cfg).Ts = Ts[j];
   CheckLanes(specs, kind, OptionsFor(specs[0].cfg, Record::kAll), true);
