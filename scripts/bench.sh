@@ -12,16 +12,34 @@
 # speedup can only be read against that.
 # The host's share of each vCPU drifts by 10-20 % over minutes here, so --reps N runs every
 # tuning N times (interleaved) and the speedup is taken from the fastest wall time of each.
-#   bash scripts/bench.sh                # everything (about 9 minutes on 2 cores)
+#   4. this build's single-run and batched kernels against another commit's, built beside it in
+#      build-rev/<commit> (interleaved, pinned, the fastest of 7 of each): by default the newest
+#      release tag (v*) if there is one and it is not HEAD, or --against REV; --against none skips,
+#   5. with --full-profile, the wall time of `reproduce --profile full` (2 threads) and its stages
+#      (pipeline.json): tunings, fronts, Monte Carlo and worst cases, the rest.
+#   bash scripts/bench.sh                # 1-3, and 4 if there is a release tag (about 9 minutes
+#                                        # on 2 cores, and the other build's, cached in build-rev/)
 #   bash scripts/bench.sh --quick        # tunings stopped after 12 generations (about 2 minutes)
 #   bash scripts/bench.sh --reps 3       # each tuning three times
+#   bash scripts/bench.sh --against c9873f8 --full-profile   # and the full profile (25 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 generations=60
 reps=1
+against=""
+full_profile=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --quick) generations=12 ;;
+    --full-profile) full_profile=1 ;;
+    --against)
+      against="${2:-}"
+      [[ -n "$against" ]] || {
+        echo "bench.sh: --against needs a commit, a tag or none" >&2
+        exit 2
+      }
+      shift
+      ;;
     --reps)
       reps="${2:-}"
       [[ "$reps" =~ ^[1-9][0-9]*$ ]] || {
@@ -31,7 +49,7 @@ while [[ $# -gt 0 ]]; do
       shift
       ;;
     *)
-      echo "bench.sh: unknown option $1 (--quick, --reps N)" >&2
+      echo "bench.sh: unknown option $1 (--quick, --reps N, --against REV|none, --full-profile)" >&2
       exit 2
       ;;
   esac
@@ -54,18 +72,26 @@ done
 # Value of a numeric key in a one-line JSON object (nlohmann::json's dump).
 num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
 # The batched lockstep kernel (B lanes per call) against the single-run kernel (B = 1), pinned
-# to the last CPU of this process, measured here, one after the other: throughput per run.
+# to the last CPU of this process, measured here, one after the other: throughput per run. Three
+# interleaved repetitions (B = 1, 2, 4, 8, then again), the fastest of each, so that the host's
+# drift over a minute does not land on one figure.
 cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' | awk -F- '{ print ($2 == "" ? $1 : $2) }' |
   tail -1)
 for c in baseline mrac l1; do
-  single=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch 1)
-  echo "$single"
+  declare -A fastest=()
+  for rep in 1 2 3; do
+    for b in 1 2 4 8; do
+      line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch "$b")
+      echo "$line"
+      v=$(num "$line" seconds_per_run)
+      if [[ -z "${fastest[$b]:-}" ]] || awk -v a="$v" -v b="${fastest[$b]}" 'BEGIN{exit !(a < b)}'; then
+        fastest[$b]=$v
+      fi
+    done
+  done
   for b in 2 4 8; do
-    line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch "$b")
-    echo "$line"
-    awk -v c="$c" -v b="$b" -v s1="$(num "$single" seconds_per_run)" \
-      -v sb="$(num "$line" seconds_per_run)" 'BEGIN {
-      printf "{\"what\":\"batch_throughput\",\"controller\":\"%s\",\"batch\":%d,", c, b
+    awk -v c="$c" -v b="$b" -v s1="${fastest[1]}" -v sb="${fastest[$b]}" 'BEGIN {
+      printf "{\"what\":\"batch_throughput\",\"controller\":\"%s\",\"batch\":%d,\"reps\":3,", c, b
       printf "\"single_run_s\":%.4g,\"per_lane_run_s\":%.4g,\"ratio\":%.3f}\n", s1, sb, s1 / sb }'
   done
 done
@@ -133,3 +159,74 @@ awk -v m1="${wall[mrac-1]}" -v l1="${wall[l1-1]}" -v m2="${wall[mrac-2]}" -v l2=
     printf "\"wall_1_thread_s\":%.2f,\"wall_2_threads_s\":%.2f,", m1 + l1, m2 + l2
     printf "\"speedup_mrac\":%.3f,\"speedup_l1\":%.3f,", m1 / m2, l1 / l2
     printf "\"speedup\":%.3f}\n", (m1 + l1) / (m2 + l2) }'
+
+# 4. This build's kernels against another commit's (the newest release tag by default).
+if [[ -z "$against" ]]; then
+  against=$(git describe --tags --abbrev=0 --match 'v*' 2>/dev/null || true)
+  if [[ -n "$against" && "$(git rev-parse "$against^{commit}")" == "$(git rev-parse HEAD)" ]]; then
+    against=""
+  fi
+  [[ -n "$against" ]] || echo '{"what":"against","skipped":"no release tag before HEAD (--against REV chooses a commit)"}'
+fi
+if [[ -n "$against" && "$against" != none ]]; then
+  rev=$(git rev-parse --short=12 "$against^{commit}") || {
+    echo "bench.sh: --against $against: no such commit" >&2
+    exit 2
+  }
+  tree="build-rev/$rev"
+  if [[ ! -x "$tree/build/bin/adaptune" ]]; then
+    rm -rf "$tree"
+    mkdir -p build-rev
+    git archive --format=tar --prefix="$rev/" "$rev" | tar -x -C build-rev
+    (cd "$tree" && CCACHE_BASEDIR="$PWD" cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null &&
+      CCACHE_BASEDIR="$PWD" cmake --build build -j"$(nproc)" --target adaptune) >&2
+  fi
+  # seconds_per_run of one kernel figure of this build (new) or of the other one (old, which runs
+  # from its own tree with its own config files); empty if the other build has no such figure
+  # (an older bench without --batch fails, and its line says so).
+  kernel() {
+    if [[ $1 == old ]]; then
+      (cd "$tree" && taskset -c "$cpu" build/bin/adaptune bench --controller "$2" --runs 200 \
+        --batch "$3" 2>/dev/null) || true
+    else
+      taskset -c "$cpu" "$bin" bench --controller "$2" --runs 200 --batch "$3"
+    fi | sed -nE 's/.*"seconds_per_run":([^,}]*).*/\1/p'
+  }
+  is_less() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(b == "" || a < b) }'; }
+  for c in baseline mrac l1; do
+    for b in 1 4; do
+      best_new="" best_old=""
+      for rep in 1 2 3 4 5 6 7; do
+        v=$(kernel new "$c" "$b")
+        if is_less "$v" "$best_new"; then best_new=$v; fi
+        v=$(kernel old "$c" "$b")
+        if [[ -n "$v" ]] && is_less "$v" "$best_old"; then best_old=$v; fi
+      done
+      if [[ -z "$best_old" ]]; then
+        echo "{\"what\":\"against\",\"rev\":\"$rev\",\"controller\":\"$c\",\"batch\":$b,\"skipped\":\"no such figure in $rev, or its bench failed\"}"
+        continue
+      fi
+      awk -v c="$c" -v b="$b" -v r="$rev" -v n="$best_new" -v o="$best_old" 'BEGIN {
+        printf "{\"what\":\"against\",\"rev\":\"%s\",\"controller\":\"%s\",\"batch\":%d,", r, c, b
+        printf "\"this_s\":%.4g,\"rev_s\":%.4g,\"speedup\":%.3f}\n", n, o, o / n }'
+    done
+  done
+fi
+
+# 5. The full-profile reproduction, its wall time and its stages.
+if [[ $full_profile == 1 ]]; then
+  "$bin" reproduce --profile full --threads 2 --no-plot --quiet --out "$out/full" >&2
+  python3 - "$out/full/pipeline.json" <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))
+groups = {"tunings": 0.0, "fronts": 0.0, "montecarlo_worstcase": 0.0, "rest": 0.0}
+for s in p["stages"]:
+    name, t = s["name"], s["wall_time_s"]
+    key = ("tunings" if name.startswith("tune_") else "fronts" if name.startswith("pareto")
+           else "montecarlo_worstcase" if name.startswith(("montecarlo", "worstcase")) else "rest")
+    groups[key] += t
+print(json.dumps({"what": "full_profile", "wall_s": round(p["timing"]["wall_time_s"], 1),
+                  "stages_s": {k: round(v, 1) for k, v in groups.items()},
+                  "note": "stages are summed wall times; stages of one level run side by side"}))
+PY
+fi
