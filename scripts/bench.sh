@@ -226,7 +226,6 @@ for s in p["stages"]:
            else "montecarlo_worstcase" if name.startswith(("montecarlo", "worstcase")) else "rest")
     groups[key] += t
 print(json.dumps({"what": "full_profile", "wall_s": round(p["timing"]["wall_time_s"], 1),
-                  "stages_s": {k: round(v, 1) for k, v in groups.items()},
-                  "note": "stages are summed wall times; stages of one level run side by side"}))
+                  "stages_s": {k: round(v, 1) for k, v in groups.items()}}))
 PY
 fi
