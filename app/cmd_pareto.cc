@@ -42,6 +42,10 @@ constexpr ParetoFlag kParetoFlags[] = {
     {"--population", "population", "population size (>= 4)", false},
     {"--max-generations", "max_generations", "generations after the initial population", true},
     {"--max-margin", "max_margin_s", "s, cap of the margin objectives", false},
+    {"--screen-scan-step", "screen_scan_step",
+     "s, scan step of the margin searches during the search (the final population is verified "
+     "on tdm.scan_step)",
+     false},
 };
 constexpr int kNumParetoFlags = sizeof(kParetoFlags) / sizeof(kParetoFlags[0]);
 
@@ -210,11 +214,19 @@ int Run(const ParetoCliOptions& o) {
   const ParetoOptions opt = tuner::ReadParetoOptions(cfg);
   const tuner::TunerOptions tuner_opt = tuner::ReadTunerOptions(cfg.tuner);
   const std::map<ControllerKind, TunedPoint> tuned = ReadTuned(o.tuned);
+  // problems[c]: controller c's search, margins on the screen's scan; problems[K + c]: its
+  // verification, the full search's scan (K controllers).
+  const size_t K = kinds.size();
   std::vector<std::unique_ptr<ParetoProblem>> problems;
-  std::vector<Genes> seeds(kinds.size());
-  for (size_t c = 0; c < kinds.size(); ++c) {
-    problems.push_back(
-        std::make_unique<ParetoProblem>(cfg, kinds[c], tuner_opt.genes(kinds[c]), opt));
+  std::vector<Genes> seeds(K);
+  for (tuner::MarginScan scan : {tuner::MarginScan::kScreen, tuner::MarginScan::kFull})
+    for (size_t c = 0; c < K; ++c)
+      problems.push_back(
+          std::make_unique<ParetoProblem>(cfg, kinds[c], tuner_opt.genes(kinds[c]), opt, scan));
+  // The screen's scan visits a subset of the full one's delays; when it is the full one, the
+  // search's values are the verified ones.
+  const bool verify = problems[0]->scan_step() != problems[K]->scan_step();
+  for (size_t c = 0; c < K; ++c) {
     if (!opt.initial_from_config) continue;
     const tuner::Bounds b = problems[c]->Bounds();
     const Genes g = problems[c]->tuning().ConfigGenes();
@@ -301,10 +313,11 @@ int Run(const ParetoCliOptions& o) {
       }
       char buf[256];
       std::snprintf(buf, sizeof buf,
-                    "%s gen %d/%d | evals %ld | front %zu points, margin %.3f-%.3f s | "
+                    "%s gen %d/%d | evals %ld | front %zu points, margin %.3f-%.3f s%s | "
                     "hypervolume %.6g | elapsed %s",
                     what.c_str(), s.generation, G, s.evaluations, f.size(), mmin, mmax,
-                    tuner::Hypervolume(f, ref_min), Duration(elapsed_before + now_s()).c_str());
+                    verify ? " (screened)" : "", tuner::Hypervolume(f, ref_min),
+                    Duration(elapsed_before + now_s()).c_str());
       std::cerr << buf << "\n";
     };
     const tuner::BatchEvaluator eval = evaluator(c);
@@ -320,6 +333,28 @@ int Run(const ParetoCliOptions& o) {
   }
   checkpoint(elapsed_before + now_s());
 
+  // The verification: every member of each final population again, its margins from the full
+  // search (the same cost run, so the same J), which gives the fronts written below. A point the
+  // screen rated too well (an instability between two screened delays) loses its place there.
+  std::vector<std::vector<MoIndividual>> verified(K);
+  std::vector<double> verify_s(K, 0.0);
+  for (size_t c = 0; c < K; ++c) {
+    const double t0 = now_s();
+    if (!verify) {
+      verified[c] = states[c]->population;
+      continue;
+    }
+    std::vector<Genes> xs;
+    for (const MoIndividual& ind : states[c]->population) xs.push_back(ind.x);
+    const tuner::BatchEvaluator eval = evaluator(K + c);
+    arena.execute([&] { verified[c] = tuner::EvaluateAll(*problems[K + c], eval, std::move(xs)); });
+    verify_s[c] = now_s() - t0;
+    if (!o.f.quiet)
+      std::cerr << "[pareto " << Name(kinds[c]) << "] verified the " << verified[c].size()
+                << " final points on the full " << FormatNumber(problems[K + c]->scan_step())
+                << " s scan in " << Duration(verify_s[c]) << "\n";
+  }
+
   // The fronts.
   std::vector<std::string> gene_columns;
   for (const auto& p : problems)
@@ -331,20 +366,21 @@ int Run(const ParetoCliOptions& o) {
   csv << "controller";
   for (const auto& n : gene_columns) csv << ',' << n;
   csv << ",J,time_delay_margin_s" << (hq ? ",hq_delay_margin_s" : "")
-      << ",margin_at_cap,linf,rms,control,command\n";
+      << ",margin_at_cap,linf,rms,control,screened_time_delay_margin_s,command\n";
   Json fronts = Json::array();
   std::vector<Front> all;
-  for (size_t c = 0; c < kinds.size(); ++c) {
+  for (size_t c = 0; c < K; ++c) {
     const ParetoProblem& p = *problems[c];
     const Nsga2State& s = *states[c];
+    const std::vector<MoIndividual>& pop = verified[c];
     Front fr;
     fr.kind = kinds[c];
-    fr.members = tuner::FirstFront(s.population);
+    fr.members = tuner::FirstFront(pop);
     std::vector<double> J, margin;
     Json points = Json::array();
     int row = 0;
     for (int i : fr.members) {
-      const MoIndividual& ind = s.population[i];
+      const MoIndividual& ind = pop[i];
       fr.f.push_back(ind.f);
       J.push_back(p.Natural(ind.f, 0));
       margin.push_back(p.Natural(ind.f, 1));
@@ -365,9 +401,31 @@ int Run(const ParetoCliOptions& o) {
           << FormatNumber(ind.extras[ParetoProblem::kLinf]) << ','
           << FormatNumber(ind.extras[ParetoProblem::kRms]) << ','
           << FormatNumber(ind.extras[ParetoProblem::kControl]) << ','
+          << FormatNumber(p.Natural(s.population[i].f, 1)) << ','
           << PointCommand(p, ind.x, opt.max_margin_s, row++) << "\n";
     }
     fr.hypervolume = tuner::Hypervolume(fr.f, ref_min);
+    // What the verification changed: margins of the final population against the screen's, and
+    // the screened front against the verified one.
+    std::vector<std::vector<double>> screened_f;
+    for (int i : tuner::FirstFront(s.population)) screened_f.push_back(s.population[i].f);
+    int lower = 0, higher = 0;
+    double largest_drop = 0.0;
+    for (size_t i = 0; i < pop.size(); ++i) {
+      const double d = p.Natural(s.population[i].f, 1) - p.Natural(pop[i].f, 1);
+      if (d > 0) ++lower;
+      if (d < 0) ++higher;
+      if (d > largest_drop) largest_drop = d;
+    }
+    const Json verification{{"scan_step_s", problems[K + c]->scan_step()},
+                            {"screen_scan_step_s", p.scan_step()},
+                            {"verified", verify},
+                            {"points_verified", verify ? pop.size() : 0},
+                            {"margins_lower_than_screened", lower},
+                            {"margins_higher_than_screened", higher},
+                            {"largest_margin_drop_s", largest_drop},
+                            {"screened_front_points", screened_f.size()},
+                            {"screened_hypervolume", tuner::Hypervolume(screened_f, ref_min)}};
     Json at = Json::object();
     for (double m : opt.read_margins_s) {
       const auto b = tuner::BestJAtMargin(J, margin, m);
@@ -379,6 +437,8 @@ int Run(const ParetoCliOptions& o) {
                {"evaluations", s.evaluations},
                {"generations", s.generation},
                {"search_wall_s", search_s[c]},
+               {"verification_wall_s", verify_s[c]},
+               {"verification", verification},
                {"margin_span_s",
                 {{"min", margin.empty() ? Json(nullptr)
                                         : Json(*std::min_element(margin.begin(), margin.end()))},
@@ -436,8 +496,10 @@ int Run(const ParetoCliOptions& o) {
              {"resumed", resuming},
              {"threads", threads},
              {"ranks", mpi::Size()}}}};
-  // Format 2: the invocation's wall time is timing.wall_time_s (format 1: timing.wall_s).
-  StampResult(&res, "adaptune-pareto-front-2", now_s());
+  // Format 3: the fronts are the verified final populations' (format 2: the search's values on
+  // the full scan), with `verification` per front and front.csv's screened margins. Format 2:
+  // the invocation's wall time is timing.wall_time_s (format 1: timing.wall_s).
+  StampResult(&res, "adaptune-pareto-front-3", now_s());
   out.WriteText("front.csv", csv.str());
   out.WriteJson("front.json", res);
 
@@ -532,7 +594,8 @@ void RegisterPareto(CLI::App& app, int* exit_code) {
         sub->add_option(kParetoFlags[i].flag, o->values[i],
                         std::string(kParetoFlags[i].help) + " (default: the config's pareto." +
                             kParetoFlags[i].key + ")");
-    opt->type_name(std::string(kParetoFlags[i].key) == "max_margin_s" ? "FLOAT" : "INT");
+    const std::string key = kParetoFlags[i].key;
+    opt->type_name(key == "max_margin_s" || key == "screen_scan_step" ? "FLOAT" : "INT");
     if (defaults.is_object() && defaults.contains(kParetoFlags[i].key))
       opt->default_str(defaults.at(kParetoFlags[i].key).dump());
   }

@@ -102,6 +102,23 @@ ParetoOptions ReadParetoOptions(const CaseConfig& cfg) {
             r.PathOf("max_margin_s") + " = k tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) +
                 ") with k whole");
   }
+  o.screen_scan_step = r.Number("screen_scan_step");
+  {
+    // The screen's scan must reach the cap as the full one does, and visit only delays the
+    // full scan visits too (so that a screened instability is one the full search sees).
+    const std::string p = r.PathOf("screen_scan_step");
+    Require(o.screen_scan_step >= cfg.tdm.scan_step && o.screen_scan_step <= o.max_margin_s, p,
+            o.screen_scan_step,
+            "tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) + ") <= " + p +
+                " <= pareto.max_margin_s (= " + FormatNumber(o.max_margin_s) + ")");
+    const double m = o.screen_scan_step / cfg.tdm.scan_step;
+    Require(std::abs(m - std::round(m)) <= 1e-9 * m, p, o.screen_scan_step,
+            p + " = m tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) + ") with m whole");
+    const double k = o.max_margin_s / o.screen_scan_step;
+    Require(std::abs(k - std::round(k)) <= 1e-9 * k, r.PathOf("max_margin_s"), o.max_margin_s,
+            r.PathOf("max_margin_s") + " = k " + p + " (= " + FormatNumber(o.screen_scan_step) +
+                ") with k whole");
+  }
   o.nsga.population = ReadInt(r, "population", 0, 1e6);
   o.nsga.max_generations = ReadInt(r, "max_generations", 0, 1e9);
   {
@@ -161,6 +178,7 @@ Json ToJson(const ParetoOptions& o) {
   }
   return Json{{"objectives", obj},
               {"max_margin_s", o.max_margin_s},
+              {"screen_scan_step", o.screen_scan_step},
               {"population", o.nsga.population},
               {"max_generations", o.nsga.max_generations},
               {"seed", o.nsga.seed},
@@ -176,29 +194,35 @@ Json ToJson(const ParetoOptions& o) {
 namespace {
 
 // The case for the evaluations: the JSON members not needed by the runs emptied (the map
-// section stays: the HQ margin runs the map's step), tdm.max_delay at the cap.
-CaseConfig Stripped(const CaseConfig& cfg, double cap, bool hq) {
+// section stays: the HQ margin runs the map's step), tdm.max_delay at the cap, tdm.scan_step
+// the scan's.
+CaseConfig Stripped(const CaseConfig& cfg, double cap, double scan_step, bool hq) {
   CaseConfig c = cfg;
   if (!hq) c.resolved = Json();  // the HQ margin's map checks read the plant section from it
   c.tuner = c.frf = c.report = c.pareto = Json::object();
   c.tdm.max_delay = cap;
+  c.tdm.scan_step = scan_step;
   return c;
 }
 
 }  // namespace
 
 ParetoProblem::ParetoProblem(const CaseConfig& cfg, ControllerKind kind,
-                             std::vector<GeneSpec> genes, const ParetoOptions& options)
+                             std::vector<GeneSpec> genes, const ParetoOptions& options,
+                             MarginScan scan)
     : tuning_(cfg, kind, std::move(genes)),
       objectives_(options.objectives),
       max_margin_s_(options.max_margin_s) {
-  base_ = Stripped(cfg, max_margin_s_, options.has(ObjectiveKind::kHqDelayMargin));
+  base_ = Stripped(cfg, max_margin_s_,
+                   scan == MarginScan::kScreen ? options.screen_scan_step : cfg.tdm.scan_step,
+                   options.has(ObjectiveKind::kHqDelayMargin));
 }
 
 std::string ParetoProblem::Name() const {
   std::string s = std::string("pareto front of ") + adaptune::Name(tuning_.kind()) + ": J";
   for (size_t i = 1; i < objectives_.size(); ++i) s += " vs " + std::string(Column(objectives_[i]));
-  return s + " (margins capped at " + FormatNumber(max_margin_s_) + " s)";
+  return s + " (margins capped at " + FormatNumber(max_margin_s_) + " s, scanned in " +
+         FormatNumber(base_.tdm.scan_step) + " s)";
 }
 
 std::vector<std::string> ParetoProblem::ObjectiveNames() const {

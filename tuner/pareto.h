@@ -27,6 +27,9 @@ struct ParetoOptions {
   Nsga2Options nsga;
   std::vector<ObjectiveKind> objectives;  // J, time_delay_margin[, hq_delay_margin]
   double max_margin_s = 1.0;
+  /// s, the scan step of the margin searches during the search; the final population is
+  /// verified with the full search's tdm.scan_step (equal to it: no verification needed).
+  double screen_scan_step = 0.05;
   bool initial_from_config = true;
   /// The hypervolume's reference point in natural units, by objective (J, margins in s): a
   /// point counts only if it is better in every objective (J below, margins above).
@@ -41,18 +44,22 @@ struct ParetoOptions {
 ParetoOptions ReadParetoOptions(const CaseConfig& cfg);
 Json ToJson(const ParetoOptions& o);
 
+/// Which scan a ParetoProblem's margin searches use: the search's screen
+/// (pareto.screen_scan_step) or the full search's tdm.scan_step (the verification).
+enum class MarginScan { kScreen, kFull };
+
 /// The problem for one controller. Objectives (minimised): J, -margin, [-hq margin]. The margin
 /// is TimeDelayMargin on a copy of the case with tdm.max_delay = max_margin_s (scan in
-/// tdm.scan_step, bisection to tdm.resolution; every scanned delay up to the cap stable gives
-/// the cap); the HQ margin is HqDelayMargins' level 2 with the same cap, -tdm.hq_grid when
-/// level 2 is not reached even without delay. The cost run and the margin searches run as
-/// parallel tasks. Thread-safe.
-/// Extras, in order: linf, rms, control, diverged, margin_at_cap (0/1), margin_runs, hq_runs.
+/// pareto.screen_scan_step or tdm.scan_step, by `scan`; bisection to tdm.resolution; every
+/// scanned delay up to the cap stable gives the cap); the HQ margin is HqDelayMargins' level 2 with
+/// the same cap, -tdm.hq_grid when level 2 is not reached even without delay. The cost run and the
+/// margin searches run as parallel tasks. Thread-safe. Extras, in order: linf, rms, control,
+/// diverged, margin_at_cap (0/1), margin_runs, hq_runs.
 class ParetoProblem final : public MultiObjectiveProblem {
  public:
   /// @throws ConfigError as TuningProblem (no gene tuned, controller not tunable).
   ParetoProblem(const CaseConfig& cfg, ControllerKind kind, std::vector<GeneSpec> genes,
-                const ParetoOptions& options);
+                const ParetoOptions& options, MarginScan scan = MarginScan::kScreen);
   Value Evaluate(const Genes& genes) const override;
   /// Evaluate of every point, the same values bit for bit: in groups of BatchGroupSize()
   /// points, the cost runs and the margin searches share the batched kernel's lanes (Costs,
@@ -68,6 +75,8 @@ class ParetoProblem final : public MultiObjectiveProblem {
   const std::vector<ObjectiveKind>& objectives() const { return objectives_; }
   /// Natural value (J, margin in s) of objective i of a minimised vector.
   double Natural(const std::vector<double>& f, size_t i) const;
+  /// s, the scan step of this problem's margin searches.
+  double scan_step() const { return base_.tdm.scan_step; }
   enum Extra { kLinf, kRms, kControl, kDiverged, kMarginAtCap, kMarginRuns, kHqRuns, kNumExtras };
 
  private:

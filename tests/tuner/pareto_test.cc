@@ -23,28 +23,34 @@ using testing::ReadText;
 using testing::RunArgv;
 using testing::TempDir;
 
-ParetoProblem MakeProblem(const CaseConfig& cfg, ControllerKind k) {
-  return ParetoProblem(cfg, k, ReadTunerOptions(cfg.tuner).genes(k), ReadParetoOptions(cfg));
+ParetoProblem MakeProblem(const CaseConfig& cfg, ControllerKind k,
+                          MarginScan scan = MarginScan::kScreen) {
+  return ParetoProblem(cfg, k, ReadTunerOptions(cfg.tuner).genes(k), ReadParetoOptions(cfg), scan);
 }
 
 TEST(ParetoProblem, ObjectivesAreTheEvaluatorsOnTheGenesGains) {
   // The config's own MRAC gains: J from TuningCost and the margin from the full search with
-  // tdm.max_delay at the cap, computed here on the case with the gains as they are.
+  // tdm.max_delay at the cap, computed here on the case with the gains as they are: the
+  // search's problem scans in pareto.screen_scan_step, the verification's in tdm.scan_step.
   const CaseConfig cfg = PaperCase({"pareto.max_margin_s=0.5"});
-  const ParetoProblem p = MakeProblem(cfg, ControllerKind::kMrac);
-  const auto v = p.Evaluate(p.tuning().ConfigGenes());
-  CaseConfig c = cfg;
-  c.tdm.max_delay = 0.5;
-  const TdmResult m = TimeDelayMargin(c, ControllerKind::kMrac);
   const CostTerms cost = TuningCost(cfg, ControllerKind::kMrac);
-  ASSERT_EQ(v.objectives.size(), 2u);
-  EXPECT_EQ(v.objectives[0], cost.J);
-  EXPECT_EQ(v.objectives[1], -m.margin_s);
-  EXPECT_FALSE(m.at_least);  // the config's gains: 0.264 s, below the cap
-  EXPECT_NEAR(m.margin_s, 0.264, 0.002);
-  EXPECT_EQ(v.extras[ParetoProblem::kMarginAtCap], 0.0);
-  EXPECT_EQ(v.extras[ParetoProblem::kMarginRuns], m.simulations());
-  EXPECT_EQ(p.Natural(v.objectives, 1), m.margin_s);
+  for (auto [scan, step] : {std::pair{MarginScan::kScreen, 0.05}, {MarginScan::kFull, 0.01}}) {
+    const ParetoProblem p = MakeProblem(cfg, ControllerKind::kMrac, scan);
+    EXPECT_EQ(p.scan_step(), step);
+    const auto v = p.Evaluate(p.tuning().ConfigGenes());
+    CaseConfig c = cfg;
+    c.tdm.max_delay = 0.5;
+    c.tdm.scan_step = step;
+    const TdmResult m = TimeDelayMargin(c, ControllerKind::kMrac);
+    ASSERT_EQ(v.objectives.size(), 2u);
+    EXPECT_EQ(v.objectives[0], cost.J);
+    EXPECT_EQ(v.objectives[1], -m.margin_s) << step;
+    EXPECT_FALSE(m.at_least);  // the config's gains: 0.264 s, below the cap
+    EXPECT_NEAR(m.margin_s, 0.264, 0.002);
+    EXPECT_EQ(v.extras[ParetoProblem::kMarginAtCap], 0.0);
+    EXPECT_EQ(v.extras[ParetoProblem::kMarginRuns], m.simulations());
+    EXPECT_EQ(p.Natural(v.objectives, 1), m.margin_s);
+  }
 }
 
 TEST(ParetoProblem, MarginIsCappedAndTheHqObjectiveIsLevel2) {
@@ -123,6 +129,11 @@ TEST(ParetoOptions, BadFieldsAreNamed) {
   EXPECT_EQ(field({"pareto.max_margin_s=3"}), "pareto.max_margin_s");
   EXPECT_EQ(field({"pareto.max_margin_s=0.555"}), "pareto.max_margin_s");  // not k * 0.01
   EXPECT_EQ(field({"pareto.max_margin_s=0.55"}), "(none)");
+  EXPECT_EQ(field({"pareto.screen_scan_step=0.005"}), "pareto.screen_scan_step");  // < 0.01
+  EXPECT_EQ(field({"pareto.screen_scan_step=0.015"}), "pareto.screen_scan_step");  // not m 0.01
+  EXPECT_EQ(field({"pareto.screen_scan_step=2"}), "pareto.screen_scan_step");      // > the cap
+  EXPECT_EQ(field({"pareto.screen_scan_step=0.03"}), "pareto.max_margin_s");       // 1 != k 0.03
+  EXPECT_EQ(field({"pareto.screen_scan_step=0.01"}), "(none)");
   EXPECT_EQ(field({"pareto.read_margins_s=[0.2,1.5]"}), "pareto.read_margins_s[1]");
   EXPECT_EQ(field({"pareto.mutation_probability=2"}), "pareto.mutation_probability");
   EXPECT_EQ(field({"pareto.extra=1"}), "pareto.extra");
@@ -202,11 +213,18 @@ TEST_F(ParetoCli, OneAndTwoThreadsGiveByteIdenticalFrontsAndResumeEqualsUninterr
     std::vector<std::string> cells;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    ASSERT_GE(cells.size(), 12u);
+    ASSERT_GE(cells.size(), 13u);
     pts.push_back({std::stod(cells[5]), -std::stod(cells[6])});
     EXPECT_LE(std::stod(cells[6]), 0.5);
-    commands.push_back(cells[11]);
+    EXPECT_LE(std::stod(cells[11]), 0.5);  // the screen's margin of the point
+    commands.push_back(cells[12]);
   }
+  // The front is the verified final population's: all 4 points searched again on the full scan.
+  EXPECT_EQ(j["format"], "adaptune-pareto-front-3");
+  EXPECT_EQ(f["verification"]["verified"], true);
+  EXPECT_EQ(f["verification"]["points_verified"], 4);
+  EXPECT_EQ(f["verification"]["scan_step_s"], 0.01);
+  EXPECT_EQ(f["verification"]["screen_scan_step_s"], 0.05);
   EXPECT_EQ(f["points"], pts.size());
   for (size_t i = 0; i < pts.size(); ++i)
     for (size_t k = 0; k < pts.size(); ++k) EXPECT_FALSE(Dominates(pts[k], pts[i]));
