@@ -5,6 +5,8 @@
 // *_lanes.cc file, which instantiates Loop<C>::RunLanes for its controller type(s): a
 // translation unit of its own, so that the single-run kernel's unit is compiled as before.
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -72,6 +74,22 @@ inline std::string DivergedMessage(bool finite, double nz, double t, double dive
   return os.str();
 }
 
+/// B lanes of int32 (a vector_size on a dependent alias template is dropped, so one type per B).
+template <int B>
+struct IndexOf;
+template <>
+struct IndexOf<2> {
+  typedef int type __attribute__((vector_size(8)));
+};
+template <>
+struct IndexOf<4> {
+  typedef int type __attribute__((vector_size(16)));
+};
+template <>
+struct IndexOf<8> {
+  typedef int type __attribute__((vector_size(32)));
+};
+
 /// The pure delays of B lanes: one record of every lane's u_cmd at each step boundary, and
 /// DelayLine::At lane by lane with its operations in lanes (the same numbers), so that a stage
 /// reads all lanes' delayed inputs at once instead of interpolating B records one by one.
@@ -79,10 +97,34 @@ template <int B>
 class DelayLanes {
  public:
   using V = lanes::Vec<B>;
-  /// tau_steps: each lane's DelayLine::tau_steps(); steps: the most samples a run records.
-  DelayLanes(const V& tau_steps, int steps) : tau_steps_(tau_steps) {
+  /// tau_steps: each lane's DelayLine::tau_steps(), `delayed` the lanes that read theirs (the
+  /// others read another lane's delay, whose values the kernel discards); steps: the most
+  /// samples a run records.
+  DelayLanes(const V& tau_steps, const lanes::Mask<B>& delayed, int steps) : tau_steps_(tau_steps) {
     samples_.reserve(static_cast<size_t>(steps) * B);
+    double most = 0.0, least = 0.0;
+    bool any = false;
+    for (int j = 0; j < B; ++j) {
+      if (!delayed[j]) continue;
+      most = any ? std::max(most, tau_steps[j]) : tau_steps[j];
+      least = any ? std::min(least, tau_steps[j]) : tau_steps[j];
+      any = true;
+    }
+    for (int j = 0; j < B; ++j) {
+      if (!delayed[j]) tau_steps_[j] = most;
+      lane_[j] = j;
+    }
+    // With every delay at least 2 steps, a read at step n + fraction (fraction in [0, 1], after
+    // the push of step n) lies at or below n - 1: below the newest sample, so it interpolates
+    // between two recorded samples, and At(n, 1) equals At(n + 1, 0) (the same s, the same two
+    // samples). From step ceil(most) + 1 on it also lies at or above 1: no lane reads before
+    // the record starts, and At needs neither its clamp nor its two selects.
+    long_delays_ = any && least >= 2.0;
+    fast_from_ =
+        long_delays_ ? static_cast<int>(std::ceil(most)) + 1 : std::numeric_limits<int>::max();
   }
+  /// Every lane's delay at least 2 steps: At(n, 1.0) is At(n + 1, 0.0).
+  bool long_delays() const { return long_delays_; }
   // Lane vectors by reference or inline only (the kernels that use this have other targets),
   // and the record as doubles, B per step, which needs no over-aligned allocation.
   [[gnu::always_inline]] void Push(const V& u) {
@@ -92,8 +134,21 @@ class DelayLanes {
   /// past it, else the linear interpolation.
   [[gnu::always_inline]] V At(int step, double fraction) const {
     const V s = lanes::Splat<B>(step + fraction) - tau_steps_;
+    V i0 = s, lo, hi;  // (initialised for GCC's -Wmaybe-uninitialized; every lane is set below)
+    if (step >= fast_from_) {
+      // 1 <= s <= newest - 1 < 2^31 in every lane (the constructor): the interpolation alone,
+      // with floor(s) as the truncation to int32 and back in lanes (exact for s > 0).
+      using I = typename IndexOf<B>::type;
+      const I k = __builtin_convertvector(s, I);
+      i0 = __builtin_convertvector(k, V);
+      const I at = k * B + lane_;
+      for (int j = 0; j < B; ++j) {
+        lo[j] = samples_[static_cast<size_t>(at[j])];
+        hi[j] = samples_[static_cast<size_t>(at[j]) + B];
+      }
+      return lo + (s - i0) * (hi - lo);
+    }
     const int newest = static_cast<int>(samples_.size() / B) - 1;
-    V i0, lo, hi;
     for (int j = 0; j < B; ++j) {
       i0[j] = std::floor(s[j]);
       // Clamped before the conversion (s < 0 reads sample 0, and the select below discards it).
@@ -109,6 +164,9 @@ class DelayLanes {
 
  private:
   V tau_steps_;
+  typename IndexOf<B>::type lane_;  // 0, 1, ..., B - 1
+  bool long_delays_ = false;
+  int fast_from_ = 0;            // the first step whose reads need no clamp
   std::vector<double> samples_;  // lane j of step n at n B + j
 };
 
@@ -286,7 +344,10 @@ struct LanesKernel {
       active[j] = true;
       ++live;
     }
-    kernel::DelayLanes<B> delay(tau_steps, any_delayed ? most_steps + 1 : 0);
+    kernel::DelayLanes<B> delay(tau_steps, delayed, any_delayed ? most_steps + 1 : 0);
+    // The delayed input at t_n: the last step's read at t_n when every delay is at least 2 steps.
+    const bool reuse_end_read = !kTied && any_delayed && delay.long_delays();
+    V u_end{};  // the delayed input at t_n + h, read in stage 4
     const V divergence_nz = lanes::Splat<B>(opt.divergence_nz);
 
     // A tied kernel does not integrate the controllers' model of the channel: its states are the
@@ -348,7 +409,9 @@ struct LanesKernel {
       if (live == 0) break;
       if (!kTied && any_delayed) delay.Push(s0.u_cmd);
       // Stage 1 at t_n; its eta_rate belongs to the sample.
-      core.template Derivatives<O>(x, rn, ADAPTUNE_U_REAL(delay.At(n, 0.0), s0.u_cmd), &s0, k1);
+      core.template Derivatives<O>(
+          x, rn, ADAPTUNE_U_REAL(reuse_end_read && n > 0 ? u_end : delay.At(n, 0.0), s0.u_cmd), &s0,
+          k1);
       ctrl.template Derivatives<O, kTied>(core, x, rn, &s0, k1);
       for (int j = 0; j < B; ++j) {
         if (!active[j]) continue;
@@ -381,7 +444,8 @@ struct LanesKernel {
       for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h * k3[i];
       core.template Evaluate<O>(xs, rn, &s);
       ctrl.template Evaluate<O, kTied>(core, xs, rn, &s);
-      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(delay.At(n, 1.0), s.u_cmd), &s, k4);
+      if (!kTied && any_delayed) u_end = delay.At(n, 1.0);
+      core.template Derivatives<O>(xs, rn, ADAPTUNE_U_REAL(u_end, s.u_cmd), &s, k4);
       ctrl.template Derivatives<O, kTied>(core, xs, rn, &s, k4);
       for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
       for (int i = skip_end; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);

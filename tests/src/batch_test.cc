@@ -91,14 +91,16 @@ struct LaneSpec {
 /// coefficients, delay and horizon; lane 3 has a violently unstable plant (Ma = +2000 1/s^2,
 /// its state overflows within 25 s), which diverges mid-run whatever the controller, lane 5 a
 /// long pure delay and lane 7 one shorter than a step (0.4 dt: the delayed record's read at the
-/// end of a step holds its newest sample). Ten, so that the last kernel of 4 or 8 lanes is part
-/// full (lanes 8 and 9, one without and one with a delay).
+/// end of a step holds its newest sample), which keeps its kernel of 2, 4 or 8 lanes on
+/// DelayLanes' general read. Ten, so that the last kernel of 4 or 8 lanes is part full (lanes 8
+/// and 9, one without and one with a delay of exactly 2 steps: the shortest that takes
+/// DelayLanes' short read and reuses the end-of-step read; so do lanes 0-3 at width 4).
 std::vector<LaneSpec> Lanes(ControllerKind kind, bool delays) {
   const CaseConfig base = PaperCase();
   const double scale[] = {1.0, 0.3, 3.0, 1.0, 2.0, 1.5, 0.5, 1.2, 0.8, 1.1};
   const double ma[] = {-0.484, -0.3, -0.8, 2000.0, -0.484, -0.6, -0.2, -0.484, -0.4, -0.5};
   const double lambda[] = {1.0, 0.6, 1.2, 1.0, 0.8, 1.0, 1.4, 0.9, 1.1, 0.7};
-  const double tau[] = {0.0, 0.02, 0.05, 0.0, 0.0, 0.4, 0.01, 0.0004, 0.0, 0.03};
+  const double tau[] = {0.0, 0.02, 0.05, 0.0, 0.0, 0.4, 0.01, 0.0004, 0.0, 0.002};
   const double horizon[] = {25.0, 25.0, 12.0, 25.0, 25.0, 25.0, 7.5, 20.0, 15.0, 25.0};
   std::vector<LaneSpec> lanes;
   for (int j = 0; j < 10; ++j) {
