@@ -244,13 +244,14 @@ int Run(const ParetoCliOptions& o) {
   OutputDir out(resuming ? o.resume : o.out);
   const int threads = o.threads > 0 ? o.threads : oneapi::tbb::this_task_arena::max_concurrency();
   oneapi::tbb::task_arena arena(threads);
-  // Under mpirun: the other ranks serve (controller index, point) items; rank 0 runs NSGA-II
-  // and hands each controller's batches out (app/mpi.h).
+  // Under mpirun: the other ranks serve (problem index, point) items, problems[c] the search of
+  // controller c and problems[K + c] its verification; rank 0 runs NSGA-II and hands each
+  // controller's batches out (app/mpi.h).
   if (mpi::IsWorker())
     return mpi::Serve([&](const std::string& item) {
       ByteReader r(item);
       const auto c = r.Get<uint8_t>();
-      if (c >= problems.size()) throw std::runtime_error("not a controller of this run");
+      if (c >= problems.size()) throw std::runtime_error("not a problem of this run");
       return arena.execute(
           [&] { return tuner::EvaluateEncoded(*problems[c], item.substr(sizeof(uint8_t))); });
     });

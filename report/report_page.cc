@@ -1407,15 +1407,20 @@ void WriteReport(const std::string& dir, bool draw_figures) {
   if (fs::exists(fs::path(dir) / "pareto/front.json")) {
     const JsonView pf = J("pareto/front.json");
     d.Heading(2, "9b. Trade-off: tracking cost J against time-delay margin", "tradeoff");
+    // Format 3 screens the search (and says whether the final population was verified);
+    // format 2 searched on the full scan.
+    const bool screened = pf["options"].contains("screen_scan_step") && pf["fronts"].size() > 0 &&
+                          pf["fronts"][0]["verification"]["verified"].get<bool>();
     d.Para(
         "NSGA-II over the genes and bounds of the tuner, objectives J (minimised) and the "
         "version-2 time-delay margin (maximised, capped at " +
-        Num(pf["options"]["max_margin_s"]) + " s; searched on a " +
-        Num(pf["options"]["screen_scan_step"]) +
-        " s scan, the final population verified with the full search, whose values the fronts "
-        "are); population " +
-        Num(pf["options"]["population"]) + ", " + Num(pf["options"]["max_generations"]) +
-        " generations, seed " + Num(pf["options"]["seed"]) +
+        Num(pf["options"]["max_margin_s"]) + " s; " +
+        (screened ? "searched on a " + Num(pf["options"]["screen_scan_step"]) +
+                        " s scan, the final population verified with the full search, whose "
+                        "values the fronts are"
+                  : std::string("the full search")) +
+        "); population " + Num(pf["options"]["population"]) + ", " +
+        Num(pf["options"]["max_generations"]) + " generations, seed " + Num(pf["options"]["seed"]) +
         ". Hypervolume against the reference point J = " + Num(pf["reference_point"]["J"]) +
         ", margin = " + Num(pf["reference_point"]["time_delay_margin_s"]) +
         " s. The best J at a margin is the smallest J of the front's points with at least "

@@ -66,30 +66,35 @@ inline int BestBatchWidth() { return BestLanesIsa() == LanesIsa::kGeneric ? 2 : 
 
 namespace lanes {
 
-/// B doubles (B = 2, 4 or 8), and the mask a comparison of two of them yields (all bits set in
-/// a lane where it holds). (GCC drops a vector_size attribute on a dependent alias template,
-/// hence one specialisation per width.)
+/// B doubles (B = 2, 4 or 8), the mask a comparison of two of them yields (all bits set in a
+/// lane where it holds), and B int32 (indices). (GCC drops a vector_size attribute on a
+/// dependent alias template, hence one specialisation per width.)
 template <int B>
 struct VecOf;
 template <>
 struct VecOf<2> {
   typedef double type __attribute__((vector_size(16)));
   typedef std::int64_t mask __attribute__((vector_size(16)));
+  typedef std::int32_t index __attribute__((vector_size(8)));
 };
 template <>
 struct VecOf<4> {
   typedef double type __attribute__((vector_size(32)));
   typedef std::int64_t mask __attribute__((vector_size(32)));
+  typedef std::int32_t index __attribute__((vector_size(16)));
 };
 template <>
 struct VecOf<8> {
   typedef double type __attribute__((vector_size(64)));
   typedef std::int64_t mask __attribute__((vector_size(64)));
+  typedef std::int32_t index __attribute__((vector_size(32)));
 };
 template <int B>
 using Vec = typename VecOf<B>::type;
 template <int B>
 using Mask = typename VecOf<B>::mask;
+template <int B>
+using Index = typename VecOf<B>::index;
 
 /// Every lane = v. (Not Vec{} + v: 0.0 + -0.0 is +0.0, and the plant's zero biases are -0.0.)
 template <int B>

@@ -74,22 +74,6 @@ inline std::string DivergedMessage(bool finite, double nz, double t, double dive
   return os.str();
 }
 
-/// B lanes of int32 (a vector_size on a dependent alias template is dropped, so one type per B).
-template <int B>
-struct IndexOf;
-template <>
-struct IndexOf<2> {
-  typedef int type __attribute__((vector_size(8)));
-};
-template <>
-struct IndexOf<4> {
-  typedef int type __attribute__((vector_size(16)));
-};
-template <>
-struct IndexOf<8> {
-  typedef int type __attribute__((vector_size(32)));
-};
-
 /// The pure delays of B lanes: one record of every lane's u_cmd at each step boundary, and
 /// DelayLine::At lane by lane with its operations in lanes (the same numbers), so that a stage
 /// reads all lanes' delayed inputs at once instead of interpolating B records one by one.
@@ -119,9 +103,12 @@ class DelayLanes {
     // between two recorded samples, and At(n, 1) equals At(n + 1, 0) (the same s, the same two
     // samples). From step ceil(most) + 1 on it also lies at or above 1: no lane reads before
     // the record starts, and At needs neither its clamp nor its two selects.
+    // (The short read indexes the record in int32: only a record of fewer than 2^31 doubles.)
     long_delays_ = any && least >= 2.0;
-    fast_from_ =
-        long_delays_ ? static_cast<int>(std::ceil(most)) + 1 : std::numeric_limits<int>::max();
+    const bool int32_indices =
+        static_cast<long long>(std::max(steps, 0)) * B < std::numeric_limits<int>::max();
+    fast_from_ = long_delays_ && int32_indices ? static_cast<int>(std::ceil(most)) + 1
+                                               : std::numeric_limits<int>::max();
   }
   /// Every lane's delay at least 2 steps: At(n, 1.0) is At(n + 1, 0.0).
   bool long_delays() const { return long_delays_; }
@@ -136,9 +123,10 @@ class DelayLanes {
     const V s = lanes::Splat<B>(step + fraction) - tau_steps_;
     V i0 = s, lo, hi;  // (initialised for GCC's -Wmaybe-uninitialized; every lane is set below)
     if (step >= fast_from_) {
-      // 1 <= s <= newest - 1 < 2^31 in every lane (the constructor): the interpolation alone,
-      // with floor(s) as the truncation to int32 and back in lanes (exact for s > 0).
-      using I = typename IndexOf<B>::type;
+      // 1 <= s <= newest - 1 in every lane and the record's indices fit int32 (the
+      // constructor): the interpolation alone, with floor(s) as the truncation to int32 and
+      // back in lanes (exact for s > 0).
+      using I = lanes::Index<B>;
       const I k = __builtin_convertvector(s, I);
       i0 = __builtin_convertvector(k, V);
       const I at = k * B + lane_;
@@ -164,7 +152,7 @@ class DelayLanes {
 
  private:
   V tau_steps_;
-  typename IndexOf<B>::type lane_;  // 0, 1, ..., B - 1
+  lanes::Index<B> lane_;  // 0, 1, ..., B - 1
   bool long_delays_ = false;
   int fast_from_ = 0;            // the first step whose reads need no clamp
   std::vector<double> samples_;  // lane j of step n at n B + j

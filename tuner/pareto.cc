@@ -43,6 +43,15 @@ bool ParetoOptions::has(ObjectiveKind k) const {
 
 namespace {
 
+// value = k step with k whole (within 1e-9 k), else a ConfigError naming `field`:
+// "<field> = k <step_name> (= step) with k whole".
+void RequireWholeMultiple(double value, double step, const std::string& field,
+                          const std::string& step_name) {
+  const double k = value / step;
+  Require(std::abs(k - std::round(k)) <= 1e-9 * k, field, value,
+          field + " = k " + step_name + " (= " + FormatNumber(step) + ") with k whole");
+}
+
 int ReadInt(JsonReader& r, const std::string& key, double lo, double hi) {
   const double v = r.Number(key);
   RequireThat(std::floor(v) == v, r.PathOf(key), "expected an integer, got " + FormatNumber(v));
@@ -93,15 +102,11 @@ ParetoOptions ReadParetoOptions(const CaseConfig& cfg) {
           "tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) +
               ") <= " + r.PathOf("max_margin_s") +
               " <= tdm.max_delay (= " + FormatNumber(cfg.tdm.max_delay) + ")");
-  {
-    // The scan visits multiples of tdm.scan_step: a loop stable over the whole scan gets the
-    // last one as its margin, so a cap between two of them would never be reached, and a
-    // margin reference above the last could be dominated by no point.
-    const double k = o.max_margin_s / cfg.tdm.scan_step;
-    Require(std::abs(k - std::round(k)) <= 1e-9 * k, r.PathOf("max_margin_s"), o.max_margin_s,
-            r.PathOf("max_margin_s") + " = k tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) +
-                ") with k whole");
-  }
+  // The scan visits multiples of tdm.scan_step: a loop stable over the whole scan gets the last
+  // one as its margin, so a cap between two of them would never be reached, and a margin
+  // reference above the last could be dominated by no point.
+  RequireWholeMultiple(o.max_margin_s, cfg.tdm.scan_step, r.PathOf("max_margin_s"),
+                       "tdm.scan_step");
   o.screen_scan_step = r.Number("screen_scan_step");
   {
     // The screen's scan must reach the cap as the full one does, and visit only delays the
@@ -111,13 +116,8 @@ ParetoOptions ReadParetoOptions(const CaseConfig& cfg) {
             o.screen_scan_step,
             "tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) + ") <= " + p +
                 " <= pareto.max_margin_s (= " + FormatNumber(o.max_margin_s) + ")");
-    const double m = o.screen_scan_step / cfg.tdm.scan_step;
-    Require(std::abs(m - std::round(m)) <= 1e-9 * m, p, o.screen_scan_step,
-            p + " = m tdm.scan_step (= " + FormatNumber(cfg.tdm.scan_step) + ") with m whole");
-    const double k = o.max_margin_s / o.screen_scan_step;
-    Require(std::abs(k - std::round(k)) <= 1e-9 * k, r.PathOf("max_margin_s"), o.max_margin_s,
-            r.PathOf("max_margin_s") + " = k " + p + " (= " + FormatNumber(o.screen_scan_step) +
-                ") with k whole");
+    RequireWholeMultiple(o.screen_scan_step, cfg.tdm.scan_step, p, "tdm.scan_step");
+    RequireWholeMultiple(o.max_margin_s, o.screen_scan_step, r.PathOf("max_margin_s"), p);
   }
   o.nsga.population = ReadInt(r, "population", 0, 1e6);
   o.nsga.max_generations = ReadInt(r, "max_generations", 0, 1e9);
@@ -343,6 +343,13 @@ ParetoCheckpoint ReadParetoCheckpoint(const std::string& text, const std::string
   ParetoCheckpoint cp;
   try {
     if (max_generations) SetPath(&j["config"], "pareto.max_generations", *max_generations);
+    // A run begun before pareto.screen_scan_step existed searched on the full scan: it goes on
+    // so (the screen's step = tdm.scan_step, nothing verified again).
+    if (j["config"].is_object() && j["config"].contains("pareto") &&
+        j["config"]["pareto"].is_object() && !j["config"]["pareto"].contains("screen_scan_step") &&
+        j["config"].contains("tdm") && j["config"]["tdm"].is_object() &&
+        j["config"]["tdm"].contains("scan_step"))
+      j["config"]["pareto"]["screen_scan_step"] = j["config"]["tdm"]["scan_step"];
     cp.config = j["config"];
     const CaseConfig cfg = ParseConfig(cp.config);
     const ParetoOptions opt = ReadParetoOptions(cfg);

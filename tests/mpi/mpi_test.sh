@@ -94,7 +94,8 @@ x, y = (json.load(open(p)) for p in sys.argv[1:3])
 for j in (x, y):
     j.pop("timing", None)
     for f in j["fronts"]:
-        f.pop("search_wall_s")  # a wall time
+        f.pop("search_wall_s")  # wall times
+        f.pop("verification_wall_s")
 sys.exit(0 if x == y else 1)
 PY
     echo "pareto: -np 3 gives the plain run's fronts"

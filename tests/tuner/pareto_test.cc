@@ -12,6 +12,7 @@
 #include "evaluators/tracking_cost.h"
 #include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
+#include "tuner/checkpoint.h"
 #include "tuner/tune.h"
 
 namespace adaptune::tuner {
@@ -283,6 +284,26 @@ TEST_F(ParetoCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
   const auto r2 = RunArgv({"pareto", "--resume", part, "--population", "8", "--quiet"});
   EXPECT_EQ(r2.exit_code, 2) << r2.output;
   EXPECT_NE(r2.output.find("--population cannot be combined with --resume"), std::string::npos);
+}
+
+// A checkpoint written before pareto.screen_scan_step existed (its config has no such key; its
+// search ran on the full scan) resumes on the full scan and is not verified again.
+TEST_F(ParetoCli, ACheckpointWithoutAScreenResumesOnTheFullScan) {
+  const std::string part = dir_ / "old";
+  std::vector<std::string> args = Args(part, 2, 0);
+  args.insert(args.end(), {"--screen-scan-step", "0.01"});
+  ASSERT_EQ(RunArgv(args).exit_code, 0);
+  Json cp = Json::parse(ReadText(part + "/checkpoint.json"));
+  cp["config"]["pareto"].erase("screen_scan_step");
+  cp.erase("checksum");
+  std::ofstream(part + "/checkpoint.json") << SealCheckpoint(cp).dump(1);
+  const auto r =
+      RunArgv({"pareto", "--resume", part, "--max-generations", "1", "--quiet", "--no-plot"});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json j = Json::parse(ReadText(part + "/front.json"));
+  EXPECT_EQ(j["options"]["screen_scan_step"], 0.01);
+  EXPECT_EQ(j["fronts"][0]["verification"]["verified"], false);
+  EXPECT_EQ(j["fronts"][0]["verification"]["points_verified"], 0);
 }
 
 }  // namespace
