@@ -339,6 +339,7 @@ int Run(const ParetoCliOptions& o) {
   // screen rated too well (an instability between two screened delays) loses its place there.
   std::vector<std::vector<MoIndividual>> verified(K);
   std::vector<double> verify_s(K, 0.0);
+  std::vector<size_t> verify_distinct(K, 0);
   for (size_t c = 0; c < K; ++c) {
     const double t0 = now_s();
     if (!verify) {
@@ -348,12 +349,18 @@ int Run(const ParetoCliOptions& o) {
     std::vector<Genes> xs;
     for (const MoIndividual& ind : states[c]->population) xs.push_back(ind.x);
     const tuner::BatchEvaluator eval = evaluator(K + c);
-    arena.execute([&] { verified[c] = tuner::EvaluateAll(*problems[K + c], eval, std::move(xs)); });
+    // A final population may hold a point twice (a child equal to its parent survives beside
+    // it): the archive searches it once.
+    tuner::FitnessArchive once;
+    arena.execute(
+        [&] { verified[c] = tuner::EvaluateAll(*problems[K + c], eval, std::move(xs), &once); });
     verify_s[c] = now_s() - t0;
+    verify_distinct[c] = static_cast<size_t>(once.evaluated());
     if (!o.f.quiet)
-      std::cerr << "[pareto " << Name(kinds[c]) << "] verified the " << verified[c].size()
-                << " final points on the full " << FormatNumber(problems[K + c]->scan_step())
-                << " s scan in " << Duration(verify_s[c]) << "\n";
+      std::cerr << "[pareto " << Name(kinds[c]) << "] verified the " << once.evaluated()
+                << " distinct final points on the full "
+                << FormatNumber(problems[K + c]->scan_step()) << " s scan in "
+                << Duration(verify_s[c]) << "\n";
   }
 
   // The fronts.
@@ -422,6 +429,7 @@ int Run(const ParetoCliOptions& o) {
                             {"screen_scan_step_s", p.scan_step()},
                             {"verified", verify},
                             {"points_verified", verify ? pop.size() : 0},
+                            {"distinct_points_verified", verify_distinct[c]},
                             {"margins_lower_than_screened", lower},
                             {"margins_higher_than_screened", higher},
                             {"largest_margin_drop_s", largest_drop},
@@ -436,6 +444,7 @@ int Run(const ParetoCliOptions& o) {
                {"points", fr.members.size()},
                {"hypervolume", fr.hypervolume},
                {"evaluations", s.evaluations},
+               {"evaluations_reused", s.reused},
                {"generations", s.generation},
                {"search_wall_s", search_s[c]},
                {"verification_wall_s", verify_s[c]},

@@ -227,7 +227,8 @@ int Run(const TuneOptions& o) {
       {"threads", threads},
       {"ranks", mpi::Size()},
       {"evaluations_per_s",
-       search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0}};
+       search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0},
+      {"evaluations_reused", result.ga ? result.ga->reused : 0L}};
   StampResult(&res, "adaptune-tune-result-1", now_s());
   out.WriteText("history.csv", tuning.HistoryCsv(result.log));
   if (result.ga) {

@@ -293,6 +293,11 @@ GaState Ga::Evolve(const Problem& p, GaState s, const BatchEvaluator& eval,
   const int E = o.elite_count(), C = o.crossover_count(), M = P - E - C;
   Rng rng(0);
   rng.SetState(s.rng);
+  // Every individual evaluated in this call, from the population it starts with: a child that
+  // repeats one gets its stored fitness (the same bits an evaluation gives).
+  FitnessArchive archive;
+  for (const auto& ind : s.population) archive.Add(ind.x, ind.f);
+  const long reused_before = s.reused;
   const auto start = std::chrono::steady_clock::now();
   const double elapsed_before = s.elapsed_s;
   auto elapsed = [&] {
@@ -345,7 +350,8 @@ GaState Ga::Evolve(const Problem& p, GaState s, const BatchEvaluator& eval,
       kids.push_back(std::move(g));
     }
     // The only parallel part: every draw for this generation has been made.
-    const std::vector<FitnessValue> f = eval(p, kids);
+    const std::vector<FitnessValue> f = archive.Evaluate(p, eval, kids);
+    s.reused = reused_before + archive.reused();
 
     std::vector<Individual> next;
     next.reserve(P);

@@ -77,6 +77,10 @@ struct GaState {
   std::vector<GenerationLog> log;
   std::string stop_reason;  // set when Evolve returns
   double elapsed_s = 0.0;
+  /// Children whose genes repeat an individual evaluated earlier in this process (Evolve's
+  /// FitnessArchive): counted in `evaluations`, not simulated again. Informative, as
+  /// elapsed_s: not checkpointed, so a resumed run counts from its resume.
+  long reused = 0;
 };
 
 /// Indices of `pop` from best to worst by Deb's rules; ties keep index order.

@@ -305,9 +305,10 @@ std::string EvaluateEncoded(const MultiObjectiveProblem& p, const std::string& g
 }
 
 std::vector<MoIndividual> EvaluateAll(const MultiObjectiveProblem& p, const BatchEvaluator& eval,
-                                      std::vector<Genes> points) {
+                                      std::vector<Genes> points, FitnessArchive* archive) {
   const Packed packed(p);
-  const std::vector<FitnessValue> f = eval(packed, points);
+  const std::vector<FitnessValue> f =
+      archive ? archive->Evaluate(packed, eval, points) : eval(packed, points);
   const size_t m = p.ObjectiveNames().size(), e = p.ExtraNames().size();
   std::vector<MoIndividual> out(points.size());
   for (size_t k = 0; k < points.size(); ++k) {
@@ -381,6 +382,19 @@ Nsga2State Nsga2::Evolve(const MultiObjectiveProblem& p, Nsga2State s, const Bat
   for (const auto& ind : s.population) CheckGenes(ind.x, bd, "an individual");
   Rng rng(0);
   rng.SetState(s.rng);
+  // Every point evaluated in this call, from the population it starts with, in Packed's form
+  // (objectives, then extras): a child that repeats one gets its stored values, the bits an
+  // evaluation gives (EvaluateAll's NaN-to-inf is idempotent).
+  FitnessArchive archive;
+  for (const auto& ind : s.population) {
+    FitnessValue f;
+    f.J = f.violation = 0.0;
+    f.extras = ind.f;
+    f.extras.insert(f.extras.end(), ind.extras.begin(), ind.extras.end());
+    f.error = ind.error;
+    archive.Add(ind.x, f);
+  }
+  const long reused_before = s.reused;
   const auto start = std::chrono::steady_clock::now();
   const double elapsed_before = s.elapsed_s;
   while (s.generation < o.max_generations) {
@@ -407,7 +421,8 @@ Nsga2State Nsga2::Evolve(const MultiObjectiveProblem& p, Nsga2State s, const Bat
     kids.resize(P);
     // The only parallel part: every draw of this generation has been made.
     std::vector<MoIndividual> merged = s.population;
-    for (auto& k : EvaluateAll(p, eval, std::move(kids))) merged.push_back(std::move(k));
+    for (auto& k : EvaluateAll(p, eval, std::move(kids), &archive)) merged.push_back(std::move(k));
+    s.reused = reused_before + archive.reused();
     // Elitist survival: whole fronts while they fit, then the last one by crowding distance
     // (descending, ties by index).
     const Ranked m = RankAndCrowd(merged);

@@ -83,6 +83,10 @@ struct Nsga2State {
   std::string rng;  // Rng::State()
   std::vector<Nsga2Log> log;
   double elapsed_s = 0.0;
+  /// Children whose genes repeat a point evaluated earlier in this process (Evolve's
+  /// FitnessArchive): counted in `evaluations`, not simulated again. Informative, as elapsed_s:
+  /// not checkpointed, not compared.
+  long reused = 0;
   bool operator==(const Nsga2State& o) const {
     return seed == o.seed && generation == o.generation && evaluations == o.evaluations &&
            population == o.population && rng == o.rng && log == o.log;
@@ -147,9 +151,11 @@ class Nsga2 {
 std::string EvaluateEncoded(const MultiObjectiveProblem& p, const std::string& genes);
 
 /// Evaluates `points` with the thread-count-independent BatchEvaluator; an exception (or a NaN
-/// objective) gives +inf objectives, NaN extras and the message in `error`.
+/// objective) gives +inf objectives, NaN extras and the message in `error`. With `archive`,
+/// a point it holds, or that repeats an earlier one of `points`, is not evaluated again
+/// (FitnessArchive::Evaluate), and the values evaluated are kept in it.
 std::vector<MoIndividual> EvaluateAll(const MultiObjectiveProblem& p, const BatchEvaluator& eval,
-                                      std::vector<Genes> points);
+                                      std::vector<Genes> points, FitnessArchive* archive = nullptr);
 
 /// The state as JSON (doubles through ExactNumber, so that it reads back bit for bit; elapsed_s
 /// left out: the caller keeps timing apart), and back: every key required, no unknown key,

@@ -5,6 +5,7 @@
 #include <oneapi/tbb/task_arena.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -81,6 +82,53 @@ FitnessValue SafeFitness(const Problem& p, const Genes& genes) {
     f.extras.assign(p.ExtraNames().size(), std::numeric_limits<double>::quiet_NaN());
     return f;
   }
+}
+
+std::vector<std::uint64_t> FitnessArchive::Key(const Genes& x) {
+  std::vector<std::uint64_t> k(x.size());
+  for (size_t i = 0; i < x.size(); ++i) k[i] = std::bit_cast<std::uint64_t>(x[i]);
+  return k;
+}
+
+void FitnessArchive::Add(const Genes& x, const FitnessValue& f) {
+  if (f.error.empty()) known_.emplace(Key(x), f);
+}
+
+const FitnessValue* FitnessArchive::Find(const Genes& x) const {
+  const auto it = known_.find(Key(x));
+  return it == known_.end() ? nullptr : &it->second;
+}
+
+std::vector<FitnessValue> FitnessArchive::Evaluate(const Problem& p, const BatchEvaluator& eval,
+                                                   const std::vector<Genes>& points) {
+  std::vector<FitnessValue> out(points.size());
+  // Each point's source: -1 taken from the archive, else its index among the evaluated points.
+  std::vector<long> source(points.size(), -1);
+  std::map<std::vector<std::uint64_t>, long> fresh;  // genes evaluated in this batch
+  std::vector<Genes> todo;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (const FitnessValue* f = Find(points[i])) {
+      out[i] = *f;
+      ++reused_;
+      continue;
+    }
+    const auto [it, added] = fresh.emplace(Key(points[i]), static_cast<long>(todo.size()));
+    if (added)
+      todo.push_back(points[i]);
+    else
+      ++reused_;
+    source[i] = it->second;
+  }
+  if (todo.empty()) return out;
+  const std::vector<FitnessValue> f = eval(p, todo);
+  evaluated_ += static_cast<long>(todo.size());
+  if (f.size() != todo.size())
+    throw std::logic_error("FitnessArchive: the evaluator gave " + std::to_string(f.size()) +
+                           " values for " + std::to_string(todo.size()) + " points");
+  for (size_t i = 0; i < points.size(); ++i)
+    if (source[i] >= 0) out[i] = f[source[i]];
+  for (size_t k = 0; k < todo.size(); ++k) Add(todo[k], f[k]);
+  return out;
 }
 
 std::vector<FitnessValue> BatchEvaluator::operator()(const Problem& p,

@@ -1,6 +1,8 @@
 #pragma once
+#include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -76,6 +78,35 @@ class BatchEvaluator {
  private:
   int threads_;
   RemoteBatch remote_;
+};
+
+/// The fitness values a run has computed, by the exact bits of their genes: what the GA and
+/// NSGA-II consult before they evaluate a generation's children. A child that repeats a point
+/// already evaluated (a crossover that takes every gene from one parent, a mutation clipped to
+/// the bound a parent sits on) is not simulated again. A point's fitness depends on its genes
+/// alone (Problem's contract; the batched lanes give every run's bits), so a value from the
+/// archive is the value an evaluation would give, bit for bit, and so is everything the run
+/// writes. Values with an error are not kept: such a point is evaluated again.
+class FitnessArchive {
+ public:
+  /// Keeps f as the fitness of x (unless f.error is set; the first value of x stays).
+  void Add(const Genes& x, const FitnessValue& f);
+  /// The value kept for x, or nullptr.
+  const FitnessValue* Find(const Genes& x) const;
+  /// The fitness of every point, in order: from the archive where it holds the point or an
+  /// earlier point of `points` has the same genes, the rest through `eval` in one batch (in
+  /// their order), then kept. Counts the points not evaluated in reused().
+  std::vector<FitnessValue> Evaluate(const Problem& p, const BatchEvaluator& eval,
+                                     const std::vector<Genes>& points);
+  /// Points answered without an evaluation, and points evaluated, over the archive's life.
+  long reused() const { return reused_; }
+  long evaluated() const { return evaluated_; }
+  size_t size() const { return known_.size(); }
+
+ private:
+  static std::vector<std::uint64_t> Key(const Genes& x);
+  std::map<std::vector<std::uint64_t>, FitnessValue> known_;
+  long reused_ = 0, evaluated_ = 0;
 };
 
 /// Runs group(begin, end) for the consecutive groups [begin, end) of `size` points (the last

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "tuner/cec2006.h"
@@ -270,6 +272,79 @@ TEST(Ga, ThrowingOrNanIndividualsAreRankedNotFatal) {
   // A failure survives the checkpoint text (inf is not a JSON number).
   const GaState back = StateFromJson(Json::parse(StateToJson(init).dump()));
   EXPECT_EQ(back.population, init.population);
+}
+
+// g24 that counts its evaluations (and throws for x0 > 2.5, as Holes): what the archive spares.
+class Counted final : public Problem {
+ public:
+  FitnessValue Fitness(const Genes& x) const override {
+    calls.fetch_add(1);
+    if (x[0] > 2.5) throw std::runtime_error("simulated failure");
+    return g24_.Fitness(x);
+  }
+  tuner::Bounds Bounds() const override { return g24_.Bounds(); }
+  std::string Name() const override { return "counted g24"; }
+  mutable std::atomic<long> calls{0};
+
+ private:
+  Cec2006 g24_{Cec2006Id::kG24};
+};
+
+TEST(FitnessArchive, EvaluatesEachDistinctPointOnceAndFailuresAgain) {
+  const Counted p;
+  const BatchEvaluator eval(2);
+  FitnessArchive archive;
+  const Genes a{1.0, 2.0}, b{1.5, 0.5}, c{0.25, 3.0}, bad{3.0, 1.0};
+  const std::vector<FitnessValue> f = archive.Evaluate(p, eval, {a, b, a, c, b});
+  EXPECT_EQ(p.calls.load(), 3);
+  EXPECT_EQ(archive.reused(), 2);
+  EXPECT_EQ(archive.size(), 3u);
+  EXPECT_EQ(archive.evaluated(), 3);
+  ASSERT_EQ(f.size(), 5u);
+  for (const auto& [k, x] :
+       std::vector<std::pair<int, Genes>>{{0, a}, {1, b}, {2, a}, {3, c}, {4, b}})
+    EXPECT_EQ(f[k], p.Fitness(x)) << "point " << k;
+  p.calls = 0;
+  // Bits, not values: -0.0 is another point than 0.0.
+  const std::vector<FitnessValue> g =
+      archive.Evaluate(p, eval, {c, bad, Genes{0.0, 1.0}, Genes{-0.0, 1.0}, bad});
+  EXPECT_EQ(p.calls.load(), 3);  // bad once in the batch, then 0.0 and -0.0
+  EXPECT_EQ(archive.reused(), 4);
+  EXPECT_EQ(archive.evaluated(), 6);
+  EXPECT_EQ(archive.size(), 5u);  // the failure is not kept
+  EXPECT_EQ(g[0], f[3]);
+  EXPECT_NE(g[1].error.find("simulated failure"), std::string::npos);
+  EXPECT_EQ(g[4], g[1]);
+  // A failure is not kept: the next batch evaluates it again.
+  EXPECT_EQ(archive.Find(bad), nullptr);
+  p.calls = 0;
+  archive.Evaluate(p, eval, {bad});
+  EXPECT_EQ(p.calls.load(), 1);
+}
+
+TEST(Ga, RepeatedChildrenGetTheFitnessAnEvaluationGives) {
+  // Scattered crossover on two genes gives a copy of a parent every other child: those are
+  // answered by the archive, and every stored fitness is what Fitness gives for its genes.
+  const Counted p;
+  GaOptions o;
+  o.population = 20;
+  o.max_generations = 12;
+  o.crossover = CrossoverKind::kScattered;
+  const GaState s = RunGa(p, o, 2);
+  EXPECT_GT(s.reused, 20) << s.reused;
+  std::printf("reused %ld of %ld\n", s.reused, s.evaluations);
+  EXPECT_EQ(p.calls.load(), s.evaluations - s.reused);
+  for (const auto& ind : s.population) EXPECT_EQ(ind.f, SafeFitness(p, ind.x));
+  for (const auto& g : s.log)
+    EXPECT_EQ(g.best.f, SafeFitness(p, g.best.x)) << "generation " << g.generation;
+  // The same state with one thread, and after a resume (the archive starts again from the
+  // checkpointed population, the values are the same).
+  EXPECT_EQ(Dump(s), Dump(RunGa(p, o, 1)));
+  GaOptions part = o;
+  part.max_generations = 5;
+  const GaState half = RunGa(p, part, 1);
+  const GaState back = StateFromJson(Json::parse(StateToJson(half).dump()));
+  EXPECT_EQ(Dump(Ga(o).Evolve(p, back, BatchEvaluator(2))), Dump(s));
 }
 
 TEST(GaOptions, BadOptionsThrowNamingTheField) {

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <stdexcept>
 
@@ -258,6 +260,41 @@ TEST(Nsga2, ResumeFromAStateReadBackEqualsAnUninterruptedRun) {
   const Nsga2State resumed = nsga.Evolve(p, back, BatchEvaluator(2));
   EXPECT_EQ(resumed, full);
   EXPECT_EQ(ToJson(resumed).dump(), ToJson(full).dump());
+}
+
+TEST(Nsga2, RepeatedChildrenGetTheValuesAnEvaluationGives) {
+  // ZDT1 with two genes that counts its evaluations: a child that no crossover and no mutation
+  // touched repeats its parent, and the archive answers it.
+  class Counted final : public MultiObjectiveProblem {
+   public:
+    Value Evaluate(const Genes& x) const override {
+      calls.fetch_add(1);
+      return zdt_.Evaluate(x);
+    }
+    tuner::Bounds Bounds() const override { return zdt_.Bounds(); }
+    std::string Name() const override { return "counted ZDT1"; }
+    std::vector<std::string> ObjectiveNames() const override { return zdt_.ObjectiveNames(); }
+    std::vector<std::string> ExtraNames() const override { return zdt_.ExtraNames(); }
+    mutable std::atomic<long> calls{0};
+
+   private:
+    Zdt zdt_{1, 2};
+  };
+  const Counted p;
+  Nsga2Options o = ZdtOptions(3);
+  o.population = 20;
+  o.max_generations = 10;
+  o.mutation_probability = 0.25;
+  const Nsga2State s = RunNsga(p, o, 2);
+  EXPECT_GT(s.reused, 10) << s.reused;
+  std::printf("reused %ld of %ld\n", s.reused, s.evaluations);
+  EXPECT_EQ(p.calls.load(), s.evaluations - s.reused);
+  for (const auto& ind : s.population) {
+    const MultiObjectiveProblem::Value v = p.Evaluate(ind.x);
+    EXPECT_EQ(ind.f, v.objectives);
+    EXPECT_EQ(ind.extras, v.extras);
+  }
+  EXPECT_EQ(ToJson(s).dump(), ToJson(RunNsga(p, o, 1)).dump());
 }
 
 TEST(Nsga2, CheckStateNamesTheField) {
