@@ -77,9 +77,9 @@ struct GaState {
   std::vector<GenerationLog> log;
   std::string stop_reason;  // set when Evolve returns
   double elapsed_s = 0.0;
-  /// Children whose genes repeat an individual evaluated earlier in this process (Evolve's
-  /// FitnessArchive): counted in `evaluations`, not simulated again. Informative, as
-  /// elapsed_s: not checkpointed, so a resumed run counts from its resume.
+  /// Children whose genes repeat an individual of Evolve's starting population or one it
+  /// evaluated (its FitnessArchive): counted in `evaluations`, not simulated again.
+  /// Informative, as elapsed_s: not checkpointed, so a resumed run counts from its resume.
   long reused = 0;
 };
 

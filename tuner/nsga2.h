@@ -83,9 +83,9 @@ struct Nsga2State {
   std::string rng;  // Rng::State()
   std::vector<Nsga2Log> log;
   double elapsed_s = 0.0;
-  /// Children whose genes repeat a point evaluated earlier in this process (Evolve's
-  /// FitnessArchive): counted in `evaluations`, not simulated again. Informative, as elapsed_s:
-  /// not checkpointed, not compared.
+  /// Children whose genes repeat a point of Evolve's starting population or one it evaluated
+  /// (its FitnessArchive): counted in `evaluations`, not simulated again. Informative, as
+  /// elapsed_s: not checkpointed, not compared.
   long reused = 0;
   bool operator==(const Nsga2State& o) const {
     return seed == o.seed && generation == o.generation && evaluations == o.evaluations &&
@@ -150,9 +150,9 @@ class Nsga2 {
 /// serving a front's batches computes.
 std::string EvaluateEncoded(const MultiObjectiveProblem& p, const std::string& genes);
 
-/// Evaluates `points` with the thread-count-independent BatchEvaluator; an exception (or a NaN
-/// objective) gives +inf objectives, NaN extras and the message in `error`. With `archive`,
-/// a point it holds, or that repeats an earlier one of `points`, is not evaluated again
+/// Evaluates `points` with the thread-count-independent BatchEvaluator; an exception gives +inf
+/// objectives, NaN extras and the message in `error`, and a NaN objective becomes +inf. With
+/// `archive`, a point it holds, or that repeats an earlier one of `points`, is not evaluated again
 /// (FitnessArchive::Evaluate), and the values evaluated are kept in it.
 std::vector<MoIndividual> EvaluateAll(const MultiObjectiveProblem& p, const BatchEvaluator& eval,
                                       std::vector<Genes> points, FitnessArchive* archive = nullptr);

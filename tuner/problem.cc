@@ -109,22 +109,24 @@ std::vector<FitnessValue> FitnessArchive::Evaluate(const Problem& p, const Batch
   for (size_t i = 0; i < points.size(); ++i) {
     if (const FitnessValue* f = Find(points[i])) {
       out[i] = *f;
-      ++reused_;
       continue;
     }
     const auto [it, added] = fresh.emplace(Key(points[i]), static_cast<long>(todo.size()));
-    if (added)
-      todo.push_back(points[i]);
-    else
-      ++reused_;
+    if (added) todo.push_back(points[i]);
     source[i] = it->second;
   }
-  if (todo.empty()) return out;
+  const long reused = static_cast<long>(points.size() - todo.size());
+  if (todo.empty()) {
+    reused_ += reused;
+    return out;
+  }
   const std::vector<FitnessValue> f = eval(p, todo);
-  evaluated_ += static_cast<long>(todo.size());
   if (f.size() != todo.size())
     throw std::logic_error("FitnessArchive: the evaluator gave " + std::to_string(f.size()) +
                            " values for " + std::to_string(todo.size()) + " points");
+  // Counted once the batch is through, so that an evaluator that throws leaves them as they were.
+  reused_ += reused;
+  evaluated_ += static_cast<long>(todo.size());
   for (size_t i = 0; i < points.size(); ++i)
     if (source[i] >= 0) out[i] = f[source[i]];
   for (size_t k = 0; k < todo.size(); ++k) Add(todo[k], f[k]);

@@ -86,7 +86,8 @@ class BatchEvaluator {
 /// the bound a parent sits on) is not simulated again. A point's fitness depends on its genes
 /// alone (Problem's contract; the batched lanes give every run's bits), so a value from the
 /// archive is the value an evaluation would give, bit for bit, and so is everything the run
-/// writes. Values with an error are not kept: such a point is evaluated again.
+/// writes. Values with an error are not kept: such a point is evaluated again in a later batch
+/// (a repeat within one batch shares the one evaluation).
 class FitnessArchive {
  public:
   /// Keeps f as the fitness of x (unless f.error is set; the first value of x stays).

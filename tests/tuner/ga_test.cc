@@ -141,16 +141,34 @@ TEST(Ga, EveryOperatorIsDeterministic) {
   }
 }
 
+// g24 that counts its evaluations (and throws for x0 > 2.5, as Holes): what the archive spares.
+class Counted final : public Problem {
+ public:
+  FitnessValue Fitness(const Genes& x) const override {
+    calls.fetch_add(1);
+    if (x[0] > 2.5) throw std::runtime_error("simulated failure");
+    return g24_.Fitness(x);
+  }
+  tuner::Bounds Bounds() const override { return g24_.Bounds(); }
+  std::string Name() const override { return "counted g24"; }
+  mutable std::atomic<long> calls{0};
+
+ private:
+  Cec2006 g24_{Cec2006Id::kG24};
+};
+
 TEST(Ga, ElitesKeepTheirStoredFitness) {
-  // A problem that counts nothing but returns J = x0; if elites were re-evaluated their
-  // stored fitness would still match, so check the evaluation count instead.
-  const Cec2006 p(Cec2006Id::kG24);
+  // If elites were evaluated again their stored fitness would still match, so count the
+  // problem's calls instead: the first population, then the children not answered by the
+  // archive (FitnessArchive), and never an elite.
+  const Counted p;
   GaOptions o;
   o.population = 20;  // elites ceil(0.05 * 20) = 1
   o.max_generations = 4;
   const GaState s = RunGa(p, o, 1);
   EXPECT_EQ(o.elite_count(), 1);
   EXPECT_EQ(s.evaluations, 20 + 4 * 19);
+  EXPECT_EQ(p.calls.load(), 20 + 4 * 19 - s.reused);
   // The best never gets worse from one generation to the next.
   for (size_t g = 1; g < s.log.size(); ++g)
     EXPECT_FALSE(DebBetter(s.log[g - 1].best.f, s.log[g].best.f)) << "generation " << g;
@@ -274,22 +292,6 @@ TEST(Ga, ThrowingOrNanIndividualsAreRankedNotFatal) {
   EXPECT_EQ(back.population, init.population);
 }
 
-// g24 that counts its evaluations (and throws for x0 > 2.5, as Holes): what the archive spares.
-class Counted final : public Problem {
- public:
-  FitnessValue Fitness(const Genes& x) const override {
-    calls.fetch_add(1);
-    if (x[0] > 2.5) throw std::runtime_error("simulated failure");
-    return g24_.Fitness(x);
-  }
-  tuner::Bounds Bounds() const override { return g24_.Bounds(); }
-  std::string Name() const override { return "counted g24"; }
-  mutable std::atomic<long> calls{0};
-
- private:
-  Cec2006 g24_{Cec2006Id::kG24};
-};
-
 TEST(FitnessArchive, EvaluatesEachDistinctPointOnceAndFailuresAgain) {
   const Counted p;
   const BatchEvaluator eval(2);
@@ -330,10 +332,23 @@ TEST(Ga, RepeatedChildrenGetTheFitnessAnEvaluationGives) {
   o.population = 20;
   o.max_generations = 12;
   o.crossover = CrossoverKind::kScattered;
-  const GaState s = RunGa(p, o, 2);
+  const Ga ga(o);
+  const BatchEvaluator eval(2);
+  // Every child enters the next population: checking each population checks every value the
+  // archive gave.
+  int generations = 0;
+  long checking = 0;  // the callback's own calls (between generations, none of the GA's)
+  const GaState s = ga.Evolve(p, ga.Initialize(p, eval), eval, [&](const GaState& now) {
+    ++generations;
+    const long before = p.calls.load();
+    for (const auto& ind : now.population)
+      EXPECT_EQ(ind.f, SafeFitness(p, ind.x)) << "generation " << now.generation;
+    checking += p.calls.load() - before;
+  });
+  EXPECT_EQ(generations, 12);
   EXPECT_GT(s.reused, 20) << s.reused;
   std::printf("reused %ld of %ld\n", s.reused, s.evaluations);
-  EXPECT_EQ(p.calls.load(), s.evaluations - s.reused);
+  EXPECT_EQ(p.calls.load() - checking, s.evaluations - s.reused);
   for (const auto& ind : s.population) EXPECT_EQ(ind.f, SafeFitness(p, ind.x));
   for (const auto& g : s.log)
     EXPECT_EQ(g.best.f, SafeFitness(p, g.best.x)) << "generation " << g.generation;
