@@ -295,6 +295,16 @@ TEST(Nsga2, RepeatedChildrenGetTheValuesAnEvaluationGives) {
     EXPECT_EQ(ind.extras, v.extras);
   }
   EXPECT_EQ(ToJson(s).dump(), ToJson(RunNsga(p, o, 1)).dump());
+  // Without crossover and mutation every child copies a member of the starting population:
+  // the archive Evolve seeds from that population answers them all, and nothing is evaluated.
+  Nsga2Options copies = o;
+  copies.crossover_probability = 0.0;
+  copies.mutation_probability = 0.0;
+  copies.max_generations = s.generation + 2;
+  const long before = p.calls.load();
+  const Nsga2State more = Nsga2(copies).Evolve(p, s, BatchEvaluator(2));
+  EXPECT_EQ(p.calls.load(), before);
+  EXPECT_EQ(more.reused - s.reused, 2 * copies.population);
 }
 
 TEST(Nsga2, CheckStateNamesTheField) {
