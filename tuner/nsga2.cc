@@ -242,9 +242,19 @@ void Mutate(Genes* g, const Bounds& bd, double eta, double pm, Rng* rng) {
   }
 }
 
+// The packed form of a point's values: the objectives then the extras in FitnessValue::extras
+// (J = violation = 0).
+FitnessValue PackedValue(std::vector<double> objectives, const std::vector<double>& extras) {
+  FitnessValue f;
+  f.J = 0.0;
+  f.violation = 0.0;
+  f.extras = std::move(objectives);
+  f.extras.insert(f.extras.end(), extras.begin(), extras.end());
+  return f;
+}
+
 // Adapter onto the single-objective interface, so that the batch goes through BatchEvaluator
-// (its arena, its per-point exception handling): the objectives then the extras in
-// FitnessValue::extras.
+// (its arena, its per-point exception handling), each value in PackedValue's form.
 class Packed final : public Problem {
  public:
   explicit Packed(const MultiObjectiveProblem& p)
@@ -272,12 +282,7 @@ class Packed final : public Problem {
   FitnessValue Pack(MultiObjectiveProblem::Value v) const {
     if (v.objectives.size() != m_ || v.extras.size() != e_)
       throw std::logic_error(p_.Name() + ": wrong number of objectives or extras");
-    FitnessValue f;
-    f.J = 0.0;
-    f.violation = 0.0;
-    f.extras = std::move(v.objectives);
-    f.extras.insert(f.extras.end(), v.extras.begin(), v.extras.end());
-    return f;
+    return PackedValue(std::move(v.objectives), v.extras);
   }
 
   const MultiObjectiveProblem& p_;
@@ -382,15 +387,12 @@ Nsga2State Nsga2::Evolve(const MultiObjectiveProblem& p, Nsga2State s, const Bat
   for (const auto& ind : s.population) CheckGenes(ind.x, bd, "an individual");
   Rng rng(0);
   rng.SetState(s.rng);
-  // Every point evaluated in this call, from the population it starts with, in Packed's form
-  // (objectives, then extras): a child that repeats one gets its stored values, the bits an
-  // evaluation gives (EvaluateAll's NaN-to-inf is idempotent).
+  // Every point evaluated in this call, from the population it starts with, in Packed's form:
+  // a child that repeats one gets its stored values, the bits an evaluation gives (EvaluateAll's
+  // NaN-to-inf is idempotent; a member with an error is not kept).
   FitnessArchive archive;
   for (const auto& ind : s.population) {
-    FitnessValue f;
-    f.J = f.violation = 0.0;
-    f.extras = ind.f;
-    f.extras.insert(f.extras.end(), ind.extras.begin(), ind.extras.end());
+    FitnessValue f = PackedValue(ind.f, ind.extras);
     f.error = ind.error;
     archive.Add(ind.x, f);
   }
