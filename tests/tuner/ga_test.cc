@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -360,6 +361,28 @@ TEST(Ga, RepeatedChildrenGetTheFitnessAnEvaluationGives) {
   const GaState half = RunGa(p, part, 1);
   const GaState back = StateFromJson(Json::parse(StateToJson(half).dump()));
   EXPECT_EQ(Dump(Ga(o).Evolve(p, back, BatchEvaluator(2))), Dump(s));
+  // A population of copies of one point that evaluated without an error, and children from
+  // crossover alone: every child is that point, and the archive Evolve seeds from its starting
+  // population answers them all (without the seeding the first child would be evaluated).
+  GaState same = half;
+  const auto fine = std::find_if(same.population.begin(), same.population.end(),
+                                 [](const Individual& ind) { return ind.f.error.empty(); });
+  ASSERT_NE(fine, same.population.end());
+  const Individual copy = *fine;
+  for (auto& ind : same.population) ind = copy;
+  GaOptions copies = o;
+  copies.crossover_fraction = 1.0;
+  copies.max_generations = same.generation + 2;
+  ASSERT_EQ(copies.crossover_count(), copies.children_per_generation());
+  const long before = p.calls.load();
+  const GaState more = Ga(copies).Evolve(p, same, eval);
+  EXPECT_EQ(more.generation, same.generation + 2);
+  EXPECT_EQ(p.calls.load(), before);
+  EXPECT_EQ(more.reused - same.reused, 2 * copies.children_per_generation());
+  for (const auto& ind : more.population) {
+    EXPECT_EQ(ind.x, copy.x);
+    EXPECT_EQ(ind.f, copy.f);
+  }
 }
 
 TEST(GaOptions, BadOptionsThrowNamingTheField) {
