@@ -48,6 +48,20 @@ inline void Append(Trajectory* tr, double t, double r, const LoopSignals& s, Rec
   tr->theta_eI.push_back(s.theta[2]);
 }
 
+/// The block of states a tied kernel does not integrate: the controllers' model of the channel,
+/// C::ModelStates(O) states at 3 + O (LoopCore::ModelOutput). Its states are the real channel's,
+/// and ModelOutput and ModelDerivatives never read them. The RK4 sums skip [begin, end), and the
+/// finiteness sum reads state SameAs(i) for state i, the real channel's state within the block
+/// (the same number, so the same sum). Untied, the block is empty.
+template <class C, int O, bool kTied>
+struct TiedBlock {
+  static_assert(C::ModelStates(O) == 0 || C::ModelStates(O) == O,
+                "the model of the channel is the whole channel, first in C's block");
+  static constexpr int begin = 3 + O;
+  static constexpr int end = kTied ? 3 + O + C::ModelStates(O) : begin;
+  static constexpr int SameAs(int i) { return i < begin || i >= end ? i : i - O; }
+};
+
 }  // namespace kernel
 
 template <LoopController C>
@@ -132,15 +146,10 @@ class Loop final : public LoopBase {
     if (kTied && delay.active()) throw std::logic_error("a tied kernel run with a pure delay");
     const bool delayed = !kTied && delay.active();
 
-    // A tied kernel does not integrate the controllers' model of the channel: its states are the
-    // real channel's, and ModelOutput and ModelDerivatives never read them. The RK4 sums skip the
-    // block [skip_begin, skip_end), and the finiteness sum reads the real channel's states there
-    // (the same numbers, so the same sum).
-    static_assert(C::ModelStates(O) == 0 || C::ModelStates(O) == O,
-                  "the model of the channel is the whole channel, first in C's block");
-    constexpr int skip_begin = 3 + O;
-    constexpr int skip_end = kTied ? 3 + O + C::ModelStates(O) : skip_begin;
-    constexpr auto same_as = [](int i) { return i < skip_begin || i >= skip_end ? i : i - O; };
+    // The tied model block, which the RK4 sums skip (kernel::TiedBlock).
+    using Tied = kernel::TiedBlock<C, O, kTied>;
+    constexpr int skip_begin = Tied::begin;
+    constexpr int skip_end = Tied::end;
     Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{};
     ctrl_.Initial(x.data() + core_.ControllerOffset<O>());
     // The signals of the samples n and n - 1 (the one a run that diverges at n ends with; before
@@ -155,10 +164,10 @@ class Loop final : public LoopBase {
       double sum0 = 0.0, sum1 = 0.0;
       int i = 0;
       for (; i + 1 < ns; i += 2) {
-        sum0 += x[same_as(i)];
-        sum1 += x[same_as(i + 1)];
+        sum0 += x[Tied::SameAs(i)];
+        sum1 += x[Tied::SameAs(i + 1)];
       }
-      if (i < ns) sum0 += x[same_as(i)];
+      if (i < ns) sum0 += x[Tied::SameAs(i)];
       const double sum = sum0 + sum1;
       const bool finite = std::isfinite(sum) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
       if (!finite || std::abs(s0.nz) > opt.divergence_nz) {

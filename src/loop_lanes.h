@@ -338,15 +338,10 @@ struct LanesKernel {
     V u_end{};  // the delayed input at t_n + h, read in stage 4
     const V divergence_nz = lanes::Splat<B>(opt.divergence_nz);
 
-    // A tied kernel does not integrate the controllers' model of the channel: its states are the
-    // real channel's, and ModelOutput and ModelDerivatives never read them. The RK4 sums skip the
-    // block [skip_begin, skip_end), and the finiteness sum reads the real channel's states there
-    // (the same numbers, so the same sum).
-    static_assert(C::ModelStates(O) == 0 || C::ModelStates(O) == O,
-                  "the model of the channel is the whole channel, first in C's block");
-    constexpr int skip_begin = 3 + O;
-    constexpr int skip_end = kTied ? 3 + O + C::ModelStates(O) : skip_begin;
-    constexpr auto same_as = [](int i) { return i < skip_begin || i >= skip_end ? i : i - O; };
+    // The tied model block, which the RK4 sums skip (kernel::TiedBlock).
+    using Tied = kernel::TiedBlock<C, O, kTied>;
+    constexpr int skip_begin = Tied::begin;
+    constexpr int skip_end = Tied::end;
     V x[ns] = {}, k1[ns] = {}, k2[ns] = {}, k3[ns] = {}, k4[ns] = {}, xs[ns] = {};
     ctrl.Initial(x + 3 + O);
     V trim[ns];
@@ -369,10 +364,10 @@ struct LanesKernel {
       V sum0 = lanes::Splat<B>(0.0), sum1 = lanes::Splat<B>(0.0);
       int i = 0;
       for (; i + 1 < ns; i += 2) {
-        sum0 += x[same_as(i)];
-        sum1 += x[same_as(i + 1)];
+        sum0 += x[Tied::SameAs(i)];
+        sum1 += x[Tied::SameAs(i + 1)];
       }
-      if (i < ns) sum0 += x[same_as(i)];
+      if (i < ns) sum0 += x[Tied::SameAs(i)];
       const V sum = sum0 + sum1;
       // Every lane finite and within the limit (the common case) in a few lane operations; only
       // otherwise lane by lane, the single run's test.
