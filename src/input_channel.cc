@@ -83,7 +83,8 @@ StateSpace InputChannel::ToStateSpace() const {
   return ss;
 }
 
-DelayLine::DelayLine(double tau, double dt, int expected_steps) : tau_(tau), tau_steps_(tau / dt) {
+DelayLine::DelayLine(double tau, double dt, int expected_steps)
+    : tau_(tau), tau_steps_(Steps(tau, dt)) {
   if (active()) samples_.reserve(expected_steps + 2);
 }
 

@@ -117,7 +117,11 @@ class InputChannel {
 class DelayLine {
  public:
   DelayLine(double tau, double dt, int expected_steps);
-  bool active() const { return tau_ > 0.0; }
+  /// Whether a delay of tau is simulated, and its length in steps of dt (what a DelayLine of
+  /// them has, for the batched kernel's record of B lanes).
+  static bool Active(double tau) { return tau > 0.0; }
+  static double Steps(double tau, double dt) { return tau / dt; }
+  bool active() const { return Active(tau_); }
   /// tau / dt, the delay in steps.
   double tau_steps() const { return tau_steps_; }
   void Push(double u) { samples_.push_back(u); }

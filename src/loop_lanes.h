@@ -322,11 +322,11 @@ struct LanesKernel {
       N[j] = static_cast<int>(r[j]->size()) - 1;
       most_steps = std::max(most_steps, N[j] + 1);
       kernel::Reserve(&res.traj, N[j] + 1, opt.record);
-      const DelayLine line(cores[j]->tau, h, 0);
-      if (kTied && line.active()) throw std::logic_error("a tied kernel run with a pure delay");
-      if (!kTied && line.active()) {
+      const bool has_delay = DelayLine::Active(cores[j]->tau);
+      if (kTied && has_delay) throw std::logic_error("a tied kernel run with a pure delay");
+      if (!kTied && has_delay) {
         delayed[j] = -1;
-        tau_steps[j] = line.tau_steps();
+        tau_steps[j] = DelayLine::Steps(cores[j]->tau, h);
         any_delayed = true;
       }
       active[j] = true;
