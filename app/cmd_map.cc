@@ -631,7 +631,7 @@ void RegisterMap(CLI::App& app, int* exit_code) {
       "map", "robust-performance maps: HQ levels of a step over a grid of plant parameters");
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controllers", o->controllers,
-                  "comma-separated list of baseline, mrac, l1 (default: map.controllers)");
+                  "comma-separated registered controllers (default: map.controllers)");
   sub->add_option("--axis", o->axes,
                   "grid axis PATH=MIN:MAX:N or PATH=v1,v2,... (repeatable; PATH one of "
                   "plant.Za, plant.Zq, plant.Ma, plant.Mq, plant.Ze, plant.Me, plant.lambda, "

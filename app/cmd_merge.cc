@@ -324,7 +324,7 @@ void RegisterMerge(CLI::App& app, int* exit_code) {
       ->type_name("DIR ...");
   sub->add_option("--out", o->out, "output directory")->type_name("DIR")->required();
   AddCommonFlags(sub, &o->f, true, "the map's figures, drawn from the merged outcomes",
-                 "the line that says what is merged");
+                 "summary line of what is merged");
   sub->callback([o, exit_code] { *exit_code = Guarded([o] { return RunMerge(*o); }); });
 }
 

@@ -1,6 +1,6 @@
 // adaptune reproduce: the paper's whole study as a pipeline of the other subcommands, each run
 // as a child process of this executable with explicit arguments in its own subdirectory, then
-// the report (docs/model.md; issue 7).
+// the report (docs/model.md).
 #include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
@@ -639,30 +639,35 @@ int RunReproduce(const ReproduceOptions& o) {
             << out.dir() << "\n";
   for (const auto& k : tuned_names)
     for (const auto& s : seeds) p.Run(tune(k, s));
-  p.RunInternal("merge",
-                "seeds.json: every seed's tuned result, their statistics and the rank tests; "
-                "tuned_config.json = config.json with each tuned controller's section from its "
-                "best verified seed; mrac_at_l1_gains.json = tuned_config.json with MRAC's "
-                "adaptation gains set to L1's",
-                [&] {
-                  const Json summary = SeedStudy(out.dir(), seeds, tuned_names);
-                  out.WriteJson("seeds.json", summary);
-                  Json merged = cfg.resolved;
-                  for (const auto& k : tuned_names) {
-                    const std::string section = Info(ParseController(k)).section;
-                    const std::string dir = TuneDir(k, summary["controllers"][k]["chosen_seed"]);
-                    merged[section] = ReadJsonFile(out.Path(dir + "/tuned.json")).at(section);
-                  }
-                  ParseConfig(merged);  // the merged case must be a valid one
-                  out.WriteJson(tuned, merged);
-                  if (paper_pair) {
-                    Json at_l1 = merged;
-                    for (const char* key : {"gamma", "gamma_lambda"})
-                      at_l1["mrac"][key] = merged["l1"][key];
-                    ParseConfig(at_l1);
-                    out.WriteJson("mrac_at_l1_gains.json", at_l1);
-                  }
-                });
+  p.RunInternal(
+      "merge",
+      "seeds.json: every seed's tuned result, their statistics and the rank tests; "
+      "tuned_config.json = config.json with each tuned controller's section from its "
+      "best verified seed; mrac_at_l1_gains.json = tuned_config.json with MRAC's "
+      "adaptation gains set to L1's",
+      [&] {
+        const auto m0 = std::chrono::steady_clock::now();
+        Json summary = SeedStudy(out.dir(), seeds, tuned_names);
+        summary["provenance"] = Provenance(cfg);
+        summary["timing"] = {
+            {"wall_time_s",
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - m0).count()}};
+        out.WriteJson("seeds.json", summary);
+        Json merged = cfg.resolved;
+        for (const auto& k : tuned_names) {
+          const std::string section = Info(ParseController(k)).section;
+          const std::string dir = TuneDir(k, summary["controllers"][k]["chosen_seed"]);
+          merged[section] = ReadJsonFile(out.Path(dir + "/tuned.json")).at(section);
+        }
+        ParseConfig(merged);  // the merged case must be a valid one
+        out.WriteJson(tuned, merged);
+        if (paper_pair) {
+          Json at_l1 = merged;
+          for (const char* key : {"gamma", "gamma_lambda"}) at_l1["mrac"][key] = merged["l1"][key];
+          ParseConfig(at_l1);
+          out.WriteJson("mrac_at_l1_gains.json", at_l1);
+        }
+      });
   for (const auto& s : after_merge) p.Run(s);
   if (run_pareto) {
     // The trade-off fronts of every tuned controller, tune's chosen seed marked on them.
@@ -724,8 +729,10 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
   auto o = std::make_shared<ReproduceOptions>();
   CLI::App* sub =
       app.add_subcommand("reproduce",
-                         "tune MRAC and L1, evaluate both (margins, histories, maps, frequency "
-                         "responses, L1 condition, equivalence) and write the report");
+                         "tune every tunable controller over several seeds, evaluate them "
+                         "(margins, histories, maps, frequency responses, HQ criteria, L1 "
+                         "condition, equivalence, Monte Carlo, worst cases, fronts) and write "
+                         "the report");
   AddCaseOptions(sub, &o->c);
   sub->add_option("--out", o->out, "output directory (one subdirectory per stage)")
       ->type_name("DIR")

@@ -292,7 +292,11 @@ void RegisterTune(CLI::App& app, int* exit_code) {
       "tune the adaptive gains (GA, ISRES or GA + COBYLA) under the delay-margin constraint");
   o->sub = sub;
   AddCaseOptions(sub, &o->c);
-  sub->add_option("--controller", o->controller, "mrac or l1")->capture_default_str();
+  std::string tunable;
+  for (ControllerKind k : TunableControllers())
+    tunable += (tunable.empty() ? "" : ", ") + std::string(Name(k));
+  sub->add_option("--controller", o->controller, "a controller with tunable gains: " + tunable)
+      ->capture_default_str();
   sub->add_option("--out", o->out,
                   "REQUIRED unless --resume: output directory (result.json, history.csv, "
                   "tuned.json, checkpoint.json)")

@@ -88,7 +88,7 @@ struct HqStudyItem {
 std::vector<HqEvaluation> HqStudy(const CaseConfig& cfg, const HqParams& hp,
                                   const std::vector<HqStudyItem>& items);
 
-/// Everything of one evaluation: `loes` (q/r, with the keys of issue 17: omega_sp_rad_s,
+/// Everything of one evaluation: `loes` (q/r, with the keys omega_sp_rad_s,
 /// zeta_sp, tau_e_s, one_over_T_theta2, fit_cost), `loes_nz`, `criteria.{cap, tau_e,
 /// bandwidth, dropback}` (value and level each), the runs' status.
 Json ToJson(const HqEvaluation& e);

@@ -263,7 +263,7 @@ Json ToJson(const MapAxis& a) {
 std::vector<ControllerKind> ParseControllerList(const std::string& list, const std::string& field) {
   std::vector<ControllerKind> out = ParseControllers(list, field);
   Check(std::find(out.begin(), out.end(), ControllerKind::kDesired) == out.end(), field,
-        field + ": \"desired\" ignores the plant; map registered controllers only");
+        field + ": \"desired\" ignores the plant; registered controllers only");
   return out;
 }
 

@@ -1,4 +1,4 @@
-// Nonsense input, every case of the hardening campaign (issue 19): exit 2, one message naming
+// Nonsense input, every case of the hardening campaign: exit 2, one message naming
 // the key or flag and the rule, nothing written under --out, no crash, hang or runaway memory.
 // And the edge cases that are results, not errors (a diverging desired loop, an L1 norm that
 // stops at its step cap).

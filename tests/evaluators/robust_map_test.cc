@@ -194,7 +194,7 @@ TEST(MapAxis, ControllerLists) {
   EXPECT_EQ(ErrorOf([] { ParseControllerList("baseline,pid"); }),
             "--controllers = \"pid\" violates --controllers in " + ControllerNames());
   EXPECT_EQ(ErrorOf([] { ParseControllerList("desired"); }),
-            "--controllers: \"desired\" ignores the plant; map registered controllers only");
+            "--controllers: \"desired\" ignores the plant; registered controllers only");
   EXPECT_EQ(ErrorOf([] { ParseControllerList("mrac,mrac"); }),
             "--controllers: \"mrac\" given twice");
 }

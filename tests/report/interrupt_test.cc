@@ -1,4 +1,4 @@
-// Interrupted runs and shared output directories (issue 19, items 4 and 5): SIGTERM or SIGINT to
+// Interrupted runs and shared output directories: SIGTERM or SIGINT to
 // reproduce, map or tune ends their children and leaves no temporary file; reproduce leaves a
 // directory named DIR.incomplete, never a DIR that looks finished; a second writer of the same
 // --out is refused; a failed write removes its temporary.

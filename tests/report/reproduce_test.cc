@@ -1,4 +1,4 @@
-// adaptune reproduce / report end to end (issue 7): the quick profile produces every file the
+// adaptune reproduce / report end to end: the quick profile produces every file the
 // report links, the page renders in headless Chromium (every figure decoded with a size, every
 // table with rows), `report --in` rebuilds the same bytes, and bad input is refused by name
 // before anything is written.

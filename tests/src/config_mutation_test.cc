@@ -1,4 +1,4 @@
-// Deterministic mutation tests of the config reader and the --set parser (issue 19, item 7):
+// Deterministic mutation tests of the config reader and the --set parser:
 // thousands of seeded mutations of the paper case, each read the way the CLI reads it (strict
 // JSON, ParseConfig and the section readers of map, tuner, frf and hq_criteria). Every outcome must
 // be a valid case or a ConfigError (exit 2); any other exception (a library's, a logic error)
