@@ -407,7 +407,7 @@ int WriteMapResults(const OutputDir& out, const CaseConfig& cfg, const MapParams
 
   out.Create();
   out.WriteJson("config.json", cfg.resolved);
-  const std::string rerun = "adaptune simulate --config " + out.Path("config.json") +
+  const std::string rerun = "adaptune simulate --config " + ShellQuote(out.Path("config.json")) +
                             " --controller <controller> --command <command> --horizon " +
                             FormatNumber(p.horizon()) +
                             " --set <set[0]> --set <set[1]> ... --out <dir>";

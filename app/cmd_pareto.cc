@@ -85,6 +85,9 @@ std::map<ControllerKind, TunedPoint> ReadTuned(const std::vector<std::string>& s
                     j["best"].is_object() && j["best"].contains("J") &&
                     j["best"]["J"].is_number() && j["best"].contains("time_delay_margin_s"),
                 "--tuned", path + " is not a result.json of adaptune tune");
+    RequireThat(j.contains("format") && j["format"] == "adaptune-tune-result-1", "--tuned",
+                path + " has format " + (j.contains("format") ? j["format"].dump() : "(none)") +
+                    ", not adaptune-tune-result-1");
     RequireThat(j["controller"] == Name(k), "--tuned",
                 path + " is the result of " + j["controller"].dump() + ", not " + Name(k));
     TunedPoint t;
@@ -109,16 +112,6 @@ std::map<ControllerKind, TunedPoint> ReadTuned(const std::vector<std::string>& s
     RequireThat(out.emplace(k, t).second, "--tuned", std::string(Name(k)) + " given twice");
   }
   return out;
-}
-
-// A shell word that denotes exactly `s`.
-std::string ShellQuote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789_-.,/:=+") == std::string::npos)
-    return s;
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
 }
 
 // The command line that reproduces a point: its J (cost) and margins (tdm, with the cap), run

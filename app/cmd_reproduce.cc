@@ -34,6 +34,7 @@
 #include "src/json_reader.h"
 #include "src/simulator.h"
 #include "tuner/checkpoint.h"
+#include "tuner/pareto.h"
 #include "tuner/tune.h"
 #include "tuner/worst_case.h"
 
@@ -141,16 +142,61 @@ std::string DefaultProfile(const Json& report) {
   return "quick";
 }
 
-std::string Quote(const std::string& a) {
-  if (!a.empty() && a.find_first_of(" \"'$[]*?;&|<>(){}\\") == std::string::npos) return a;
-  std::string q = "'";
-  for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return q + "'";
+// The whole `report` section, strictly (configs/README.md): `default_profile` names a profile,
+// every profile parses, `paper` holds only table3.<controller>.<parameter> and
+// table4.<controller> numbers, and no key is unknown. @throws ConfigError naming the key.
+void CheckReportSection(const Json& report) {
+  JsonReader r(report, "report");
+  if (r.Has("$comment")) r.String("$comment");
+  if (r.Has("controllers")) r.Raw("controllers");  // checked with the controllers to tune
+  if (r.Has("seeds")) r.Number("seeds");           // checked with each profile
+  JsonReader profiles = r.Object("profiles");
+  for (const auto& [name, v] : report["profiles"].items()) {
+    if (name == "$comment") {
+      profiles.String(name);
+      continue;
+    }
+    profiles.Object(name);
+    ParseProfile(report, name);
+  }
+  profiles.Finish();
+  if (r.Has("default_profile")) {
+    const std::string d = r.String("default_profile");
+    RequireThat(report["profiles"].contains(d) && d != "$comment", r.PathOf("default_profile"),
+                "\"" + d + "\" is not a profile of report.profiles");
+  }
+  if (r.Has("paper")) {
+    JsonReader paper = r.Object("paper");
+    if (paper.Has("$comment")) paper.String("$comment");
+    const auto controllers = [&](const std::string& table, bool per_parameter) {
+      if (!paper.Has(table)) return;
+      JsonReader t = paper.Object(table);
+      for (const auto& [k, v] : report["paper"][table].items()) {
+        if (k == "$comment") {
+          t.String(k);
+          continue;
+        }
+        ParseController(k, t.PathOf(k));
+        if (!per_parameter) {
+          t.Number(k);
+          continue;
+        }
+        JsonReader c = t.Object(k);
+        for (const auto& [key, x] : report["paper"][table][k].items()) c.Number(key);
+        c.Finish();
+      }
+      t.Finish();
+    };
+    controllers("table3", true);
+    controllers("table4", false);
+    paper.Finish();
+  }
+  r.Finish();
 }
 
 std::string JoinCommand(const std::vector<std::string>& args) {
   std::string s;
-  for (const auto& a : args) s += (s.empty() ? "" : " ") + Quote(a);
+  for (const auto& a : args) s += (s.empty() ? "" : " ") + ShellQuote(a);
   return s;
 }
 
@@ -423,6 +469,7 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
 
 int RunReproduce(const ReproduceOptions& o) {
   const CaseConfig cfg = LoadCase(o.c);
+  CheckReportSection(cfg.report);
   const std::string profile_name = o.profile.empty() ? DefaultProfile(cfg.report) : o.profile;
   const ReproduceProfile prof = ParseProfile(cfg.report, profile_name);
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0");
@@ -482,6 +529,18 @@ int RunReproduce(const ReproduceOptions& o) {
     if (!prof.frf_windows_s.empty()) frf_cfg.frf["windows_s"] = prof.frf_windows_s;
     ReadFrf(frf_cfg);
     CheckPulseRun(cfg, ReadHqParams(cfg), map);
+    if (cfg.resolved.contains("pareto")) {
+      // The pareto stage's section, with the profile's budget in place of the section's.
+      CaseConfig pareto_cfg = cfg;
+      if (prof.pareto_population > 0) pareto_cfg.pareto["population"] = prof.pareto_population;
+      if (prof.pareto_max_generations >= 0)
+        pareto_cfg.pareto["max_generations"] = prof.pareto_max_generations;
+      try {
+        tuner::ReadParetoOptions(pareto_cfg);
+      } catch (const ConfigError& e) {
+        throw ConfigError(e.path(), std::string(e.what()) + " (with profile " + profile_name + ")");
+      }
+    }
     if (!cfg.montecarlo.empty()) {
       const MonteCarloParams mc = ReadMonteCarloParams(cfg);
       const tuner::WorstCaseOptions wo = tuner::ReadWorstCaseOptions(mc);

@@ -165,8 +165,7 @@ int Run(const WorstCaseCliOptions& o) {
                    {"upper", hi},
                    {"scale", p.distribution == Distribution::kLogUniform ? "log" : "linear"}});
   }
-  Json jgrid = {
-      {"points_per_parameter", wo.grid_points}, {"cells", grid_rows.size()}};
+  Json jgrid = {{"points_per_parameter", wo.grid_points}, {"cells", grid_rows.size()}};
   if (gi >= 0) jgrid["worst"] = PointJson(run, grid_rows[gi], objective);
   Json jmc = {{"samples", samples}, {"seed", seed}};
   if (mi >= 0) {

@@ -95,7 +95,10 @@ FrfParams ReadFrf(const CaseConfig& cfg) {
               FormatNumber(s.sample_time) +
                   " must be a whole multiple of sim.dt = " + FormatNumber(cfg.sim.dt));
   if (r.Has("zero_pad")) s.zero_pad = r.Integer("zero_pad");
-  Require(s.zero_pad >= 1, r.PathOf("zero_pad"), s.zero_pad, r.PathOf("zero_pad") + " >= 1");
+  // At most 64: the FFT then holds up to 64 times a window's samples (2^19 points for a 126 s
+  // window at 0.02 s), far finer than the frequency grid needs.
+  Require(s.zero_pad >= 1 && s.zero_pad <= 64, r.PathOf("zero_pad"), s.zero_pad,
+          "1 <= " + r.PathOf("zero_pad") + " <= 64");
   if (r.Has("combine"))
     s.combine = r.Choice("combine", {"best_coherence", "inverse_variance"}) == "best_coherence"
                     ? WindowCombine::kBestCoherence
@@ -193,6 +196,10 @@ SpectralEstimate WelchEstimate(const std::vector<double>& x, const std::vector<d
   if (starts.empty() || m < 2)
     throw std::invalid_argument("WelchEstimate: window of " + FormatNumber(window_s) +
                                 " s does not fit the " + FormatNumber(n * ts) + " s record");
+  if (zero_pad < 1 || static_cast<long long>(zero_pad) * m > (1 << 26))
+    throw std::invalid_argument("WelchEstimate: zero_pad " + std::to_string(zero_pad) +
+                                " times the window's " + std::to_string(m) +
+                                " samples exceeds 2^26 FFT points");
   const int nfft = NextPowerOfTwo(zero_pad * m);
   const double dw = 2.0 * M_PI / (nfft * ts);
   for (double w : omega)

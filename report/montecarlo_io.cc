@@ -41,16 +41,17 @@ std::vector<double> NominalValues(const CaseConfig& cfg, const MapParams& map,
 
 std::string SimulateCommand(const MonteCarloRun& run, const DispersedPoint& point,
                             const std::string& controller) {
-  std::string s = "adaptune simulate --config " + run.config_path + " --controller " + controller +
-                  " --command " + point.command + " --horizon " + FormatNumber(run.map.horizon());
-  for (const auto& o : point.overrides) s += " --set " + o;
+  std::string s = "adaptune simulate --config " + ShellQuote(run.config_path) + " --controller " +
+                  controller + " --command " + ShellQuote(point.command) + " --horizon " +
+                  FormatNumber(run.map.horizon());
+  for (const auto& o : point.overrides) s += " --set " + ShellQuote(o);
   return s + " --out <dir>";
 }
 
 std::string SampleCommand(const MonteCarloRun& run, std::uint64_t k) {
-  return "adaptune montecarlo --config " + run.config_path + " --seed " + std::to_string(run.seed) +
-         " --samples " + std::to_string(run.samples) + " --only " + std::to_string(k) +
-         " --controllers " + ControllerList(run.controllers) +
+  return "adaptune montecarlo --config " + ShellQuote(run.config_path) + " --seed " +
+         std::to_string(run.seed) + " --samples " + std::to_string(run.samples) + " --only " +
+         std::to_string(k) + " --controllers " + ControllerList(run.controllers) +
          (run.mc.tuning_command ? " --tuning-command" : "") + " --out <dir>";
 }
 

@@ -48,6 +48,17 @@ OutputDir::OutputDir(std::string path) : dir_(std::move(path)) {
   std::error_code ec;
   RequireThat(!fs::exists(dir_, ec) || fs::is_directory(dir_, ec), "--out",
               "\"" + dir_ + "\" exists and is not a directory");
+  if (fs::exists(dir_, ec)) return;
+  // The directory is created only after the work: whether it can be is checked now. Its
+  // nearest existing ancestor must be a directory this process may create entries in.
+  fs::path ancestor = fs::path(dir_).parent_path();
+  while (!ancestor.empty() && !fs::exists(ancestor, ec)) ancestor = ancestor.parent_path();
+  if (ancestor.empty()) ancestor = ".";
+  RequireThat(
+      fs::is_directory(ancestor, ec), "--out",
+      "\"" + dir_ + "\" cannot be created: \"" + ancestor.string() + "\" is not a directory");
+  RequireThat(access(ancestor.c_str(), W_OK | X_OK) == 0, "--out",
+              "\"" + dir_ + "\" cannot be created: \"" + ancestor.string() + "\" is not writable");
 }
 
 OutputDir::~OutputDir() {
@@ -57,7 +68,7 @@ OutputDir::~OutputDir() {
 void OutputDir::Create() const {
   std::error_code ec;
   fs::create_directories(dir_, ec);
-  if (ec) throw std::runtime_error("cannot create " + dir_ + ": " + ec.message());
+  if (ec) throw ConfigError("--out", "--out: cannot create " + dir_ + ": " + ec.message());
   if (lock_fd_ >= 0) return;
   const std::string lock = Path(kLockFile);
   const int fd = open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -143,6 +154,15 @@ bool Escaped(unsigned char c) {
   return c < 0x20 || c == 0x7f || c == '\'' || c == '"' || c == '`' || c == '@';
 }
 }  // namespace
+
+std::string ShellQuote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                        "0123456789_-.,/:=+") == std::string::npos)
+    return s;
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
 
 std::string GnuplotString(const std::string& s) {
   if (s.find('\0') != std::string::npos)

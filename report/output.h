@@ -72,6 +72,12 @@ inline std::string Csv(double v) { return Sig(v, 10); }
 /// @throws std::invalid_argument if `s` contains a NUL byte (a gnuplot string cannot hold one).
 std::string GnuplotString(const std::string& s);
 
+/// A POSIX shell word that denotes exactly `s`: `s` itself when it holds only letters, digits and
+/// _-.,/:=+, else single-quoted (a ' written as '\''). The rerun commands that the results carry
+/// quote every word that comes from input (paths, commands, overrides) with it, so that pasting
+/// one into a shell runs adaptune and nothing else.
+std::string ShellQuote(const std::string& s);
+
 /// The gnuplot literal naming the file `path` (for `set output` or a data file): GnuplotString
 /// of the path, with "./" before a relative one so that none of gnuplot's special file names
 /// applies ('<cmd' reads from a shell command and '|cmd' writes to one, '-' is standard input,

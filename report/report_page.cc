@@ -56,6 +56,29 @@ std::vector<std::string> RequiredInputs() {
           "equivalence/equivalence.json"};
 }
 
+// The format of the result file `rel` of a reproduce directory that this version writes, by its
+// name ("" for the case files config.json and tuned_config.json, which have none).
+std::string ResultFormat(const std::string& rel) {
+  const std::string name = fs::path(rel).filename().string();
+  const std::string parent = fs::path(rel).parent_path().string();
+  if (rel == "pipeline.json") return "adaptune-reproduce-pipeline-1";
+  if (rel == "seeds.json") return "adaptune-seeds-2";
+  if (name == "result.json") return "adaptune-tune-result-1";
+  if (name == "tdm.json") return "adaptune-tdm-1";
+  if (name == "cost.json") return "adaptune-cost-1";
+  if (name == "margins.json") return "adaptune-margins-1";
+  if (name == "summary.json")
+    return parent == "montecarlo" ? "adaptune-montecarlo-1" : "adaptune-simulate-summary-1";
+  if (name == "map.json") return "adaptune-map-1";
+  if (name == "frf.json") return "adaptune-frf-1";
+  if (name == "hq.json") return "adaptune-hq-1";
+  if (name == "l1cond.json") return "adaptune-l1cond-1";
+  if (name == "equivalence.json") return "adaptune-equivalence-1";
+  if (name == "worstcase.json") return "adaptune-worstcase-1";
+  if (name == "front.json") return "adaptune-pareto-front-3";
+  return "";
+}
+
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read " + path);
@@ -652,11 +675,34 @@ void CheckReportInputs(const std::string& dir) {
       }
     }
   }
+  // The optional results of the page (montecarlo and pareto stages), when present.
+  for (const char* f : {"montecarlo/summary.json", "pareto/front.json"})
+    if (fs::exists(fs::path(dir) / f)) files.push_back(f);
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_directory() && name.rfind("worstcase_", 0) == 0 &&
+        fs::exists(e.path() / "worstcase.json"))
+      files.push_back(name + "/worstcase.json");
+  }
   const bool figures = DrawsFigures(dir);
   for (const auto& f : files)
     if ((figures || !IsFigure(f)) && !fs::is_regular_file(fs::path(dir) / f))
       throw ConfigError("--in", "--in: " + dir + " lacks " + f +
                                     " (not a complete adaptune reproduce directory)");
+  // Every result the page reads must have the format this version writes (docs/outputs.md):
+  // a reader refuses a format it does not know. (A writer whose format number rises without
+  // this table fails the report tests, which rebuild the page of a fresh reproduce directory.)
+  for (const auto& f : files) {
+    const std::string expected = ResultFormat(f);
+    if (expected.empty()) continue;
+    const Json j = ReadJsonFile((fs::path(dir) / f).string());
+    const std::string got = j.is_object() && j.contains("format") && j["format"].is_string()
+                                ? j["format"].get<std::string>()
+                                : std::string("(none)");
+    if (got != expected)
+      throw ConfigError("--in", "--in: " + f + " has format " + got + ", not " + expected +
+                                    " (written by another version of adaptune?)");
+  }
 }
 
 // A fraction and its interval in percent: "62.0 % [55.1, 68.4]".

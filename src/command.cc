@@ -51,6 +51,9 @@ std::vector<double> CommandSpec::Sample(double dt, int steps) const {
   switch (kind) {
     case Kind::kSteps:
       for (const auto& [ts, v] : switches) {
+        // A switch past the last sample has no effect (and must not reach lround, whose result
+        // would overflow for a switch time of 1e18 s or more).
+        if (!(ts / dt < steps + 0.5)) continue;
         const long n0 = std::lround(ts / dt);
         for (long n = std::max(0L, n0); n <= steps; ++n) r[n] = v;
       }

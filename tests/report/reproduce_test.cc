@@ -325,6 +325,19 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
          json_edit([](Json& j) { j["controllers"]["l1"]["criteria"]["cap"].erase("level_name"); })},
         {"equivalence/equivalence.json", "--in: equivalence/equivalence.json: checks[0].holds",
          json_edit([](Json& j) { j["checks"][0].erase("holds"); })},
+        // A format this version does not write is refused, in required and optional files.
+        {"seeds.json", "--in: seeds.json has format adaptune-seeds-99, not adaptune-seeds-2",
+         json_edit([](Json& j) { j["format"] = "adaptune-seeds-99"; })},
+        {"tune_mrac_seed1/result.json",
+         "--in: tune_mrac_seed1/result.json has format (none), not adaptune-tune-result-1",
+         json_edit([](Json& j) { j.erase("format"); })},
+        {"montecarlo/summary.json",
+         "--in: montecarlo/summary.json has format adaptune-bogus-1, not adaptune-montecarlo-1",
+         json_edit([](Json& j) { j["format"] = "adaptune-bogus-1"; })},
+        {"worstcase_l1/worstcase.json",
+         "--in: worstcase_l1/worstcase.json has format adaptune-worstcase-0, not "
+         "adaptune-worstcase-1",
+         json_edit([](Json& j) { j["format"] = "adaptune-worstcase-0"; })},
         {"sim_l1/timeseries.csv", "--in: sim_l1/timeseries.csv has no column eta_rate",
          [](const std::string& path) {
            std::string t = ReadText(path);
@@ -439,6 +452,26 @@ TEST(Reproduce, BadProfileOrSeedIsRefusedByNameBeforeWriting) {
   r = RunCli(base + " --seed abc");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--seed"), std::string::npos) << r.output;
+  // The report section is read strictly, and the pareto stage's section is checked before the
+  // first stage, with the profile's budget.
+  for (const auto& [set, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"report.bogus=1", "report.bogus: unknown key"},
+           {"report.default_profil=\"full\"", "report.default_profil: unknown key"},
+           {"report.default_profile=5", "report.default_profile: expected a string"},
+           {"report.default_profile=\"nope\"",
+            "report.default_profile: \"nope\" is not a profile of report.profiles"},
+           {"report.paper=5", "report.paper: expected an object"},
+           {"report.paper.table4.pid=0.3", "report.paper.table4.pid"},
+           {"report.paper.table3.mrac.G_nz=\"x\"", "report.paper.table3.mrac.G_nz"},
+           {"report.profiles.full.population=1", "report.profiles.full.population = 1 violates"},
+           {"pareto.crossover_probability=2",
+            "pareto.crossover_probability = 2 violates 0 <= pareto.crossover_probability <= 1 "
+            "(with profile quick)"}}) {
+    r = testing::RunArgv(
+        {"reproduce", "--config", PaperConfigPath(), "--out", tmp / "out", "--set", set});
+    EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
+    EXPECT_NE(r.output.find(expect), std::string::npos) << set << ": " << r.output;
+  }
   EXPECT_FALSE(fs::exists(tmp / "out"));
 }
 
