@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace adaptune {
@@ -31,12 +32,30 @@ DesiredResponse ComputeDesired(const CaseConfig& cfg, const std::vector<double>&
 
 DesiredResponse RequireDesired(const CaseConfig& cfg, const std::vector<double>& r) {
   DesiredResponse d = ComputeDesired(cfg, r);
-  if (d.diverged)
-    throw ConfigError("baseline.ky",
-                      "baseline.ky: the desired loop (the baseline gains on the design plant) "
-                      "diverges, so there is no response to track: " +
-                          d.message);
-  return d;
+  if (!d.diverged) return d;
+  // The desired loop is linear: if the same command scaled to a peak of 1 g stays bounded, the
+  // command is too large for sim.divergence_nz, and the baseline gains are not to blame.
+  double peak_r = 0.0;
+  for (double v : r) peak_r = std::max(peak_r, std::abs(v));
+  if (std::isfinite(peak_r) && peak_r > 1.0) {
+    std::vector<double> unit(r);
+    for (double& v : unit) v /= peak_r;
+    const DesiredResponse u = ComputeDesired(cfg, unit);
+    if (!u.diverged) {
+      double peak_nz = 0.0;
+      for (double v : u.nz) peak_nz = std::max(peak_nz, std::abs(v));
+      std::ostringstream os;
+      os << "command: the desired loop's response to a command of peak " << FormatNumber(peak_r)
+         << " g leaves sim.divergence_nz = " << FormatNumber(cfg.sim.divergence_nz)
+         << " g (the same command scaled to 1 g peaks at " << FormatNumber(peak_nz)
+         << " g): " << d.message;
+      throw ConfigError("command", os.str());
+    }
+  }
+  throw ConfigError("baseline.ky",
+                    "baseline.ky: the desired loop (the baseline gains on the design plant) "
+                    "diverges, so there is no response to track: " +
+                        d.message);
 }
 
 CostTerms TrackingCost(const SimulationResult& run, const DesiredResponse& des,

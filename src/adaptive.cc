@@ -26,6 +26,9 @@ L1Params ReadL1(JsonReader r) {
   L1Params p;
   p.adapt = ReadAdaptive(r);
   p.k = r.Positive("k");
+  // A filter far beyond any actuator's bandwidth; the L1 norms of l1cond lose their accuracy
+  // (and then fail) for k of 1e20 and more.
+  Require(p.k <= 1e9, r.PathOf("k"), p.k, r.PathOf("k") + " <= 1e9 rad/s");
   p.form = r.Choice("form", {"hedged", "predictor"}) == "hedged" ? PredictorForm::kHedged
                                                                  : PredictorForm::kPredictor;
   r.Finish();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 namespace adaptune {
@@ -163,6 +164,27 @@ CommandSpec StepCommand(double t0, double amplitude) {
   return c;
 }
 
+namespace {
+
+// `s` without the spaces and tabs around it.
+std::string Trim(const std::string& s) {
+  const size_t b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
+}
+
+// A finite decimal number, written as JSON writes one (an optional sign, digits with an
+// optional fraction, an optional exponent): no hex, no "inf", nothing after it.
+bool ParseDecimal(const std::string& s, double* v) {
+  static const std::regex kDecimal(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+  if (!std::regex_match(s, kDecimal)) return false;
+  char* end = nullptr;
+  *v = std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size() && std::isfinite(*v);
+}
+
+}  // namespace
+
 CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chirp) {
   const std::string path = "--command";
   CommandSpec c;
@@ -178,18 +200,14 @@ CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chir
       const auto eq = item.find('=');
       RequireThat(eq != std::string::npos, path,
                   "\"" + item + "\" is not of the form T=VALUE (e.g. steps:1=1,11=0)");
-      try {
-        size_t used = 0;
-        const double t = std::stod(item.substr(0, eq), &used);
-        RequireThat(used == eq, path, "bad time in \"" + item + "\"");
-        const std::string vs = item.substr(eq + 1);
-        const double v = std::stod(vs, &used);
-        RequireThat(used == vs.size(), path, "bad value in \"" + item + "\"");
-        c.switches.emplace_back(t, v);
-      } catch (const std::logic_error&) {
-        throw ConfigError(path, path + ": cannot read numbers in \"" + item + "\"");
-      }
+      double t = 0.0, v = 0.0;
+      RequireThat(ParseDecimal(Trim(item.substr(0, eq)), &t), path,
+                  "bad time in \"" + item + "\" (a finite decimal number)");
+      RequireThat(ParseDecimal(Trim(item.substr(eq + 1)), &v), path,
+                  "bad value in \"" + item + "\" (a finite decimal number)");
+      c.switches.emplace_back(t, v);
     }
+    RequireThat(arg.back() != ',', path, "a trailing comma in \"" + arg + "\"");
     RequireThat(!c.switches.empty(), path, "no steps given");
     CheckSwitches(c.switches, path);
     return c;
@@ -202,16 +220,22 @@ CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chir
   int lineno = 0;
   while (std::getline(in, line)) {
     ++lineno;
-    if (line.empty() || line[0] == '#') continue;
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream ls(line);
-    double t, r;
-    if (!(ls >> t >> r)) {
-      RequireThat(lineno == 1, path, arg + ":" + std::to_string(lineno) + ": expected t,r");
-      continue;  // header
-    }
-    RequireThat(std::isfinite(t) && std::isfinite(r), path,
-                arg + ":" + std::to_string(lineno) + ": non-finite value");
+    if (Trim(line).empty() || line[0] == '#') continue;
+    const std::string where = arg + ":" + std::to_string(lineno);
+    const size_t comma = line.find(',');
+    const std::string f0 = Trim(line.substr(0, comma));
+    double t = 0.0, r = 0.0;
+    // The first line may be a header (t,r): a line whose first field is not a number.
+    if (lineno == 1 && !ParseDecimal(f0, &t) && !f0.empty() &&
+        std::isalpha(static_cast<unsigned char>(f0[0])))
+      continue;
+    RequireThat(comma != std::string::npos && line.find(',', comma + 1) == std::string::npos, path,
+                where + ": expected two fields t,r");
+    RequireThat(ParseDecimal(f0, &t), path,
+                where + ": t = \"" + f0 + "\" is not a finite decimal number");
+    const std::string f1 = Trim(line.substr(comma + 1));
+    RequireThat(ParseDecimal(f1, &r), path,
+                where + ": r = \"" + f1 + "\" is not a finite decimal number");
     RequireThat(c.table_t.empty() || t > c.table_t.back(), path,
                 arg + ":" + std::to_string(lineno) + ": times must be increasing");
     c.table_t.push_back(t);

@@ -13,6 +13,7 @@ L1PwcParams L1Pwc::Read(JsonReader r) {
   p.Ts = r.Positive("Ts");
   p.a_s = r.Positive("a_s");
   p.k = r.Positive("k");
+  Require(p.k <= 1e9, r.PathOf("k"), p.k, r.PathOf("k") + " <= 1e9 rad/s");
   r.Finish();
   return p;
 }

@@ -163,7 +163,77 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"frf --controllers ''", "--controllers: no controller given"},
        {"map --controllers mrac,", "--controllers"},
        {"tune --controller mrac --set 'baseline.ky=[1e3,1e3,-1e3]'",
-        "baseline.ky: the desired loop (the baseline gains on the design plant) diverges"}});
+        "baseline.ky: the desired loop (the baseline gains on the design plant) diverges"},
+       // A command the desired loop cannot follow within sim.divergence_nz is the command's
+       // fault, not the baseline gains' (it was once blamed on baseline.ky).
+       {"cost --set 'command.steps=[[1,100]]'",
+        "command: the desired loop's response to a command of peak 100 g leaves "
+        "sim.divergence_nz = 50 g"},
+       // A zero padding of 1e9 once overflowed an int and looped forever.
+       {"frf --controllers desired --set frf.zero_pad=1000000000",
+        "frf.zero_pad = 1000000000 violates 1 <= frf.zero_pad <= 64"},
+       // The L1 norms once failed as an internal error (exit 1) for k of 1e20.
+       {"l1cond --set l1.k=1e20", "l1.k = 1e+20 violates l1.k <= 1e9 rad/s"},
+       {"simulate --command steps:0x1=1", "--command: bad time in \"0x1=1\""},
+       {"simulate --command steps:1=1junk", "--command: bad value in \"1=1junk\""},
+       {"simulate --command steps:1=1,", "--command: a trailing comma"}});
+}
+
+// A command table is read strictly: two decimal fields a line, a header only as the first line.
+TEST(BadInput, CommandTablesAreReadStrictly) {
+  TempDir tmp("bad-table");
+  std::vector<Bad> cases;
+  const std::vector<std::pair<std::string, std::string>> tables = {
+      {"0,1e400\n1,2\n", "t1.csv:1: r = \"1e400\" is not a finite decimal number"},
+      {"0,abc\n1,2\n", "t2.csv:1: r = \"abc\" is not a finite decimal number"},
+      {"t,r\n0,1junk\n", "t3.csv:2: r = \"1junk\" is not a finite decimal number"},
+      {"t,r\n1,2,99\n", "t4.csv:2: expected two fields t,r"},
+      {"t,r\n0x1,2\n", "t5.csv:2: t = \"0x1\" is not a finite decimal number"},
+      {"t,r\nt,r\n", "t6.csv:2: t = \"t\" is not a finite decimal number"}};
+  for (size_t i = 0; i < tables.size(); ++i) {
+    const std::string file = tmp / ("t" + std::to_string(i + 1) + ".csv");
+    std::ofstream(file) << tables[i].first;
+    cases.push_back({"simulate --controller desired --horizon 2 --command " + file,
+                     "--command: " + file.substr(0, file.size() - 6) + tables[i].second});
+  }
+  ExpectRefused(tmp, cases);
+  // A header and spaces around the fields are fine.
+  const std::string ok = tmp / "ok.csv";
+  std::ofstream(ok) << "t, r\n0, 0\n1 ,1\n";
+  const auto r = RunCli("simulate --config " + PaperConfigPath() +
+                        " --controller desired --horizon 2 --no-plot --command " + ok + " --out " +
+                        tmp / "ok");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+// An --out that cannot be created is refused by name before any work (it was once exit 1 after
+// the runs), and a step switch past the horizon has no effect however far past it is.
+TEST(BadInput, AnOutThatCannotBeCreatedIsRefusedBeforeTheWork) {
+  TempDir tmp("bad-out");
+  const std::string file = tmp / "regular";
+  std::ofstream(file) << "x";
+  for (const std::string sub : {"simulate --horizon 2", "map --axis plant.lambda=0.5,1",
+                                "montecarlo --samples 2 --controllers baseline"}) {
+    const auto r =
+        RunCli(sub + " --config " + PaperConfigPath() + " --no-plot --out " + file + "/sub/dir");
+    EXPECT_EQ(r.exit_code, 2) << sub << ": " << r.output;
+    EXPECT_NE(r.output.find("--out: \"" + file + "/sub/dir\" cannot be created: \"" + file +
+                            "\" is not a directory"),
+              std::string::npos)
+        << r.output;
+    EXPECT_EQ(Lines(r.output), 1u) << r.output;
+  }
+  for (const std::string t : {"100", "1e18", "1e300"}) {
+    const std::string out = tmp / ("far" + t);
+    const auto r = RunCli("simulate --config " + PaperConfigPath() +
+                          " --controller desired --horizon 2 --no-plot --command steps:" + t +
+                          "=5 --out " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::string csv = testing::ReadText(out + "/timeseries.csv");
+    EXPECT_EQ(csv.find(",5,"), std::string::npos) << t;
+    const Json s = ReadJsonFile(out + "/summary.json");
+    EXPECT_EQ(s["desired"]["status"], "ok") << t;
+  }
 }
 
 TEST(BadInput, ReproduceChecksEveryStageBeforeTheFirst) {

@@ -363,5 +363,49 @@ TEST_F(HostileOut, RelativeOutNamesThatLookLikeGnuplotCommandsOrOptions) {
   }
 }
 
+// The rerun commands a result carries are pasted into a shell: ShellQuote denotes exactly its
+// argument there, whatever it holds.
+TEST(ShellQuote, EveryStringIsOneShellWordOfTheSameBytes) {
+  TempDir dir("shell-quote");
+  std::string all;
+  for (int c = 1; c < 256; ++c) all += static_cast<char>(c);
+  for (const std::string& s :
+       {std::string("plain/path-1.json"), std::string(""), std::string("a b"), std::string("'"),
+        std::string("''"), std::string("it's"), kHostile, std::string("$HOME"), all}) {
+    const auto r = RunProgram({"sh", "-c", "printf %s " + ShellQuote(s) + " > out.bin"}, dir.str());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_TRUE(ReadBytes(dir / "out.bin") == s) << ShellQuote(s);
+  }
+  EXPECT_EQ(ShellQuote("plain/path-1.json"), "plain/path-1.json");
+  EXPECT_EQ(Sentinels(dir.str()), std::vector<std::string>{});
+}
+
+// montecarlo's rerun commands, pasted into a shell from an --out whose name holds shell syntax,
+// name that directory's config.json and run nothing else.
+TEST_F(HostileOut, MonteCarloRerunCommandsQuoteTheirPaths) {
+  const std::string out = tmp_ / ("mc" + kHostile);
+  const auto r = RunArgv({"montecarlo", "--config", PaperConfigPath(), "--controllers", "baseline",
+                          "--samples", "2", "--threads", "1", "--quiet", "--no-plot", "--out", out},
+                         Cwd());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json s = ReadJsonFile(out + "/summary.json");
+  const std::string worst =
+      s["controllers"]["baseline"]["worst"]["overshoot"][0]["rerun"].get<std::string>();
+  for (std::string c : {s["rerun_sample"].get<std::string>(), worst}) {
+    // The words as a shell splits them, "adaptune" replaced by a printer of its arguments and
+    // the placeholders <k> and <dir> by values.
+    c.replace(0, c.find(' '), "printf '%s\\0'");
+    for (const auto& [from, to] : {std::pair<std::string, std::string>{"<k>", "0"}, {"<dir>", "d"}})
+      if (c.find(from) != std::string::npos) c.replace(c.find(from), from.size(), to);
+    const auto p = RunProgram({"sh", "-c", c + " > words.bin"}, Cwd());
+    ASSERT_EQ(p.exit_code, 0) << c << "\n" << p.output;
+    const std::string words = ReadBytes(Cwd() + "/words.bin");
+    EXPECT_NE(
+        words.find(std::string("\0--config\0", 10) + out + "/config.json" + std::string("\0", 1)),
+        std::string::npos)
+        << c;
+  }
+}
+
 }  // namespace
 }  // namespace adaptune
