@@ -227,9 +227,13 @@ int Run(const HqOptions& o) {
   CheckPulseRun(cfg, hp, mp);
   std::vector<ControllerKind> kinds = AllControllers();
   if (o.sub->count("--controllers") > 0) kinds = ParseControllerList(o.controllers);
-  for (double d : o.delays)
+  for (size_t i = 0; i < o.delays.size(); ++i) {
+    const double d = o.delays[i];
     Require(d <= cfg.tdm.max_delay, "--delays", d,
             "--delays <= tdm.max_delay = " + FormatNumber(cfg.tdm.max_delay));
+    RequireThat(std::find(o.delays.begin(), o.delays.begin() + i, d) == o.delays.begin() + i,
+                "--delays", FormatNumber(d) + " is given twice");
+  }
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
 

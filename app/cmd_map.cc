@@ -638,7 +638,8 @@ void RegisterMap(CLI::App& app, int* exit_code) {
                   "plant.pitch_break, step.amplitude)")
       ->allow_extra_args(false);
   sub->add_option("--grid", o->grid,
-                  "one of the config's map.grids (malpha_mq, lambda); default map.default_grid");
+                  "one of the config's map.grids (malpha_mq, lambda); default map.default_grid")
+      ->check(NonEmpty());
   sub->add_option("--threads", o->threads, "worker threads (0: all cores, 1: serial)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();

@@ -184,6 +184,15 @@ int MergeMonteCarlo(const MergeOptions& o, const OutputDir& out,
 int RunMergeChecked(const MergeOptions& o) {
   RequireThat(!o.in.empty(), "--in", "no shard directory given");
   OutputDir out(o.out);
+  // The merged result goes to a directory of its own: written into a shard, it would mix with
+  // that shard's files.
+  for (const auto& dir : o.in) {
+    std::error_code ec;
+    const fs::path a = fs::weakly_canonical(o.out, ec), b = fs::weakly_canonical(dir, ec);
+    RequireThat(a != b, "--out",
+                "\"" + o.out + "\" is one of the --in shards (" + dir +
+                    "): merge into a directory of its own");
+  }
   std::vector<Shard> shards;
   for (const auto& dir : o.in) shards.push_back(ReadShard(dir));
   // Same program, same config, same grid and controllers, same number of shards.

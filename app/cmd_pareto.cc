@@ -570,7 +570,8 @@ void RegisterPareto(CLI::App& app, int* exit_code) {
   AddCaseOptions(sub, &o->c);
   sub->add_option("--controller", o->controller, "a tunable controller")->capture_default_str();
   sub->add_option("--controllers", o->controllers,
-                  "comma-separated tunable controllers, one front each (instead of --controller)");
+                  "comma-separated tunable controllers, one front each (instead of --controller)")
+      ->check(NonEmpty());
   sub->add_option("--out", o->out,
                   "REQUIRED unless --resume: output directory (front.csv, front.json, "
                   "front.png/.svg, history.csv, checkpoint.json, config.json)")

@@ -797,10 +797,12 @@ void RegisterReproduce(CLI::App& app, int* exit_code) {
       ->type_name("DIR")
       ->required();
   sub->add_option("--profile", o->profile,
-                  "a profile of report.profiles: quick or full (default report.default_profile)");
+                  "a profile of report.profiles: quick or full (default report.default_profile)")
+      ->check(NonEmpty());
   sub->add_option("--seed", o->seed,
                   "first GA seed of every controller's tunings (default tuner.seed); the profile's "
-                  "seeds are this, this + 1, ...");
+                  "seeds are this, this + 1, ...")
+      ->check(NonEmpty());
   sub->add_option("--threads", o->threads, "worker threads of every stage (0: all cores)")
       ->check(IntegerIn(0, 4096))
       ->capture_default_str();

@@ -105,6 +105,7 @@ void ProgressPrinter::operator()(size_t done, size_t total) {
 void AddCaseOptions(CLI::App* app, CaseOptions* o) {
   app->add_option("--config", o->config, "case configuration (JSON)")
       ->type_name("FILE")
+      ->check(NonEmpty())
       ->default_str(DefaultConfigPath());
   app->add_option("--set", o->sets,
                   "override a config value by dotted path: --set plant.Ma=-0.3 "
@@ -122,11 +123,23 @@ CLI::Validator FiniteIn(double lo, double hi) {
         const double v = std::strtod(text.c_str(), &end);
         if (text.empty() || end != text.c_str() + text.size())
           return "\"" + text + "\" is not a number";
+        double decimal = 0.0;
+        // strtod also reads hex (0x10) and skips leading spaces; a flag takes decimal numbers.
+        if (std::isfinite(v) && !ParseDecimal(text, &decimal))
+          return "\"" + text + "\" is not a decimal number";
         if (!std::isfinite(v) || v < lo || v > hi)
           return text + " is not a finite number in " + range;
         return "";
       },
       "NUMBER in " + range);
+}
+
+CLI::Validator NonEmpty() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        return text.empty() ? "an empty value (leave the option out for its default)" : "";
+      },
+      "");
 }
 
 CLI::Validator IntegerIn(long long lo, long long hi) {
@@ -136,7 +149,8 @@ CLI::Validator IntegerIn(long long lo, long long hi) {
         errno = 0;
         char* end = nullptr;
         const long long v = std::strtoll(text.c_str(), &end, 10);
-        if (text.empty() || end != text.c_str() + text.size())
+        if (text.empty() || end != text.c_str() + text.size() ||
+            std::isspace(static_cast<unsigned char>(text[0])))
           return "\"" + text + "\" is not an integer";
         if (errno == ERANGE || v < lo || v > hi) return text + " is not an integer in " + range;
         return "";

@@ -61,6 +61,9 @@ CaseConfig LoadCase(const CaseOptions& o);
 CLI::Validator FiniteIn(double lo, double hi);
 /// CLI11 check: an integer in [lo, hi], checked before any cast.
 CLI::Validator IntegerIn(long long lo, long long hi);
+/// CLI11 check: a value given is not empty (`--config ''` names no file; without the check an
+/// empty value would read as the option not given, and the default would run).
+CLI::Validator NonEmpty();
 
 /// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
 /// with one message on stderr, any other exception to exit code 1 (out of memory and library

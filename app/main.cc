@@ -102,6 +102,12 @@ int main(int argc, char** argv) {
     // One line, like every other bad input: the flag, the value and the rule.
     // Every rank parsed the same command line: rank 0 says why, the others end quietly.
     if (mpi::Rank() != 0) return 0;
+    // An unknown first word reads as "A subcommand is required": name the word instead.
+    if (argc > 1 && argv[1][0] != '-' && app.get_subcommands().empty()) {
+      std::cerr << "adaptune: error: \"" << argv[1]
+                << "\" is not a subcommand (adaptune --help lists them)\n";
+      return kExitBadInput;
+    }
     std::cerr << "adaptune: error: " << e.what() << " (see --help)\n";
     return kExitBadInput;
   }

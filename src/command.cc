@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 namespace adaptune {
@@ -171,16 +170,6 @@ std::string Trim(const std::string& s) {
   const size_t b = s.find_first_not_of(" \t\r");
   if (b == std::string::npos) return "";
   return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
-
-// A finite decimal number, written as JSON writes one (an optional sign, digits with an
-// optional fraction, an optional exponent): no hex, no "inf", nothing after it.
-bool ParseDecimal(const std::string& s, double* v) {
-  static const std::regex kDecimal(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
-  if (!std::regex_match(s, kDecimal)) return false;
-  char* end = nullptr;
-  *v = std::strtod(s.c_str(), &end);
-  return end == s.c_str() + s.size() && std::isfinite(*v);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <regex>
 #include <sstream>
 
 namespace adaptune {
@@ -295,6 +296,14 @@ JsonReader JsonReader::Object(const std::string& key) {
 }
 
 const Json& JsonReader::Raw(const std::string& key) { return Get(key); }
+
+bool ParseDecimal(const std::string& s, double* v) {
+  static const std::regex kDecimal(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+  if (!std::regex_match(s, kDecimal)) return false;
+  char* end = nullptr;
+  *v = std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size() && std::isfinite(*v);
+}
 
 void JsonReader::Finish() const {
   for (auto it = j_.begin(); it != j_.end(); ++it) {

@@ -72,6 +72,11 @@ Json ParseJsonStrict(const std::string& text, const std::string& field, const st
 /// Whether `s` is well-formed UTF-8 (no overlong forms, surrogates or code points > U+10FFFF).
 bool IsValidUtf8(const std::string& s);
 
+/// Reads `s` as a finite decimal number, written as JSON writes one (an optional sign, digits
+/// with an optional fraction, an optional exponent): no hex, no "inf" or "nan", no space before
+/// or after it. Returns false (and leaves `v` unspecified) for anything else.
+bool ParseDecimal(const std::string& s, double* v);
+
 /// Formats a double with enough digits to read back the same value.
 std::string FormatNumber(double v);
 

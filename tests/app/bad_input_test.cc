@@ -176,7 +176,17 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"l1cond --set l1.k=1e20", "l1.k = 1e+20 violates l1.k <= 1e9 rad/s"},
        {"simulate --command steps:0x1=1", "--command: bad time in \"0x1=1\""},
        {"simulate --command steps:1=1junk", "--command: bad value in \"1=1junk\""},
-       {"simulate --command steps:1=1,", "--command: a trailing comma"}});
+       {"simulate --command steps:1=1,", "--command: a trailing comma"},
+       // strtod reads hex and skips spaces; flags take decimal numbers only.
+       {"simulate --horizon 0x10", "--horizon: \"0x10\" is not a decimal number"},
+       {"simulate --horizon ' 5'", "--horizon: \" 5\" is not a decimal number"},
+       {"simulate --every ' 5'", "--every: \" 5\" is not an integer"},
+       // An empty value is not the option left out.
+       {"simulate --config ''", "--config: an empty value"},
+       {"reproduce --profile ''", "--profile: an empty value"},
+       {"map --grid ''", "--grid: an empty value"},
+       {"hq --delays 0.1,0.1", "--delays: 0.1 is given twice"},
+       {"nonesuch --horizon 2", "\"nonesuch\" is not a subcommand"}});
 }
 
 // A command table is read strictly: two decimal fields a line, a header only as the first line.

@@ -163,6 +163,18 @@ TEST(Shard, MergedShardsGiveTheUnshardedMap) {
   ASSERT_EQ(RunArgv(other).exit_code, 0);
   refuse({tmp / "s0", tmp / "o1", tmp / "s2"}, "differ in provenance.config.plant.Za");
   refuse({tmp / "unsharded"}, "not a `map --shard I/N` or `montecarlo --shard I/N` output");
+  // Merged into one of its own shards: refused before anything is written there.
+  {
+    const std::string before = ReadText(tmp / "s1/shard.json");
+    const auto res = RunArgv({"merge", "--quiet", "--no-plot", "--out", tmp / "s1/", "--in",
+                              tmp / "s0", tmp / "s1", tmp / "s2"});
+    EXPECT_EQ(res.exit_code, 2) << res.output;
+    EXPECT_NE(res.output.find("--out: \"" + tmp / "s1/" + "\" is one of the --in shards"),
+              std::string::npos)
+        << res.output;
+    EXPECT_FALSE(fs::exists(tmp / "s1/map.json"));
+    EXPECT_EQ(ReadText(tmp / "s1/shard.json"), before);
+  }
   // Damaged shard.json files, the same damage in every shard (so that they still agree with
   // each other): exit 2 naming the field, never an internal error.
   const auto damaged = [&](const std::string& tag, const std::function<void(Json*)>& edit) {
