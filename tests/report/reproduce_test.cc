@@ -122,6 +122,19 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
   EXPECT_EQ(pipeline["seed"], "1");
   EXPECT_EQ(pipeline["seeds"], Json({"1", "2"}));
 
+  // Every result JSON of the directory carries format, version, provenance and timing (the
+  // case files config.json, tuned.json, tuned_config.json and mrac_at_l1_gains.json are not
+  // results; the checkpoints are a run's state).
+  for (const auto& e : fs::recursive_directory_iterator(out)) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() != ".json" || name == "config.json" || name == "tuned.json" ||
+        name == "tuned_config.json" || name == "mrac_at_l1_gains.json" || name == "checkpoint.json")
+      continue;
+    const Json j = ReadJsonFile(e.path().string());
+    for (const char* k : {"format", "version", "provenance", "timing"})
+      EXPECT_TRUE(j.contains(k)) << e.path() << " lacks " << k;
+    EXPECT_TRUE(j.contains("timing") && j["timing"].contains("wall_time_s")) << e.path();
+  }
   // Same seeds and budget for both controllers; every seed's best verified on the 2 ms grid.
   const Json seeds = ReadJsonFile(out + "/seeds.json");
   for (const char* s : {"1", "2"}) {
