@@ -125,6 +125,11 @@ UncertainParameter ReadParameter(JsonReader r, const std::vector<std::string>& p
     Require(p.min < p.max, r.PathOf("min"), p.min, r.PathOf("min") + " < " + r.PathOf("max"));
     if (d == "loguniform")
       Require(p.min > 0.0, r.PathOf("min"), p.min, r.PathOf("min") + " > 0 (loguniform)");
+    // The quantiles take max - min (uniform) or max / min (loguniform): both must be finite.
+    const double span = d == "uniform" ? p.max - p.min : p.max / p.min;
+    Require(std::isfinite(span), r.PathOf("max"), p.max,
+            d == "uniform" ? r.PathOf("max") + " - " + r.PathOf("min") + " finite"
+                           : r.PathOf("max") + " / " + r.PathOf("min") + " finite");
   } else {
     p.distribution = Distribution::kBernoulli;
     p.p = r.Number("p");
@@ -359,9 +364,10 @@ std::uint64_t SplitMix64(std::uint64_t x) {
 }
 
 double SampleUniform(std::uint64_t seed, std::uint64_t k, std::uint64_t j) {
-  const std::uint64_t x = SplitMix64(SplitMix64(SplitMix64(seed) ^ k) ^ j);
-  return (static_cast<double>(x >> 12) + 0.5) * 0x1.0p-52;
+  return UnitFromBits(SplitMix64(SplitMix64(SplitMix64(seed) ^ k) ^ j));
 }
+
+double UnitFromBits(std::uint64_t x) { return (static_cast<double>(x >> 12) + 0.5) * 0x1.0p-52; }
 
 std::vector<double> DrawSample(const MonteCarloParams& mc, std::uint64_t seed, std::uint64_t k) {
   std::vector<double> v(mc.parameters.size());

@@ -83,6 +83,9 @@ Json ToJson(const MonteCarloParams& p);
 /// standard-library distribution: a sample is the same for any thread count, shard or standard
 /// library.
 double SampleUniform(std::uint64_t seed, std::uint64_t k, std::uint64_t j);
+/// The uniform in (0, 1) of 64 random bits x: ((x >> 12) + 1/2) 2^-52, from 2^-53 (x = 0) to
+/// 1 - 2^-53 (x = 2^64 - 1), both exact: never 0 or 1, so every quantile is finite.
+double UnitFromBits(std::uint64_t x);
 /// SplitMix64's output function.
 std::uint64_t SplitMix64(std::uint64_t x);
 

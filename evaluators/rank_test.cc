@@ -72,7 +72,9 @@ SampleSummary Summarise(std::vector<double> values) {
   const size_t n = values.size();
   s.min = values.front();
   s.max = values.back();
-  s.median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  // Halves first, so that two values near the largest double do not overflow (the same bits
+  // otherwise: halving is exact).
+  s.median = n % 2 == 1 ? values[n / 2] : 0.5 * values[n / 2 - 1] + 0.5 * values[n / 2];
   return s;
 }
 

@@ -9,7 +9,8 @@
 namespace adaptune {
 
 /// Median, minimum and maximum of a sample (median of an even count: mean of the two middle
-/// values). An empty sample has count 0 and NaN statistics.
+/// values). An empty sample has count 0 and NaN statistics; so has the median of an even count
+/// whose middle values are -inf and +inf.
 struct SampleSummary {
   size_t count = 0;
   double median = std::numeric_limits<double>::quiet_NaN();

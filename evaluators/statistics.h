@@ -11,7 +11,9 @@ namespace adaptune {
 
 /// The regularised incomplete beta function I_x(a, b), a, b > 0, x in [0, 1] (Lentz's continued
 /// fraction, with the symmetry I_x(a, b) = 1 - I_{1-x}(b, a) where that converges faster);
-/// relative accuracy about 1e-14. @throws std::invalid_argument outside the domain.
+/// relative accuracy about (a + b) 1e-16 (the prefactor's lgamma terms cancel: 1e-14 at
+/// a + b = 200, 1e-13 at 2000, against the exact binomial sum). @throws std::invalid_argument
+/// outside the domain.
 double RegularizedIncompleteBeta(double a, double b, double x);
 
 /// The p-quantile of the Beta(a, b) distribution: x with I_x(a, b) = p (bisection to the last

@@ -156,6 +156,10 @@ void ApplyOverride(Json* j, const std::string& assignment) {
   const std::string text = assignment.substr(eq + 1);
   const std::string where = "--set " + path;
   RequireThat(IsValidUtf8(text), where, "the value is not valid UTF-8");
+  // " 5" once read as the number 5 and "5 " as the string "5 ": neither is meant.
+  RequireThat(text.empty() || (text.find_first_of(" \t\r\n") != 0 &&
+                               text.find_last_of(" \t\r\n") != text.size() - 1),
+              where, "the value \"" + text + "\" has a space before or after it");
   // An array, object, quoted string, keyword or number is JSON and must parse (strictly: 1e400,
   // a duplicate key and malformed text are errors); anything else is a string
   // (--set l1.form=predictor, --set report.profiles.quick.strip=0:0.6:301).

@@ -186,6 +186,12 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"reproduce --profile ''", "--profile: an empty value"},
        {"map --grid ''", "--grid: an empty value"},
        {"hq --delays 0.1,0.1", "--delays: 0.1 is given twice"},
+       // Every draw was once inf: max / min overflows before its log is taken.
+       {"montecarlo --set 'montecarlo.parameters[1]={\"path\":\"plant.Mq\",\"distribution\":"
+        "\"loguniform\",\"min\":1e-300,\"max\":1e9}'",
+        "montecarlo.parameters[1].max / montecarlo.parameters[1].min finite"},
+       {"simulate --set 'plant.Ma= -0.5'", "--set plant.Ma: the value \" -0.5\" has a space"},
+       {"simulate --set 'plant.Ma=-0.5 '", "--set plant.Ma: the value \"-0.5 \" has a space"},
        {"nonesuch --horizon 2", "\"nonesuch\" is not a subcommand"}});
 }
 

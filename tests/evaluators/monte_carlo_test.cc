@@ -97,6 +97,9 @@ TEST(MontecarloStatistics, SpearmanUsesMeanRanksForTies) {
   EXPECT_EQ(SpearmanCorrelation(x, {2, 2, 2, 2, 2, 2}), 0.0);  // constant
   // 1 - 6 sum d^2 / (n (n^2 - 1)) without ties: d = (0, 0, 1, -1, 0, 0) gives 1 - 12/210.
   EXPECT_NEAR(SpearmanCorrelation(x, {1, 2, 4, 3, 5, 6}), 1.0 - 12.0 / 210.0, 1e-15);
+  // With ties: the Pearson correlation of the mean ranks (1, 2.5, 2.5, 4) and (1, 4, 2.5, 2.5)
+  // is 2.25 / 4.5 = 0.5; the shortcut 1 - 6 sum d^2 / (n (n^2 - 1)) would give 0.55.
+  EXPECT_NEAR(SpearmanCorrelation({1, 2, 2, 3}, {1, 3, 2, 2}), 0.5, 1e-15);
   EXPECT_THROW(Ranks({1.0, NAN}), std::invalid_argument);
 }
 
@@ -190,6 +193,10 @@ TEST(MontecarloSampler, SampleDependsOnlyOnSeedIndexAndParameter) {
     ASSERT_GT(u, 0.0);
     ASSERT_LT(u, 1.0);
   }
+  // The ends, which 1000 draws would never reach: exact, and never 0 or 1.
+  EXPECT_EQ(UnitFromBits(0), 0x1.0p-53);
+  EXPECT_EQ(UnitFromBits(~std::uint64_t{0}), 1.0 - 0x1.0p-53);
+  EXPECT_EQ(UnitFromBits(std::uint64_t{1} << 63), 0.5 + 0x1.0p-53);
 }
 
 const char* kTwoParameters =

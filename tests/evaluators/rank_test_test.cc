@@ -365,6 +365,10 @@ TEST(Summarise, EvenCountTakesMeanOfMiddleTwo) {
   EXPECT_EQ(s.min, 1.0);
   EXPECT_EQ(s.max, 100.0);
   EXPECT_EQ(Summarise({3.0, 1.0}).median, 2.0);
+  // Near the largest double the mean of the middle two does not overflow.
+  EXPECT_EQ(Summarise({1.5e308, 1.5e308}).median, 1.5e308);
+  EXPECT_EQ(Summarise({1.7e308, 1.6e308}).median, 0.5 * 1.6e308 + 0.5 * 1.7e308);
+  EXPECT_TRUE(std::isfinite(Summarise({1.7e308, 1.6e308}).median));
 }
 
 TEST(Summarise, SingleValue) {
