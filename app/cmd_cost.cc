@@ -33,7 +33,7 @@ int Run(const CostOptions& o) {
                   {"w_u", cfg.cost.w_u},
                   {"diverged_penalty", cfg.cost.diverged_penalty}};
   j["provenance"] = Provenance(cfg);
-  StampResult(&j, "adaptune-cost-1", wall);
+  StampResult(&j, formats::kCost, wall);
   out.Create();
   out.WriteJson("cost.json", j);
   std::cout << Name(kind) << ": J = " << c.J << " (linf " << c.linf << ", rms " << c.rms

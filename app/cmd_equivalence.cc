@@ -31,7 +31,7 @@ int RunEquivalence(const EquivalenceOptions& o) {
          {"checks", checks},
          {"all_hold", all},
          {"provenance", Provenance(base)}};
-  StampResult(&j, "adaptune-equivalence-1", wall);
+  StampResult(&j, formats::kEquivalence, wall);
   out.WriteJson("equivalence.json", j);
   for (const auto& c : checks)
     std::cout << c["id"].get<std::string>() << ": " << (c["holds"].get<bool>() ? "holds" : "FAILS")

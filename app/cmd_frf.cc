@@ -176,7 +176,7 @@ int Run(const FrfOptions& o) {
   out.WriteText("chirp.csv", ChirpCsv(res));
   Json j = ToJson(res, p);
   j["provenance"] = Provenance(cfg);
-  StampResult(&j, "adaptune-frf-1", wall);
+  StampResult(&j, formats::kFrf, wall);
   j["timing"]["threads"] = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   out.WriteJson("frf.json", j);
   const std::vector<std::string> figs =

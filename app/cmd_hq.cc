@@ -308,7 +308,7 @@ int Run(const HqOptions& o) {
          {"hq_criteria", ToJson(hp)},
          {"frf", ToJson(fp)},
          {"provenance", Provenance(cfg)}};
-  StampResult(&j, "adaptune-hq-1",
+  StampResult(&j, formats::kHq,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   j["timing"]["threads"] = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
   out.WriteJson("hq.json", j);

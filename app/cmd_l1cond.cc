@@ -35,7 +35,7 @@ int Run(const L1CondOptions& o) {
                    {"rel_tol", o.norm.rel_tol},
                    {"max_time_s", o.norm.max_time}};
   j["provenance"] = Provenance(cfg);
-  StampResult(&j, "adaptune-l1cond-1", wall);
+  StampResult(&j, formats::kL1Cond, wall);
   out.Create();
   out.WriteJson("l1cond.json", j);
 

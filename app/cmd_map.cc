@@ -509,7 +509,7 @@ int WriteMapResults(const OutputDir& out, const CaseConfig& cfg, const MapParams
       {"figures", figures},
       {"timing", timing},
       {"provenance", Provenance(cfg)}};
-  StampResult(&jmap, "adaptune-map-1", m.elapsed_s);
+  StampResult(&jmap, formats::kMap, m.elapsed_s);
   out.WriteJson("map.json", jmap);
 
   // Summary.

@@ -96,7 +96,7 @@ int Run(const MarginsOptions& o) {
     sim_summary = ss.str();
   }
   j["provenance"] = Provenance(cfg);
-  StampResult(&j, "adaptune-margins-1", wall + sim_wall);
+  StampResult(&j, formats::kMargins, wall + sim_wall);
   j["timing"]["margins_s"] = wall;
   if (o.simulate) j["timing"]["simulate_s"] = sim_wall;
 

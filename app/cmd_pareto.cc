@@ -85,9 +85,9 @@ std::map<ControllerKind, TunedPoint> ReadTuned(const std::vector<std::string>& s
                     j["best"].is_object() && j["best"].contains("J") &&
                     j["best"]["J"].is_number() && j["best"].contains("time_delay_margin_s"),
                 "--tuned", path + " is not a result.json of adaptune tune");
-    RequireThat(j.contains("format") && j["format"] == "adaptune-tune-result-1", "--tuned",
+    RequireThat(j.contains("format") && j["format"] == formats::kTuneResult, "--tuned",
                 path + " has format " + (j.contains("format") ? j["format"].dump() : "(none)") +
-                    ", not adaptune-tune-result-1");
+                    ", not " + formats::kTuneResult);
     RequireThat(j["controller"] == Name(k), "--tuned",
                 path + " is the result of " + j["controller"].dump() + ", not " + Name(k));
     TunedPoint t;
@@ -502,7 +502,7 @@ int Run(const ParetoCliOptions& o) {
   // Format 3: the fronts are the verified final populations' (format 2: the search's values on
   // the full scan), with `verification` per front and front.csv's screened margins. Format 2:
   // the invocation's wall time is timing.wall_time_s (format 1: timing.wall_s).
-  StampResult(&res, "adaptune-pareto-front-3", now_s());
+  StampResult(&res, formats::kParetoFront, now_s());
   out.WriteText("front.csv", csv.str());
   out.WriteJson("front.json", res);
 

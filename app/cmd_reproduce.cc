@@ -290,7 +290,7 @@ class Pipeline {
 
   Json ToJson(const std::string& profile, double total_s) const {
     Json j{{"profile", profile}, {"stages", stages_}};
-    StampResult(&j, "adaptune-reproduce-pipeline-1", total_s);
+    StampResult(&j, formats::kPipeline, total_s);
     return j;
   }
 
@@ -448,7 +448,7 @@ Json SeedStudy(const std::string& dir, const std::vector<std::string>& seeds,
   for (size_t i = 0; i < tuned.size(); ++i)
     for (size_t j = i + 1; j < tuned.size(); ++j)
       pairs.push_back(RankTest(tuned[i], tuned[j], J[tuned[i]], J[tuned[j]]));
-  Json out{{"format", "adaptune-seeds-2"},
+  Json out{{"format", formats::kSeeds},
            {"version", kVersion},
            {"seeds", seeds},
            {"tuned", tuned},

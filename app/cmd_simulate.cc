@@ -88,7 +88,7 @@ int Run(const SimulateOptions& o) {
 
   Json summary = SimulationSummary(cfg, kind, command, horizon, run, des, cost);
   summary["provenance"] = Provenance(cfg);
-  StampResult(&summary, "adaptune-simulate-summary-1", wall);
+  StampResult(&summary, formats::kSimulate, wall);
   out.WriteJson("summary.json", summary);
   const bool plot = WillPlot(o.f.plot, "simulate");
   if (plot) {

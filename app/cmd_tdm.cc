@@ -171,7 +171,7 @@ int Run(const TdmOptions& o) {
                               (cfg.tdm.pitch_break ? "on" : "off") + " (tdm.pitch_break)";
   result["settings"] = SearchSettings(cfg.tdm);
   result["provenance"] = Provenance(cfg);
-  StampResult(&result, "adaptune-tdm-1", wall);
+  StampResult(&result, formats::kTdm, wall);
   out.Create();
   if (!strip.empty()) {
     out.WriteText("strip.csv", StripCsv(strip));

@@ -229,7 +229,7 @@ int Run(const TuneOptions& o) {
       {"evaluations_per_s",
        search_s > 0 ? (result.evaluations - (resume ? resume->evaluations : 0)) / search_s : 0.0},
       {"evaluations_reused", result.ga ? result.ga->reused : 0L}};
-  StampResult(&res, "adaptune-tune-result-1", now_s());
+  StampResult(&res, formats::kTuneResult, now_s());
   out.WriteText("history.csv", tuning.HistoryCsv(result.log));
   if (result.ga) {
     Json cp = tuning.Checkpoint(*result.ga);

@@ -217,7 +217,7 @@ int Run(const WorstCaseCliOptions& o) {
     figures = DrawPngAndSvg(out, {{"search", g.str()}}, "1000,700");
   }
 
-  Json res{{"format", "adaptune-worstcase-1"},
+  Json res{{"format", formats::kWorstCase},
            {"version", kVersion},
            {"controller", Name(kind)},
            {"objective", Name(objective)},
@@ -242,7 +242,7 @@ int Run(const WorstCaseCliOptions& o) {
              {"grid_s", grid_s},
              {"montecarlo_s", mc_s},
              {"threads", threads}}}};
-  StampResult(&res, "adaptune-worstcase-1", w.elapsed_s + grid_s + mc_s);
+  StampResult(&res, formats::kWorstCase, w.elapsed_s + grid_s + mc_s);
   out.WriteJson("worstcase.json", res);
 
   std::ostringstream s;

@@ -19,6 +19,26 @@ Json Provenance(const CaseConfig& cfg);
 /// the wall time the result took), added to any other timing keys `j` already has.
 void StampResult(Json* j, const std::string& format, double wall_time_s);
 
+/// The format of each result file this version writes (docs/outputs.md): the writers stamp
+/// them, and the readers of results (`report --in`, `pareto --tuned`) refuse any other.
+/// (montecarlo's summary.json: kMonteCarloFormat, report/montecarlo_io.h.)
+namespace formats {
+inline constexpr const char* kSimulate = "adaptune-simulate-summary-1";
+inline constexpr const char* kCost = "adaptune-cost-1";
+inline constexpr const char* kTdm = "adaptune-tdm-1";
+inline constexpr const char* kMargins = "adaptune-margins-1";
+inline constexpr const char* kL1Cond = "adaptune-l1cond-1";
+inline constexpr const char* kEquivalence = "adaptune-equivalence-1";
+inline constexpr const char* kTuneResult = "adaptune-tune-result-1";
+inline constexpr const char* kMap = "adaptune-map-1";
+inline constexpr const char* kWorstCase = "adaptune-worstcase-1";
+inline constexpr const char* kFrf = "adaptune-frf-1";
+inline constexpr const char* kHq = "adaptune-hq-1";
+inline constexpr const char* kParetoFront = "adaptune-pareto-front-3";
+inline constexpr const char* kPipeline = "adaptune-reproduce-pipeline-1";
+inline constexpr const char* kSeeds = "adaptune-seeds-2";
+}  // namespace formats
+
 /// An output directory that is only created once the inputs are validated. Files are written
 /// to a temporary name and renamed, so a reader never sees half a file. Create() also takes the
 /// directory's lock (an flock on DIR/.adaptune.lock, held until this object is destroyed or the

@@ -15,6 +15,7 @@
 #include <tuple>
 
 #include "report/json_view.h"
+#include "report/montecarlo_io.h"
 #include "report/output.h"
 #include "src/config.h"
 #include "src/config_error.h"
@@ -59,23 +60,25 @@ std::vector<std::string> RequiredInputs() {
 // The format of the result file `rel` of a reproduce directory that this version writes, by its
 // name ("" for the case files config.json and tuned_config.json, which have none).
 std::string ResultFormat(const std::string& rel) {
+  if (rel == "montecarlo/summary.json") return kMonteCarloFormat;
+  static const std::pair<const char*, const char*> kByName[] = {
+      {"pipeline.json", formats::kPipeline},
+      {"seeds.json", formats::kSeeds},
+      {"result.json", formats::kTuneResult},
+      {"tdm.json", formats::kTdm},
+      {"cost.json", formats::kCost},
+      {"margins.json", formats::kMargins},
+      {"summary.json", formats::kSimulate},
+      {"map.json", formats::kMap},
+      {"frf.json", formats::kFrf},
+      {"hq.json", formats::kHq},
+      {"l1cond.json", formats::kL1Cond},
+      {"equivalence.json", formats::kEquivalence},
+      {"worstcase.json", formats::kWorstCase},
+      {"front.json", formats::kParetoFront}};
   const std::string name = fs::path(rel).filename().string();
-  const std::string parent = fs::path(rel).parent_path().string();
-  if (rel == "pipeline.json") return "adaptune-reproduce-pipeline-1";
-  if (rel == "seeds.json") return "adaptune-seeds-2";
-  if (name == "result.json") return "adaptune-tune-result-1";
-  if (name == "tdm.json") return "adaptune-tdm-1";
-  if (name == "cost.json") return "adaptune-cost-1";
-  if (name == "margins.json") return "adaptune-margins-1";
-  if (name == "summary.json")
-    return parent == "montecarlo" ? "adaptune-montecarlo-1" : "adaptune-simulate-summary-1";
-  if (name == "map.json") return "adaptune-map-1";
-  if (name == "frf.json") return "adaptune-frf-1";
-  if (name == "hq.json") return "adaptune-hq-1";
-  if (name == "l1cond.json") return "adaptune-l1cond-1";
-  if (name == "equivalence.json") return "adaptune-equivalence-1";
-  if (name == "worstcase.json") return "adaptune-worstcase-1";
-  if (name == "front.json") return "adaptune-pareto-front-3";
+  for (const auto& [file, format] : kByName)
+    if (name == file) return format;
   return "";
 }
 

@@ -213,11 +213,10 @@ CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chir
     const std::string where = arg + ":" + std::to_string(lineno);
     const size_t comma = line.find(',');
     const std::string f0 = Trim(line.substr(0, comma));
+    // The first line may be a header (t,r): its first field begins with a letter, which no
+    // number does.
+    if (lineno == 1 && !f0.empty() && std::isalpha(static_cast<unsigned char>(f0[0]))) continue;
     double t = 0.0, r = 0.0;
-    // The first line may be a header (t,r): a line whose first field is not a number.
-    if (lineno == 1 && !ParseDecimal(f0, &t) && !f0.empty() &&
-        std::isalpha(static_cast<unsigned char>(f0[0])))
-      continue;
     RequireThat(comma != std::string::npos && line.find(',', comma + 1) == std::string::npos, path,
                 where + ": expected two fields t,r");
     RequireThat(ParseDecimal(f0, &t), path,
@@ -226,7 +225,7 @@ CommandSpec ParseCommandArgument(const std::string& arg, const ChirpParams& chir
     RequireThat(ParseDecimal(f1, &r), path,
                 where + ": r = \"" + f1 + "\" is not a finite decimal number");
     RequireThat(c.table_t.empty() || t > c.table_t.back(), path,
-                arg + ":" + std::to_string(lineno) + ": times must be increasing");
+                where + ": times must be increasing");
     c.table_t.push_back(t);
     c.table_r.push_back(r);
   }
