@@ -23,8 +23,8 @@ namespace {
 
 struct HqOptions {
   CaseOptions c;
-  std::string controllers;     // not given: every registered controller
-  std::vector<double> delays;  // extra delays (s)
+  std::string controllers;  // not given: every registered controller
+  std::string delays;       // extra delays (s), comma-separated; not given: none
   bool at_hq_margins = false;
   CommonFlags f;
   int threads = 0;
@@ -227,12 +227,15 @@ int Run(const HqOptions& o) {
   CheckPulseRun(cfg, hp, mp);
   std::vector<ControllerKind> kinds = AllControllers();
   if (o.sub->count("--controllers") > 0) kinds = ParseControllerList(o.controllers);
-  for (size_t i = 0; i < o.delays.size(); ++i) {
-    const double d = o.delays[i];
+  const std::vector<double> delays = o.sub->count("--delays") > 0
+                                         ? ParseNumberList(o.delays, "--delays", 0.0, 1e6)
+                                         : std::vector<double>{};
+  for (size_t i = 0; i < delays.size(); ++i) {
+    const double d = delays[i];
     Require(d <= cfg.tdm.max_delay, "--delays", d,
             "--delays <= tdm.max_delay = " + FormatNumber(cfg.tdm.max_delay));
-    RequireThat(std::find(o.delays.begin(), o.delays.begin() + i, d) == o.delays.begin() + i,
-                "--delays", FormatNumber(d) + " is given twice");
+    RequireThat(std::find(delays.begin(), delays.begin() + i, d) == delays.begin() + i, "--delays",
+                FormatNumber(d) + " is given twice");
   }
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   OutputDir out(o.out);
@@ -249,7 +252,7 @@ int Run(const HqOptions& o) {
   std::vector<size_t> owner;  // index into kinds
   for (size_t i = 0; i < kinds.size(); ++i) {
     std::vector<std::pair<double, std::string>> at{{cfg.input.tau, "nominal"}};
-    for (double d : o.delays) at.push_back({d, "delay " + FormatNumber(d) + " s"});
+    for (double d : delays) at.push_back({d, "delay " + FormatNumber(d) + " s"});
     if (o.at_hq_margins)
       for (int L = 1; L <= 3; ++L) {
         const auto& m = margins[i].margin_s[L - 1];
@@ -340,8 +343,8 @@ void RegisterHq(CLI::App& app, int* exit_code) {
                   "comma-separated registered controllers (default: all)");
   sub->add_option("--delays", o->delays,
                   "comma-separated pure delays input.tau (s) evaluated besides the nominal one")
-      ->delimiter(',')
-      ->check(FiniteIn(0.0, 1e6));
+      ->type_name("SECONDS,...")
+      ->check(NonEmpty());
   sub->add_flag("--at-hq-margins", o->at_hq_margins,
                 "also evaluate each controller at its HQ delay margins (levels 1, 2, 3)");
   sub->add_option("--threads", o->threads, "worker threads (0: all cores)")

@@ -142,6 +142,24 @@ CLI::Validator NonEmpty() {
       "");
 }
 
+std::vector<double> ParseNumberList(const std::string& text, const std::string& flag, double lo,
+                                    double hi) {
+  const CLI::Validator check = FiniteIn(lo, hi);
+  std::vector<double> out;
+  size_t begin = 0;
+  for (int item = 1;; ++item) {
+    const size_t comma = text.find(',', begin);
+    std::string value = text.substr(begin, comma == std::string::npos ? comma : comma - begin);
+    const std::string where = flag + " item " + std::to_string(item) + " of \"" + text + "\"";
+    if (value.empty()) throw ConfigError(flag, where + " is empty");
+    const std::string error = check(value);
+    if (!error.empty()) throw ConfigError(flag, where + ": " + error);
+    out.push_back(std::strtod(value.c_str(), nullptr));
+    if (comma == std::string::npos) return out;
+    begin = comma + 1;
+  }
+}
+
 CLI::Validator IntegerIn(long long lo, long long hi) {
   const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   return CLI::Validator(

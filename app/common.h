@@ -64,6 +64,11 @@ CLI::Validator IntegerIn(long long lo, long long hi);
 /// CLI11 check: a value given is not empty (`--config ''` names no file; without the check an
 /// empty value would read as the option not given, and the default would run).
 CLI::Validator NonEmpty();
+/// A comma-separated list of numbers as `flag` gives it, each item checked as FiniteIn(lo, hi)
+/// checks one value. An empty item ("0.1,,0.2", a comma at either end) is refused, where CLI11's
+/// own delimiter would drop it. @throws ConfigError naming `flag` and the item.
+std::vector<double> ParseNumberList(const std::string& text, const std::string& flag, double lo,
+                                    double hi);
 
 /// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
 /// with one message on stderr, any other exception to exit code 1 (out of memory and library

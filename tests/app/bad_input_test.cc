@@ -186,6 +186,13 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"reproduce --profile ''", "--profile: an empty value"},
        {"map --grid ''", "--grid: an empty value"},
        {"hq --delays 0.1,0.1", "--delays: 0.1 is given twice"},
+       // CLI11's delimiter once dropped an empty item: 0.1,,0.2 ran as 0.1,0.2.
+       {"hq --delays 0.1,,0.2", "--delays item 2 of \"0.1,,0.2\" is empty"},
+       {"hq --delays 0.1,", "--delays item 2 of \"0.1,\" is empty"},
+       {"hq --delays ,0.1", "--delays item 1 of \",0.1\" is empty"},
+       {"hq --delays 0.1,0x10", "--delays item 2 of \"0.1,0x10\": \"0x10\" is not a decimal"},
+       {"hq --delays 0.1,-1", "--delays item 2 of \"0.1,-1\": -1 is not a finite number in"},
+       {"hq --delays ''", "--delays: an empty value"},
        // Every draw was once inf: max / min overflows before its log is taken.
        {"montecarlo --set 'montecarlo.parameters[1]={\"path\":\"plant.Mq\",\"distribution\":"
         "\"loguniform\",\"min\":1e-300,\"max\":1e9}'",
