@@ -108,6 +108,16 @@ int main(int argc, char** argv) {
                 << "\" is not a subcommand (adaptune --help lists them)\n";
       return kExitBadInput;
     }
+    // So does an unknown option before the subcommand: name it.
+    if (argc > 1 && app.get_subcommands().empty()) {
+      const std::string first = argv[1];
+      if (app.get_option_no_throw(first.substr(0, first.find('='))) == nullptr) {
+        std::cerr << "adaptune: error: " << first
+                  << " is not an option of adaptune; a subcommand's options follow it (adaptune "
+                     "--help lists the subcommands, adaptune SUBCOMMAND --help their options)\n";
+        return kExitBadInput;
+      }
+    }
     std::cerr << "adaptune: error: " << e.what() << " (see --help)\n";
     return kExitBadInput;
   }

@@ -202,6 +202,27 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"nonesuch --horizon 2", "\"nonesuch\" is not a subcommand"}});
 }
 
+// Without a subcommand CLI11 says "A subcommand is required" whatever came instead; an unknown
+// option before the subcommand is named.
+TEST(BadInput, AnUnknownOptionWithoutASubcommandIsNamed) {
+  for (const std::string args : {"--bogus", "--bogus=3", "--horizon 2"}) {
+    SCOPED_TRACE(args);
+    const auto r = RunCli(args);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    const std::string flag = args.substr(0, args.find(' '));
+    EXPECT_EQ(r.output, "adaptune: error: " + flag +
+                            " is not an option of adaptune; a subcommand's options follow it "
+                            "(adaptune --help lists the subcommands, adaptune SUBCOMMAND --help "
+                            "their options)\n");
+  }
+  // The options adaptune has still work without a subcommand.
+  EXPECT_EQ(RunCli("--version").exit_code, 0);
+  EXPECT_EQ(RunCli("--help").exit_code, 0);
+  const auto none = RunCli("");
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_NE(none.output.find("A subcommand is required"), std::string::npos) << none.output;
+}
+
 // A command table is read strictly: two decimal fields a line, a header only as the first line.
 TEST(BadInput, CommandTablesAreReadStrictly) {
   TempDir tmp("bad-table");
