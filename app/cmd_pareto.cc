@@ -151,6 +151,12 @@ int Run(const ParetoCliOptions& o) {
   };
   Require(o.threads >= 0, "--threads", o.threads, "--threads >= 0 (0: all cores)");
   const bool resuming = !o.resume.empty();
+  // An error in a value a flag set names the flag as well as the config field.
+  std::vector<FlagField> given;
+  for (int i = 0; i < kNumParetoFlags; ++i)
+    if (o.sub->count(kParetoFlags[i].flag))
+      given.push_back(
+          {kParetoFlags[i].flag, std::string("pareto.") + kParetoFlags[i].key, o.values[i]});
   Json config;
   std::vector<ControllerKind> kinds;
   std::vector<std::optional<Nsga2State>> states;
@@ -175,7 +181,9 @@ int Run(const ParetoCliOptions& o) {
       ApplyOverride(&probe, "max_generations=" + o.values[2]);
       const Json& v = probe["max_generations"];
       RequireThat(v.is_number_integer() && v.get<long long>() >= 0 && v.get<long long>() <= 1e9,
-                  "pareto.max_generations", "expected an integer in [0, 1e9], got " + v.dump());
+                  "--max-generations",
+                  "--max-generations " + o.values[2] +
+                      ": pareto.max_generations: expected an integer in [0, 1e9], got " + v.dump());
       max_gen = static_cast<int>(v.get<long long>());
     }
     tuner::ParetoCheckpoint cp =
@@ -187,9 +195,11 @@ int Run(const ParetoCliOptions& o) {
   } else {
     config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
-    for (int i = 0; i < kNumParetoFlags; ++i)
-      if (o.sub->count(kParetoFlags[i].flag))
-        ApplyOverride(&config, std::string("pareto.") + kParetoFlags[i].key + "=" + o.values[i]);
+    try {
+      for (const FlagField& f : given) ApplyOverride(&config, f.field + "=" + f.value);
+    } catch (const ConfigError& e) {
+      RethrowNamingFlag(e, given);
+    }
     RequireThat(o.sub->count("--controller") == 0 || o.controllers.empty(), "--controllers",
                 "give --controller X or --controllers a,b,..., not both");
     kinds = o.controllers.empty() ? std::vector<ControllerKind>{ParseController(o.controller)}
@@ -203,7 +213,15 @@ int Run(const ParetoCliOptions& o) {
                   std::string(Name(k)) + " is not tunable; " + field + " in {" + tunable + "}");
     states.assign(kinds.size(), std::nullopt);
   }
-  const CaseConfig cfg = ParseConfig(config);
+  const CaseConfig cfg = [&] {
+    try {
+      CaseConfig parsed = ParseConfig(config);
+      tuner::ReadParetoOptions(parsed);  // read again below
+      return parsed;
+    } catch (const ConfigError& e) {
+      RethrowNamingFlag(e, given);
+    }
+  }();
   const ParetoOptions opt = tuner::ReadParetoOptions(cfg);
   const tuner::TunerOptions tuner_opt = tuner::ReadTunerOptions(cfg.tuner);
   const std::map<ControllerKind, TunedPoint> tuned = ReadTuned(o.tuned);

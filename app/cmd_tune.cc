@@ -164,10 +164,23 @@ int Run(const TuneOptions& o) {
     config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
   }
+  // An error in a value a flag set names the flag as well as the config field.
+  std::vector<FlagField> given;
   for (int i = 0; i < kNumTunerFlags; ++i)
     if (o.sub->count(kTunerFlags[i].flag))
-      ApplyOverride(&config, std::string("tuner.") + kTunerFlags[i].key + "=" + o.values[i]);
-  const CaseConfig cfg = ParseConfig(config);
+      given.push_back(
+          {kTunerFlags[i].flag, std::string("tuner.") + kTunerFlags[i].key, o.values[i]});
+  const auto parse = [&] {
+    try {
+      for (const FlagField& f : given) ApplyOverride(&config, f.field + "=" + f.value);
+      CaseConfig parsed = ParseConfig(config);
+      tuner::ReadTunerOptions(parsed.tuner);  // the Tuning reads them again
+      return parsed;
+    } catch (const ConfigError& e) {
+      RethrowNamingFlag(e, given);
+    }
+  };
+  const CaseConfig cfg = parse();
   const ControllerKind kind = ParseController(controller);
   std::string tunable;
   for (ControllerKind k : TunableControllers())

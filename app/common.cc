@@ -176,6 +176,12 @@ CLI::Validator IntegerIn(long long lo, long long hi) {
       "INTEGER in " + range);
 }
 
+void RethrowNamingFlag(const ConfigError& e, const std::vector<FlagField>& given) {
+  for (const FlagField& f : given)
+    if (e.path() == f.field) throw ConfigError(f.flag, f.flag + " " + f.value + ": " + e.what());
+  throw e;
+}
+
 int Guarded(const std::function<int()>& body) {
   try {
     return body();

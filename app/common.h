@@ -70,6 +70,14 @@ CLI::Validator NonEmpty();
 std::vector<double> ParseNumberList(const std::string& text, const std::string& flag, double lo,
                                     double hi);
 
+/// A flag that sets a config field (tune's --population sets tuner.population), as given.
+struct FlagField {
+  std::string flag, field, value;
+};
+/// Rethrows `e`; when it blames a field one of `given` set, naming that flag and its value first
+/// ("--population 1: tuner.population = 1 violates ..."), with the flag as the error's path.
+[[noreturn]] void RethrowNamingFlag(const ConfigError& e, const std::vector<FlagField>& given);
+
 /// Runs `body`, mapping ConfigError (and CLI::ParseError-like input errors) to exit code 2
 /// with one message on stderr, any other exception to exit code 1 (out of memory and library
 /// errors with a message that says what they mean).

@@ -154,7 +154,15 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"tdm --controller baseline --check --required nan", "--required: nan is not a finite"},
        {"tune --controller mrac --seed 9007199254740993",
         "tuner.seed: expected an integer in [0, 2^53], got 9007199254740993"},
-       {"tune --controller mrac --population 3000000000", "tuner.population = 3000000000 violates"},
+       {"tune --controller mrac --population 3000000000",
+        "--population 3000000000: tuner.population = 3000000000 violates"},
+       // A flag that sets a config field is named with it; a --set of the field is not a flag.
+       {"tune --crossover foo", "--crossover foo: tuner.crossover = \"foo\" violates"},
+       {"tune --tournament-size 100",
+        "--tournament-size 100: tuner.tournament_size = 100 violates"},
+       {"tune --set tuner.population=2", "error: tuner.population = 2 violates"},
+       {"pareto --population 3", "--population 3: pareto.population = 3 violates"},
+       {"pareto --seed x", "--seed x: pareto.seed: expected an integer"},
        // Echoed as read: 1e300 was once cast to a long before its range check (undefined
        // behaviour, which the sanitizer job reports; x86 printed -9223372036854775808).
        {"tune --controller mrac --set tuner.population=1e300",
