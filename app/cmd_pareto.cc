@@ -161,6 +161,7 @@ int Run(const ParetoCliOptions& o) {
   std::vector<ControllerKind> kinds;
   std::vector<std::optional<Nsga2State>> states;
   double elapsed_before = 0.0;
+  std::optional<tuner::CheckpointWriter> writer;  // of the checkpoint resumed from
   const std::string cp_path = (fs::path(resuming ? o.resume : o.out) / "checkpoint.json").string();
   if (resuming) {
     for (const char* f : {"--config", "--set", "--controller", "--controllers", "--out"})
@@ -192,6 +193,9 @@ int Run(const ParetoCliOptions& o) {
     kinds = std::move(cp.controllers);
     states = std::move(cp.states);
     elapsed_before = cp.elapsed_s;
+    writer = std::move(cp.writer);
+    if (const std::string w = writer->OtherCommitWarning(); !w.empty())
+      if (!mpi::IsWorker()) std::cerr << "adaptune pareto: warning: " << w << "\n";
   } else {
     config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
@@ -515,6 +519,7 @@ int Run(const ParetoCliOptions& o) {
            {"timing",
             {{"elapsed_total_s", elapsed_before + now_s()},
              {"resumed", resuming},
+             {"resumed_from", writer ? ToJson(*writer) : Json(nullptr)},
              {"threads", threads},
              {"ranks", mpi::Size()}}}};
   // Format 3: the fronts are the verified final populations' (format 2: the search's values on

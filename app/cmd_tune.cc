@@ -137,6 +137,7 @@ int Run(const TuneOptions& o) {
 
   Json config;
   std::optional<GaState> resume;
+  std::optional<tuner::CheckpointWriter> writer;  // of the checkpoint resumed from
   std::string controller = o.controller;
   double elapsed_before = 0.0;
   const bool resuming = !o.resume.empty();
@@ -160,6 +161,9 @@ int Run(const TuneOptions& o) {
     controller = Name(cp.kind);
     elapsed_before = cp.state.elapsed_s;
     resume = std::move(cp.state);
+    writer = std::move(cp.writer);
+    if (const std::string w = writer->OtherCommitWarning(); !w.empty())
+      if (!mpi::IsWorker()) std::cerr << "adaptune tune: warning: " << w << "\n";
   } else {
     config = ReadJsonFile(ConfigPath(o.c));
     for (const auto& s : o.c.sets) ApplyOverride(&config, s);
@@ -237,6 +241,7 @@ int Run(const TuneOptions& o) {
       {"search_s", search_s},
       {"elapsed_total_s", elapsed_before + now_s()},
       {"resumed", resuming},
+      {"resumed_from", writer ? ToJson(*writer) : Json(nullptr)},
       {"threads", threads},
       {"ranks", mpi::Size()},
       {"evaluations_per_s",

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <optional>
 
+#include "adaptune/version.h"
 #include "tuner/rng.h"
 #include "tuner/state_json.h"
 #include "tuner/tune.h"
@@ -199,6 +200,36 @@ std::string CheckpointChecksum(const Json& cp) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "fnv1a64:%016" PRIx64, h);
   return buf;
+}
+
+void StampWriter(Json* cp) {
+  (*cp)["version"] = kVersion;
+  (*cp)["git_commit"] = kGitCommit;
+}
+
+CheckpointWriter ReadWriter(const Json& cp, const std::string& prefix) {
+  CheckpointWriter w;
+  for (auto [key, value] : {std::pair{"version", &w.version}, {"git_commit", &w.git_commit}}) {
+    RequireThat(cp.contains(key) && cp.at(key).is_string(), prefix + key,
+                "missing or not a string");
+    *value = cp.at(key).get<std::string>();
+  }
+  RequireThat(w.version == kVersion, prefix + "version",
+              "written by adaptune " + w.version + " (commit " + w.git_commit +
+                  "), this is " + kVersion +
+                  ": not resumed, for another version may compute differently (resume it with "
+                  "that version, or rerun)");
+  return w;
+}
+
+std::string CheckpointWriter::OtherCommitWarning() const {
+  if (git_commit == kGitCommit) return "";
+  return "the checkpoint was written by adaptune " + version + " of commit " + git_commit +
+         ", this is commit " + kGitCommit + ": the result records it (timing.resumed_from)";
+}
+
+Json ToJson(const CheckpointWriter& w) {
+  return Json{{"version", w.version}, {"git_commit", w.git_commit}};
 }
 
 Json SealCheckpoint(Json cp) {
@@ -420,6 +451,9 @@ ResumePoint ReadUnprefixed(const std::string& text) {
   RequireThat(format != "adaptune-tune-checkpoint-1", "format",
               "adaptune-tune-checkpoint-1 was written by an older adaptune and has no checksum, "
               "so it cannot be verified: it is not resumed (rerun the tuning)");
+  RequireThat(format != "adaptune-tune-checkpoint-2", "format",
+              "adaptune-tune-checkpoint-2 was written by an older adaptune and does not say "
+              "which version it was: it is not resumed (rerun the tuning)");
   RequireThat(format == kCheckpointFormat, "format",
               "\"" + format + "\" is not " + kCheckpointFormat);
   RequireThat(cp.contains("checksum") && cp.at("checksum").is_string(), "checksum",
@@ -430,9 +464,11 @@ ResumePoint ReadUnprefixed(const std::string& text) {
               "stored " + stored + ", computed " + computed +
                   ": the checkpoint was modified or damaged after it was written; not resumed");
   RequireKeys(cp, "",
-              {"format", "checksum", "controller", "algorithm", "config", "state", "timing"});
+              {"format", "checksum", "version", "git_commit", "controller", "algorithm", "config",
+               "state", "timing"});
 
   ResumePoint r;
+  r.writer = ReadWriter(cp, "");
   r.kind = ParseController(ReadString(cp.at("controller"), "controller"), "controller");
   const auto tunable = TunableControllers();
   RequireThat(std::find(tunable.begin(), tunable.end(), r.kind) != tunable.end(), "controller",

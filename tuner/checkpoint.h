@@ -28,9 +28,28 @@ Json StateToJson(const GaState& s);
 /// @throws ConfigError naming the element of a malformed state (path below `path`).
 GaState StateFromJson(const Json& j, const std::string& path = "checkpoint.state");
 
-/// The checkpoint's format tag. Version 2 added `checksum`, `state.seed` and made `timing`
-/// required; version 1 files are refused (they cannot be verified).
-inline constexpr const char* kCheckpointFormat = "adaptune-tune-checkpoint-2";
+/// The checkpoint's format tag. Version 3 added `version` and `git_commit`, the writer's;
+/// version 2 added `checksum`, `state.seed` and made `timing` required. Earlier files are
+/// refused (version 1 cannot be verified, version 2 does not say which program wrote it).
+inline constexpr const char* kCheckpointFormat = "adaptune-tune-checkpoint-3";
+
+/// The adaptune that wrote a checkpoint (adaptune --version): a run resumed from it is computed
+/// by two invocations, and its result says by which.
+struct CheckpointWriter {
+  std::string version, git_commit;
+  /// Empty when this program's commit wrote it, else a warning that says it did not.
+  std::string OtherCommitWarning() const;
+};
+/// `cp` with this program's `version` and `git_commit`.
+void StampWriter(Json* cp);
+/// The writer of `cp`, whose keys `version` and `git_commit` must be strings (named in errors
+/// as `prefix` + key). A checkpoint of another version is refused: same seed, same result holds
+/// for one program, and another version may compute differently. One of this version from
+/// another commit (a development build) is returned: the caller warns and records it.
+/// @throws ConfigError naming the key.
+CheckpointWriter ReadWriter(const Json& cp, const std::string& prefix);
+/// {"version": ..., "git_commit": ...}.
+Json ToJson(const CheckpointWriter& w);
 
 /// "fnv1a64:" and 16 lowercase hex digits: FNV-1a 64 over the bytes of `cp.dump()` (compact,
 /// keys sorted, nlohmann's round-trip number digits) with the `checksum` key removed. So it
@@ -45,6 +64,7 @@ struct ResumePoint {
   Json config;  // the resolved config of the run that wrote it
   ControllerKind kind;
   GaState state;  // elapsed_s from `timing`
+  CheckpointWriter writer;
 };
 
 /// Reads the text of a checkpoint and refuses anything but an undamaged one written by this

@@ -312,10 +312,12 @@ Json ToJson(const ParetoCheckpoint& cp) {
     names.push_back(adaptune::Name(cp.controllers[i]));
     states.push_back(cp.states[i] ? ToJson(*cp.states[i]) : Json(nullptr));
   }
-  return Json{{"format", kParetoCheckpointFormat},
-              {"config", cp.config},
-              {"controllers", names},
-              {"states", states}};
+  Json j{{"format", kParetoCheckpointFormat},
+         {"config", cp.config},
+         {"controllers", names},
+         {"states", states}};
+  StampWriter(&j);
+  return j;
 }
 
 ParetoCheckpoint ReadParetoCheckpoint(const std::string& text, const std::string& file,
@@ -330,11 +332,16 @@ ParetoCheckpoint ReadParetoCheckpoint(const std::string& text, const std::string
     throw ConfigError("checkpoint", file + ": not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object()) throw fail("checkpoint", "is not a JSON object");
-  for (const char* k : {"format", "config", "controllers", "states", "timing", "checksum"})
-    if (!j.contains(k)) throw fail(std::string("checkpoint.") + k, "missing");
+  if (j.contains("format") && j["format"] == "adaptune-pareto-checkpoint-1")
+    throw fail("checkpoint.format",
+               "adaptune-pareto-checkpoint-1 was written by an older adaptune and does not say "
+               "which version it was: it is not resumed (rerun the search)");
+  const std::vector<std::string> keys = {"format",      "version", "git_commit", "config",
+                                         "controllers", "states",  "timing",     "checksum"};
+  for (const std::string& k : keys)
+    if (!j.contains(k)) throw fail("checkpoint." + k, "missing");
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (it.key() != "format" && it.key() != "config" && it.key() != "controllers" &&
-        it.key() != "states" && it.key() != "timing" && it.key() != "checksum")
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end())
       throw fail("checkpoint." + it.key(), "unknown key");
   if (j["format"] != kParetoCheckpointFormat)
     throw fail("checkpoint.format", std::string("is not \"") + kParetoCheckpointFormat + "\"");
@@ -342,14 +349,8 @@ ParetoCheckpoint ReadParetoCheckpoint(const std::string& text, const std::string
     throw fail("checkpoint.checksum", "does not match the contents (damaged or edited file)");
   ParetoCheckpoint cp;
   try {
+    cp.writer = ReadWriter(j, "checkpoint.");
     if (max_generations) SetPath(&j["config"], "pareto.max_generations", *max_generations);
-    // A run begun before pareto.screen_scan_step existed searched on the full scan: it goes on
-    // so (the screen's step = tdm.scan_step, nothing verified again).
-    if (j["config"].is_object() && j["config"].contains("pareto") &&
-        j["config"]["pareto"].is_object() && !j["config"]["pareto"].contains("screen_scan_step") &&
-        j["config"].contains("tdm") && j["config"]["tdm"].is_object() &&
-        j["config"]["tdm"].contains("scan_step"))
-      j["config"]["pareto"]["screen_scan_step"] = j["config"]["tdm"]["scan_step"];
     cp.config = j["config"];
     const CaseConfig cfg = ParseConfig(cp.config);
     const ParetoOptions opt = ReadParetoOptions(cfg);

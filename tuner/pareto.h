@@ -9,6 +9,7 @@
 
 #include "evaluators/time_delay_margin.h"
 #include "src/config.h"
+#include "tuner/checkpoint.h"
 #include "tuner/nsga2.h"
 #include "tuner/tuning_problem.h"
 
@@ -96,21 +97,25 @@ std::optional<size_t> BestJAtMargin(const std::vector<double>& J, const std::vec
 
 /// The checkpoint of a `pareto` run: the resolved config, the controllers in run order and the
 /// NSGA-II state of each that has started. Sealed with tune's checksum (CheckpointChecksum).
-inline constexpr const char* kParetoCheckpointFormat = "adaptune-pareto-checkpoint-1";
+/// Format 2 added `version` and `git_commit`, the writer's; format 1 is refused (it does not say
+/// which program wrote it).
+inline constexpr const char* kParetoCheckpointFormat = "adaptune-pareto-checkpoint-2";
 struct ParetoCheckpoint {
   Json config;
   std::vector<ControllerKind> controllers;
   std::vector<std::optional<Nsga2State>> states;  // by position in `controllers`
   double elapsed_s = 0.0;
+  CheckpointWriter writer;  // read: the file's; ToJson writes this program's
 };
-/// Without timing and checksum: format, config, controllers, states (null: not started).
+/// Without timing and checksum: format, this program's version and git_commit, config,
+/// controllers, states (null: not started).
 Json ToJson(const ParetoCheckpoint& cp);
 /// Refuses anything but an undamaged checkpoint of this format: valid JSON, the format tag, the
-/// checksum, then every field: the config parses with a valid pareto section, the controllers
-/// are tunable and distinct, each state is well-formed and fits its controller's problem
-/// (CheckState; each controller's run is independent of the others', so after a raised
-/// max_generations each continues from its own state), timing finite.
-/// `max_generations` (>= 0) replaces pareto.max_generations of the stored config (what
+/// checksum, the writer's version (ReadWriter), then every field: the config parses with a valid
+/// pareto section, the controllers are tunable and distinct, each state is well-formed and fits its
+/// controller's problem (CheckState; each controller's run is independent of the others', so after
+/// a raised max_generations each continues from its own state), timing finite. `max_generations`
+/// (>= 0) replaces pareto.max_generations of the stored config (what
 /// --max-generations changes on resume). `file` names the file in messages.
 /// @throws ConfigError (path: the field, message "<file>: ...") and nothing else.
 ParetoCheckpoint ReadParetoCheckpoint(const std::string& text, const std::string& file,

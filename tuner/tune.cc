@@ -400,11 +400,13 @@ Json Tuning::TunedConfig(const Individual& best) const {
 }
 
 Json Tuning::Checkpoint(const GaState& state) const {
-  return Json{{"format", kCheckpointFormat},
-              {"controller", adaptune::Name(kind_)},
-              {"algorithm", Name(options_.algorithm)},
-              {"config", cfg_.resolved},
-              {"state", StateToJson(state)}};
+  Json cp{{"format", kCheckpointFormat},
+          {"controller", adaptune::Name(kind_)},
+          {"algorithm", Name(options_.algorithm)},
+          {"config", cfg_.resolved},
+          {"state", StateToJson(state)}};
+  StampWriter(&cp);
+  return cp;
 }
 
 }  // namespace adaptune::tuner

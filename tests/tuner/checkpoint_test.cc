@@ -25,6 +25,7 @@
 #include <thread>
 #include <typeinfo>
 
+#include "adaptune/version.h"
 #include "tests/test_util.h"
 #include "tuner/rng.h"
 #include "tuner/tune.h"
@@ -133,7 +134,13 @@ TEST_F(Checkpoint, WrittenWithAValidChecksumAndReadBack) {
   EXPECT_EQ(cp["format"], kCheckpointFormat);
   EXPECT_EQ(cp["checksum"], CheckpointChecksum(cp));
   EXPECT_EQ(cp["state"]["seed"], 9);
+  // Which program wrote it: adaptune --version's.
+  EXPECT_EQ(cp["version"], kVersion);
+  EXPECT_EQ(cp["git_commit"], kGitCommit);
   const ResumePoint r = ReadCheckpoint(base_text(), "checkpoint.json");
+  EXPECT_EQ(r.writer.version, kVersion);
+  EXPECT_EQ(r.writer.git_commit, kGitCommit);
+  EXPECT_EQ(r.writer.OtherCommitWarning(), "");
   EXPECT_EQ(r.kind, ControllerKind::kL1);
   EXPECT_EQ(r.state.generation, 1);
   EXPECT_EQ(StateToJson(r.state), cp["state"]);
@@ -312,6 +319,24 @@ std::vector<Corruption> Corruptions() {
           },
           "format: adaptune-tune-checkpoint-1 was written by an older adaptune and has no "
           "checksum"),
+      edit(
+          "format 2 (no version)",
+          [](Json& cp) {
+            cp["format"] = "adaptune-tune-checkpoint-2";
+            cp.erase("version");
+            cp.erase("git_commit");
+          },
+          "format: adaptune-tune-checkpoint-2 was written by an older adaptune and does not say "
+          "which version it was"),
+      // Same seed, same result holds for one program: another version's checkpoint is refused.
+      edit(
+          "another version", [](Json& cp) { cp["version"] = "0.0.9"; },
+          "version: written by adaptune 0.0.9 (commit "),
+      edit(
+          "version missing", [](Json& cp) { cp.erase("version"); }, "version: missing"),
+      edit(
+          "git_commit not a string", [](Json& cp) { cp["git_commit"] = 7; },
+          "git_commit: missing or not a string"),
       Corruption{"checksum mismatch (a gene changed, not resealed)",
                  [](Json& cp) { Pop(cp, 2)["x"][0] = Pop(cp, 2)["x"][0].get<double>() + 1e-9; },
                  nullptr, false, "checksum: stored fnv1a64:"},
@@ -331,7 +356,7 @@ std::vector<Corruption> Corruptions() {
       Corruption{"a million nested arrays", nullptr,
                  // Without the depth check the checksum's serialiser overflowed the stack on this.
                  [](const std::string&) {
-                   return "{\"format\": \"adaptune-tune-checkpoint-2\", \"checksum\": \"\", "
+                   return "{\"format\": \"adaptune-tune-checkpoint-3\", \"checksum\": \"\", "
                           "\"state\": " +
                           std::string(1000000, '[') + std::string(1000000, ']') + "}";
                  },
@@ -396,6 +421,34 @@ TEST_F(Checkpoint, AnEndlessFileIsRefusedNotReadForever) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("is larger than 64 MiB"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "checkpoint.json.tmp"));
+}
+
+// A checkpoint of this version from another commit (a development build) resumes; the
+// warning says so once, and the result records which program wrote the checkpoint.
+TEST_F(Checkpoint, AResumedRunRecordsTheCheckpointsWriter) {
+  const fs::path dir = root() / "writer";
+  fs::remove_all(dir);
+  fs::copy(base_dir(), dir);
+  Json cp = base();
+  cp["git_commit"] = "0123456789ab";
+  WriteText(dir / "checkpoint.json", SealCheckpoint(cp).dump(2));
+  const CliRun r =
+      Tune("--resume " + dir.string() + " --max-generations 2 --quiet", root() / "stderr.txt");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string warning =
+      std::string("adaptune tune: warning: the checkpoint was written by ") + "adaptune " +
+      kVersion + " of commit 0123456789ab, this is commit " + kGitCommit +
+      ": the result records it (timing.resumed_from)\n";
+  EXPECT_NE(r.err.find(warning), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(warning), r.err.rfind(warning)) << r.err;
+  const Json res = Json::parse(ReadText((dir / "result.json").string()));
+  EXPECT_EQ(res["timing"]["resumed"], true);
+  EXPECT_EQ(res["timing"]["resumed_from"],
+            (Json{{"version", kVersion}, {"git_commit", "0123456789ab"}}));
+  // The checkpoint it leaves is this program's.
+  const Json after = Json::parse(ReadText((dir / "checkpoint.json").string()));
+  EXPECT_EQ(after["git_commit"], kGitCommit);
+  EXPECT_EQ(after["state"]["generation"], 2);
 }
 
 TEST_F(Checkpoint, ResumeWithLimitsThatTheStatePassedIsRefused) {

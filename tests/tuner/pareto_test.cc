@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <set>
 
+#include "adaptune/version.h"
 #include "evaluators/time_delay_margin.h"
 #include "evaluators/tracking_cost.h"
 #include "src/simulate_in_tasks.h"
@@ -286,24 +288,56 @@ TEST_F(ParetoCli, BadInputExitsTwoNamingTheFieldAndWritesNothing) {
   EXPECT_NE(r2.output.find("--population cannot be combined with --resume"), std::string::npos);
 }
 
-// A checkpoint written before pareto.screen_scan_step existed (its config has no such key; its
-// search ran on the full scan) resumes on the full scan and is not verified again.
-TEST_F(ParetoCli, ACheckpointWithoutAScreenResumesOnTheFullScan) {
-  const std::string part = dir_ / "old";
-  std::vector<std::string> args = Args(part, 2, 0);
-  args.insert(args.end(), {"--screen-scan-step", "0.01"});
-  ASSERT_EQ(RunArgv(args).exit_code, 0);
-  Json cp = Json::parse(ReadText(part + "/checkpoint.json"));
-  cp["config"]["pareto"].erase("screen_scan_step");
-  cp.erase("checksum");
-  std::ofstream(part + "/checkpoint.json") << SealCheckpoint(cp).dump(1);
-  const auto r =
-      RunArgv({"pareto", "--resume", part, "--max-generations", "1", "--quiet", "--no-plot"});
+// A checkpoint says which program wrote it: another version's, or one of the format before
+// that (which does not say), is refused; this version's from another commit resumes with a
+// warning, and front.json records the writer.
+TEST_F(ParetoCli, ACheckpointNamesItsWriter) {
+  const std::string part = dir_ / "writer";
+  ASSERT_EQ(RunArgv(Args(part, 1, 0)).exit_code, 0);
+  const std::string file = part + "/checkpoint.json";
+  const Json cp = Json::parse(ReadText(file));
+  EXPECT_EQ(cp["format"], kParetoCheckpointFormat);
+  EXPECT_EQ(cp["version"], kVersion);
+  EXPECT_EQ(cp["git_commit"], kGitCommit);
+  const std::vector<std::string> resume = {"pareto", "--resume", part,       "--max-generations",
+                                           "1",      "--quiet",  "--no-plot"};
+  auto refused = [&](const std::function<void(Json&)>& edit, const std::string& expect) {
+    Json c = cp;
+    c.erase("checksum");
+    edit(c);
+    std::ofstream(file) << SealCheckpoint(c).dump(1);
+    const auto r = RunArgv(resume);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(file + ": checkpoint." + expect), std::string::npos) << r.output;
+  };
+  refused([](Json& c) { c["version"] = "0.0.9"; }, "version: written by adaptune 0.0.9 (commit " +
+                                                       std::string(kGitCommit) + "), this is " +
+                                                       kVersion + ": not resumed");
+  refused([](Json& c) { c.erase("git_commit"); }, "git_commit missing");
+  refused(
+      [](Json& c) {
+        c["format"] = "adaptune-pareto-checkpoint-1";
+        c.erase("version");
+        c.erase("git_commit");
+      },
+      "format adaptune-pareto-checkpoint-1 was written by an older adaptune and does not say "
+      "which version it was");
+
+  Json c = cp;
+  c.erase("checksum");
+  c["git_commit"] = "0123456789ab";
+  std::ofstream(file) << SealCheckpoint(c).dump(1);
+  const auto r = RunArgv(resume);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const Json j = Json::parse(ReadText(part + "/front.json"));
-  EXPECT_EQ(j["options"]["screen_scan_step"], 0.01);
-  EXPECT_EQ(j["fronts"][0]["verification"]["verified"], false);
-  EXPECT_EQ(j["fronts"][0]["verification"]["points_verified"], 0);
+  EXPECT_NE(r.output.find("adaptune pareto: warning: the checkpoint was written by adaptune " +
+                          std::string(kVersion) + " of commit 0123456789ab, this is commit " +
+                          kGitCommit),
+            std::string::npos)
+      << r.output;
+  const Json front = Json::parse(ReadText(part + "/front.json"));
+  EXPECT_EQ(front["timing"]["resumed_from"],
+            (Json{{"version", kVersion}, {"git_commit", "0123456789ab"}}));
+  EXPECT_EQ(Json::parse(ReadText(file))["git_commit"], kGitCommit);
 }
 
 }  // namespace
