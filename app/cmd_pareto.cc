@@ -181,10 +181,11 @@ int Run(const ParetoCliOptions& o) {
       Json probe = Json::object();
       ApplyOverride(&probe, "max_generations=" + o.values[2]);
       const Json& v = probe["max_generations"];
-      RequireThat(v.is_number_integer() && v.get<long long>() >= 0 && v.get<long long>() <= 1e9,
-                  "--max-generations",
-                  "--max-generations " + o.values[2] +
-                      ": pareto.max_generations: expected an integer in [0, 1e9], got " + v.dump());
+      if (!(v.is_number_integer() && v.get<long long>() >= 0 && v.get<long long>() <= 1e9))
+        throw ConfigError("--max-generations",
+                          "--max-generations " + o.values[2] +
+                              ": pareto.max_generations: expected an integer in [0, 1e9], got " +
+                              v.dump());
       max_gen = static_cast<int>(v.get<long long>());
     }
     tuner::ParetoCheckpoint cp =

@@ -178,7 +178,7 @@ int Run(const TuneOptions& o) {
     try {
       for (const FlagField& f : given) ApplyOverride(&config, f.field + "=" + f.value);
       CaseConfig parsed = ParseConfig(config);
-      tuner::ReadTunerOptions(parsed.tuner);  // the Tuning reads them again
+      tuner::CheckTunerOptions(parsed, tuner::ReadTunerOptions(parsed.tuner));  // and the Tuning
       return parsed;
     } catch (const ConfigError& e) {
       RethrowNamingFlag(e, given);

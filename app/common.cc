@@ -177,8 +177,15 @@ CLI::Validator IntegerIn(long long lo, long long hi) {
 }
 
 void RethrowNamingFlag(const ConfigError& e, const std::vector<FlagField>& given) {
-  for (const FlagField& f : given)
-    if (e.path() == f.field) throw ConfigError(f.flag, f.flag + " " + f.value + ": " + e.what());
+  for (const FlagField& f : given) {
+    // The config's check names the field; ApplyOverride's names "--set FIELD", which the user
+    // did not type: both become "--flag VALUE: FIELD: ...".
+    const std::string set = "--set " + f.field;
+    if (e.path() != f.field && e.path() != set) continue;
+    std::string what = e.what();
+    if (what.rfind(set + ": ", 0) == 0) what = f.field + what.substr(set.size());
+    throw ConfigError(f.flag, f.flag + " " + f.value + ": " + what);
+  }
   throw e;
 }
 

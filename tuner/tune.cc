@@ -91,6 +91,20 @@ long GaMaxEvaluations(const GaOptions& g) {
 
 }  // namespace
 
+void CheckTunerOptions(const CaseConfig& cfg, const TunerOptions& o) {
+  Require(o.screen_scan_step >= cfg.tdm.resolution && o.screen_scan_step <= cfg.tdm.max_delay,
+          "tuner.screen_scan_step", o.screen_scan_step,
+          "tdm.resolution (= " + FormatNumber(cfg.tdm.resolution) +
+              ") <= tuner.screen_scan_step <= tdm.max_delay (= " + FormatNumber(cfg.tdm.max_delay) +
+              ")");
+  Require(o.verification_grid <= o.screen_scan_step, "tuner.verification_grid", o.verification_grid,
+          "tuner.verification_grid <= tuner.screen_scan_step (= " +
+              FormatNumber(o.screen_scan_step) + ")");
+  Require(cfg.tdm.required / o.verification_grid <= 1e6, "tuner.verification_grid",
+          o.verification_grid,
+          "tdm.required / tuner.verification_grid <= 1e6 (delayed runs of the verification)");
+}
+
 Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads, RemoteBatch remote)
     : cfg_(cfg),
       kind_(kind),
@@ -98,19 +112,7 @@ Tuning::Tuning(const CaseConfig& cfg, ControllerKind kind, int threads, RemoteBa
       problem_(cfg, kind, options_.genes(kind), options_.screen_scan_step),
       ga_(GaShare(options_)),
       eval_(threads, std::move(remote)) {
-  Require(options_.screen_scan_step >= cfg.tdm.resolution &&
-              options_.screen_scan_step <= cfg.tdm.max_delay,
-          "tuner.screen_scan_step", options_.screen_scan_step,
-          "tdm.resolution (= " + FormatNumber(cfg.tdm.resolution) +
-              ") <= tuner.screen_scan_step <= tdm.max_delay (= " + FormatNumber(cfg.tdm.max_delay) +
-              ")");
-  Require(options_.verification_grid <= options_.screen_scan_step, "tuner.verification_grid",
-          options_.verification_grid,
-          "tuner.verification_grid <= tuner.screen_scan_step (= " +
-              FormatNumber(options_.screen_scan_step) + ")");
-  Require(cfg.tdm.required / options_.verification_grid <= 1e6, "tuner.verification_grid",
-          options_.verification_grid,
-          "tdm.required / tuner.verification_grid <= 1e6 (delayed runs of the verification)");
+  CheckTunerOptions(cfg, options_);
   // The summary's HQ delay margin runs the map's step: its section is checked now, not after
   // the search.
   ReadMapParams(cfg);

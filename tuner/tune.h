@@ -35,6 +35,10 @@ struct TunerOptions {
 /// Reads and validates `tuner` strictly (every key required, unknown keys rejected).
 /// @throws ConfigError naming `tuner.<field>`.
 TunerOptions ReadTunerOptions(const Json& tuner);
+/// The rules between `o` and the rest of the case (the margin check's scan step within the
+/// tdm limits, the verification grid within it), which Tuning's constructor checks too.
+/// @throws ConfigError naming `tuner.<field>`.
+void CheckTunerOptions(const CaseConfig& cfg, const TunerOptions& o);
 
 /// What a tuning run ends with. For ga+cobyla `log` holds the GA's generations followed by
 /// the polish's blocks; `ga` is the GA's final state (what the checkpoint stores).

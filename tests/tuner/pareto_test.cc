@@ -189,6 +189,15 @@ TEST_F(ParetoCli, OneAndTwoThreadsGiveByteIdenticalFrontsAndResumeEqualsUninterr
   r = RunArgv(Args(part, 2, 1));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(ReadText(part + "/history.csv"), ReadText(one + "/history.csv"));
+  // A bad --max-generations on resume is named once, with the field, and changes nothing.
+  const std::string checkpoint = ReadText(part + "/checkpoint.json");
+  r = RunArgv({"pareto", "--resume", part, "--max-generations", "5.5", "--quiet", "--no-plot"});
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("adaptune: error: --max-generations 5.5: pareto.max_generations: "
+                          "expected an integer in [0, 1e9], got 5.5\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(ReadText(part + "/checkpoint.json"), checkpoint);
   r = RunArgv({"pareto", "--resume", part, "--max-generations", "2", "--threads", "1", "--quiet",
                "--no-plot"});
   ASSERT_EQ(r.exit_code, 0) << r.output;
