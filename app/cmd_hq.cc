@@ -24,7 +24,8 @@ namespace {
 struct HqOptions {
   CaseOptions c;
   std::string controllers;  // not given: every registered controller
-  std::string delays;       // extra delays (s), comma-separated; not given: none
+  std::vector<std::string>
+      delays;  // extra delays (s), comma-separated, repeatable; not given: none
   bool at_hq_margins = false;
   CommonFlags f;
   int threads = 0;
@@ -227,8 +228,10 @@ int Run(const HqOptions& o) {
   CheckPulseRun(cfg, hp, mp);
   std::vector<ControllerKind> kinds = AllControllers();
   if (o.sub->count("--controllers") > 0) kinds = ParseControllerList(o.controllers);
+  std::string delay_list;  // --delays 0.1,0.2 --delays 0.3: one list
+  for (const std::string& d : o.delays) delay_list += (delay_list.empty() ? "" : ",") + d;
   const std::vector<double> delays = o.sub->count("--delays") > 0
-                                         ? ParseNumberList(o.delays, "--delays", 0.0, 1e6)
+                                         ? ParseNumberList(delay_list, "--delays", 0.0, 1e6)
                                          : std::vector<double>{};
   for (size_t i = 0; i < delays.size(); ++i) {
     const double d = delays[i];
@@ -342,7 +345,8 @@ void RegisterHq(CLI::App& app, int* exit_code) {
   sub->add_option("--controllers", o->controllers,
                   "comma-separated registered controllers (default: all)");
   sub->add_option("--delays", o->delays,
-                  "comma-separated pure delays input.tau (s) evaluated besides the nominal one")
+                  "comma-separated pure delays input.tau (s) evaluated besides the nominal one "
+                  "(repeatable)")
       ->type_name("SECONDS,...")
       ->check(NonEmpty());
   sub->add_flag("--at-hq-margins", o->at_hq_margins,

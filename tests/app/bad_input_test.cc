@@ -161,6 +161,13 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"tune --tournament-size 100",
         "--tournament-size 100: tuner.tournament_size = 100 violates"},
        {"tune --set tuner.population=2", "error: tuner.population = 2 violates"},
+       // The value's own check (ApplyOverride's, which names --set FIELD) names the flag too.
+       {"tune --controller mrac --population 1e400",
+        "error: --population 1e400: tuner.population: "},
+       {"tune --controller mrac --screen-scan-step 5",
+        "error: --screen-scan-step 5: tuner.screen_scan_step = 5 violates tdm.resolution"},
+       {"tune --controller mrac --verification-grid 0.1",
+        "error: --verification-grid 0.1: tuner.verification_grid = 0.1 violates"},
        {"pareto --population 3", "--population 3: pareto.population = 3 violates"},
        {"pareto --seed x", "--seed x: pareto.seed: expected an integer"},
        // Echoed as read: 1e300 was once cast to a long before its range check (undefined
@@ -194,6 +201,8 @@ TEST(BadInput, NonsenseValuesAreRefusedByName) {
        {"reproduce --profile ''", "--profile: an empty value"},
        {"map --grid ''", "--grid: an empty value"},
        {"hq --delays 0.1,0.1", "--delays: 0.1 is given twice"},
+       // Repeated, the lists are one.
+       {"hq --delays 0.1 --delays 0.2,0.1", "--delays: 0.1 is given twice"},
        // CLI11's delimiter once dropped an empty item: 0.1,,0.2 ran as 0.1,0.2.
        {"hq --delays 0.1,,0.2", "--delays item 2 of \"0.1,,0.2\" is empty"},
        {"hq --delays 0.1,", "--delays item 2 of \"0.1,\" is empty"},
