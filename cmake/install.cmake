@@ -5,7 +5,7 @@
 #   PREFIX/lib/cmake/adaptune/adaptune{Config,ConfigVersion,Targets}.cmake
 #   PREFIX/lib/pkgconfig/adaptune.pc
 #   PREFIX/share/adaptune/configs/ (paper.json, the default case of the installed adaptune)
-#   PREFIX/share/doc/adaptune/ (README, LICENSE, CHANGELOG, docs/)
+#   PREFIX/share/doc/adaptune/ (README, LICENSE, CHANGELOG, docs/, configs/README.md)
 # The headers keep the layout of the source tree, so that the library's own includes
 # ("src/config.h") resolve against PREFIX/include/adaptune; a consumer writes
 # #include <adaptune/src/config.h> (PREFIX/include is on the path too).
@@ -63,3 +63,6 @@ install(FILES ${CMAKE_SOURCE_DIR}/README.md ${CMAKE_SOURCE_DIR}/LICENSE
               ${CMAKE_SOURCE_DIR}/CHANGELOG.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+# The documents refer to configs/README.md (the config keys) relative to the checkout's root:
+# DOCDIR keeps that layout, so that their links resolve in the installed copy too.
+install(FILES ${CMAKE_SOURCE_DIR}/configs/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/configs)

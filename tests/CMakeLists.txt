@@ -44,7 +44,8 @@ if(NOT ADAPTUNE_SANITIZE)
                    -DLIBDIR=${CMAKE_INSTALL_LIBDIR} -DINCLUDEDIR=${CMAKE_INSTALL_INCLUDEDIR}
                    -DDATADIR=${CMAKE_INSTALL_DATADIR} -P
                    ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
-  set_tests_properties(Package.ConsumerBuildsAgainstTheInstalledTree PROPERTIES TIMEOUT 600)
+  set_tests_properties(Package.ConsumerBuildsAgainstTheInstalledTree PROPERTIES TIMEOUT 600
+                       RESOURCE_LOCK adaptune_install)
 endif()
 
 # The MPI build's tests: mpirun on localhost, oversubscribed (tests/mpi/mpi_test.sh).

@@ -75,7 +75,8 @@ def controller_info():
 
 def paper_config_path():
     """The path of the paper case's config: $ADAPTUNE_CONFIG_DIR/paper.json if that variable is
-    set, else configs/paper.json of the source tree the module was built from."""
+    set; else, for the package of the build tree, configs/paper.json of the source tree it was
+    built from, and for the installed package, PREFIX/share/adaptune/configs/paper.json."""
     d = _os.environ.get("ADAPTUNE_CONFIG_DIR")
     if not d:
         from . import _build

@@ -8,6 +8,8 @@
 #   5. the consumer compiles and links from `pkg-config --cflags --libs adaptune` alone;
 #   6. adaptune configures with BUILD_TESTING=OFF and GoogleTest made unfindable (the tool and
 #      the libraries need no GoogleTest).
+#   7. every relative link of the installed documents (share/doc/adaptune/**/*.md) resolves in
+#      the installed tree.
 # Arguments (-D): BUILD_DIR SOURCE_DIR WORK CXX GENERATOR BINDIR LIBDIR INCLUDEDIR DATADIR.
 cmake_minimum_required(VERSION 3.20)
 
@@ -131,5 +133,35 @@ run(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK}/no-tests -G ${GENERATOR
     OUTPUT configure_log)
 if(EXISTS ${WORK}/no-tests/tests)
   message(FATAL_ERROR "BUILD_TESTING=OFF still configures tests/")
+endif()
+# 7. The installed documents' relative links ([text](path), without the #anchor) resolve there.
+set(docdir ${prefix}/${DATADIR}/doc/adaptune)
+require_file(${docdir}/configs/README.md)
+file(GLOB_RECURSE documents ${docdir}/*.md)
+set(seen_config_link FALSE)
+foreach(doc ${documents})
+  file(READ ${doc} text)
+  get_filename_component(here ${doc} DIRECTORY)
+  # Square brackets and semicolons would be list syntax to CMake: replaced before the match.
+  string(REPLACE "[" "<" text "${text}")
+  string(REPLACE "]" ">" text "${text}")
+  string(REPLACE ";" "," text "${text}")
+  string(REGEX MATCHALL ">\\([^)]+\\)" targets "${text}")
+  foreach(target ${targets})
+    string(REGEX REPLACE "^>\\(([^)#]*).*\\)$" "\\1" path "${target}")
+    if(path STREQUAL "" OR path MATCHES "^[a-z]+:")
+      continue()
+    endif()
+    if(doc STREQUAL "${docdir}/docs/outputs.md" AND path STREQUAL "../configs/README.md")
+      set(seen_config_link TRUE)
+    endif()
+    if(NOT EXISTS ${here}/${path})
+      message(FATAL_ERROR "${doc} links ${path}, which the install does not hold")
+    endif()
+  endforeach()
+endforeach()
+if(NOT seen_config_link)
+  message(FATAL_ERROR "the scan did not find docs/outputs.md's link to ../configs/README.md "
+                      "(the link or the scan is broken)")
 endif()
 file(REMOVE_RECURSE ${WORK})
