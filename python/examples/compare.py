@@ -8,10 +8,10 @@
 Panels: the load factor on the tuning command against the desired loop, the elevator command,
 the tracking error, and the stability verdict of every delay the time-delay-margin search ran.
 The table printed on stdout holds the numbers drawn: the tracking cost J, the time-delay margin
-and python-control's step characteristics of the map's 1 g step, per controller.
+and python-control's step characteristics of the map's 1 g step command on the case's plant
+(pitch break on, as the tuning run; the map's cells run without it), per controller.
 """
 import argparse
-import math
 
 import matplotlib
 
@@ -83,9 +83,8 @@ def main():
     for n in names:
         m, s = margins[n], steps[n]
         tdm = (">=" if m["at_least"] else "") + f"{m['margin_s']:.3f}"
-        settle = s["SettlingTime"]
         print(f"{n:12s} {runs[n].tracking_cost['J']:10.5g} {tdm:>9s} {s['RiseTime']:9.3f} "
-              f"{settle if not math.isnan(settle) else float('nan'):9.3f} {s['Overshoot']:10.3f}")
+              f"{s['SettlingTime']:9.3f} {s['Overshoot']:10.3f}")
     print(f"wrote {a.out}")
 
 
