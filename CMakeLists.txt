@@ -57,43 +57,49 @@ configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/adaptune/version.h
 #   <- adaptune_tuner (tuner/) <- adaptune_report (report/) <- adaptune (app/).
 # A layer sees only its own folder and the folders of the layers below it: each target's
 # include path is a folder of symbolic links (build/layers/<layer>/) holding just its own
-# source folder, and the lower layers' come with their targets. An upward #include ("tuner/..."
-# from src/) is a compile error. Each folder's sources are globbed, so adding a block (or a
-# controller's file pair) needs no edit here.
+# source folder, and the lower layers' come with their targets. An upward #include
+# ("adaptune/tuner/..." from src/) is a compile error. The libraries' headers are included as
+# "adaptune/<folder>/...", as they are installed (PREFIX/include/adaptune/<folder>/), so that
+# they cannot be taken for a consumer's own src/, tuner/, ... Each folder's sources are globbed,
+# so adding a block (or a controller's file pair) needs no edit here.
 set(ADAPTUNE_LAYERS ${CMAKE_BINARY_DIR}/layers)
+# adaptune_layer(TARGET FOLDER [UNDER]): build/layers/TARGET/[UNDER/]FOLDER links to FOLDER.
 function(adaptune_layer target folder)
-  file(MAKE_DIRECTORY ${ADAPTUNE_LAYERS}/${target})
-  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${folder} ${ADAPTUNE_LAYERS}/${target}/${folder} SYMBOLIC)
+  set(dir ${ADAPTUNE_LAYERS}/${target})
+  if(ARGC GREATER 2)
+    set(dir ${dir}/${ARGV2})
+  endif()
+  file(MAKE_DIRECTORY ${dir})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${folder} ${dir}/${folder} SYMBOLIC)
 endfunction()
 
 file(GLOB ADAPTUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc
      ${CMAKE_SOURCE_DIR}/src/controllers/*.cc)
-adaptune_layer(adaptune_core src)
+adaptune_layer(adaptune_core src adaptune)
 add_library(adaptune_core STATIC ${ADAPTUNE_CORE_SOURCES})
 target_include_directories(
   adaptune_core PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_core>
                        $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
-                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/adaptune>
                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(adaptune_core PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)
 target_compile_features(adaptune_core PUBLIC cxx_std_20)
 
 file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
-adaptune_layer(adaptune_evaluators evaluators)
+adaptune_layer(adaptune_evaluators evaluators adaptune)
 add_library(adaptune_evaluators STATIC ${ADAPTUNE_EVAL_SOURCES})
 target_include_directories(adaptune_evaluators
                            PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_evaluators>)
 target_link_libraries(adaptune_evaluators PUBLIC adaptune_core NLopt::nlopt)
 
 file(GLOB ADAPTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cc)
-adaptune_layer(adaptune_tuner tuner)
+adaptune_layer(adaptune_tuner tuner adaptune)
 add_library(adaptune_tuner STATIC ${ADAPTUNE_TUNER_SOURCES})
 target_include_directories(adaptune_tuner
                            PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_tuner>)
 target_link_libraries(adaptune_tuner PUBLIC adaptune_evaluators NLopt::nlopt)
 
 file(GLOB ADAPTUNE_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/report/*.cc)
-adaptune_layer(adaptune_report report)
+adaptune_layer(adaptune_report report adaptune)
 add_library(adaptune_report STATIC ${ADAPTUNE_REPORT_SOURCES})
 target_include_directories(adaptune_report
                            PUBLIC $<BUILD_INTERFACE:${ADAPTUNE_LAYERS}/adaptune_report>)

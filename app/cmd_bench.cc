@@ -4,10 +4,10 @@
 #include <chrono>
 #include <iostream>
 
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/simulator.h"
 #include "app/common.h"
-#include "evaluators/time_delay_margin.h"
-#include "evaluators/tracking_cost.h"
-#include "src/simulator.h"
 
 namespace adaptune::cli {
 namespace {

@@ -2,8 +2,8 @@
 #include <chrono>
 #include <iostream>
 
+#include "adaptune/evaluators/tracking_cost.h"
 #include "app/common.h"
-#include "evaluators/tracking_cost.h"
 
 namespace adaptune::cli {
 namespace {

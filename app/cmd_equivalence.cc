@@ -3,8 +3,8 @@
 #include <chrono>
 #include <iostream>
 
+#include "adaptune/evaluators/equivalence.h"
 #include "app/common.h"
-#include "evaluators/equivalence.h"
 
 namespace adaptune::cli {
 namespace {

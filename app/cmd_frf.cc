@@ -9,8 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "adaptune/evaluators/frequency_response.h"
 #include "app/common.h"
-#include "evaluators/frequency_response.h"
 
 namespace adaptune::cli {
 namespace {

@@ -14,9 +14,9 @@
 #include <memory>
 #include <sstream>
 
+#include "adaptune/evaluators/hq_criteria.h"
+#include "adaptune/evaluators/time_delay_margin.h"
 #include "app/common.h"
-#include "evaluators/hq_criteria.h"
-#include "evaluators/time_delay_margin.h"
 
 namespace adaptune::cli {
 namespace {

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "adaptune/evaluators/l1_condition.h"
 #include "app/common.h"
-#include "evaluators/l1_condition.h"
 
 namespace adaptune::cli {
 namespace {

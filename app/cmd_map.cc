@@ -12,11 +12,11 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/evaluators/robust_map.h"
 #include "adaptune/version.h"
 #include "app/common.h"
 #include "app/map_output.h"
 #include "app/mpi.h"
-#include "evaluators/robust_map.h"
 
 namespace adaptune::cli {
 namespace {

@@ -6,9 +6,9 @@
 #include <iostream>
 #include <sstream>
 
+#include "adaptune/evaluators/analytic_margins.h"
+#include "adaptune/evaluators/time_delay_margin.h"
 #include "app/common.h"
-#include "evaluators/analytic_margins.h"
-#include "evaluators/time_delay_margin.h"
 
 namespace adaptune::cli {
 namespace {

@@ -6,11 +6,11 @@
 #include <set>
 #include <sstream>
 
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/report/montecarlo_io.h"
 #include "app/common.h"
 #include "app/map_output.h"
 #include "app/montecarlo_output.h"
-#include "evaluators/robust_map.h"
-#include "report/montecarlo_io.h"
 
 namespace adaptune::cli {
 namespace {

@@ -11,13 +11,13 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/evaluators/monte_carlo.h"
+#include "adaptune/report/montecarlo_io.h"
 #include "adaptune/version.h"
 #include "app/common.h"
 #include "app/map_output.h"
 #include "app/montecarlo_output.h"
 #include "app/mpi.h"
-#include "evaluators/monte_carlo.h"
-#include "report/montecarlo_io.h"
 
 namespace adaptune::cli {
 namespace {

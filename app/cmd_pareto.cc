@@ -13,11 +13,11 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/pareto.h"
+#include "adaptune/tuner/tune.h"
 #include "app/common.h"
 #include "app/mpi.h"
-#include "tuner/checkpoint.h"
-#include "tuner/pareto.h"
-#include "tuner/tune.h"
 
 namespace adaptune::cli {
 namespace {

@@ -2,8 +2,8 @@
 // left in DIR, without recomputing any of them.
 #include <iostream>
 
+#include "adaptune/report/report_page.h"
 #include "app/common.h"
-#include "report/report_page.h"
 
 namespace adaptune::cli {
 namespace {

@@ -20,23 +20,23 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/evaluators/hq_criteria.h"
+#include "adaptune/evaluators/monte_carlo.h"
+#include "adaptune/evaluators/rank_test.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/report/interrupt.h"
+#include "adaptune/report/report_page.h"
+#include "adaptune/src/json_reader.h"
+#include "adaptune/src/simulator.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/pareto.h"
+#include "adaptune/tuner/tune.h"
+#include "adaptune/tuner/worst_case.h"
 #include "adaptune/version.h"
 #include "app/common.h"
-#include "evaluators/frequency_response.h"
-#include "evaluators/hq_criteria.h"
-#include "evaluators/monte_carlo.h"
-#include "evaluators/rank_test.h"
-#include "evaluators/robust_map.h"
-#include "evaluators/time_delay_margin.h"
-#include "evaluators/tracking_cost.h"
-#include "report/interrupt.h"
-#include "report/report_page.h"
-#include "src/json_reader.h"
-#include "src/simulator.h"
-#include "tuner/checkpoint.h"
-#include "tuner/pareto.h"
-#include "tuner/tune.h"
-#include "tuner/worst_case.h"
 
 namespace adaptune::cli {
 

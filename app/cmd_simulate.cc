@@ -2,9 +2,9 @@
 #include <chrono>
 #include <sstream>
 
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/simulator.h"
 #include "app/common.h"
-#include "evaluators/tracking_cost.h"
-#include "src/simulator.h"
 
 namespace adaptune::cli {
 namespace {

@@ -6,8 +6,8 @@
 #include <limits>
 #include <sstream>
 
+#include "adaptune/evaluators/time_delay_margin.h"
 #include "app/common.h"
-#include "evaluators/time_delay_margin.h"
 
 namespace adaptune::cli {
 namespace {

@@ -11,10 +11,10 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/tune.h"
 #include "app/common.h"
 #include "app/mpi.h"
-#include "tuner/checkpoint.h"
-#include "tuner/tune.h"
 
 namespace adaptune::cli {
 namespace {

@@ -12,10 +12,10 @@
 #include <optional>
 #include <sstream>
 
+#include "adaptune/report/montecarlo_io.h"
+#include "adaptune/tuner/worst_case.h"
 #include "adaptune/version.h"
 #include "app/common.h"
-#include "report/montecarlo_io.h"
-#include "tuner/worst_case.h"
 
 namespace adaptune::cli {
 namespace {

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "report/output.h"
-#include "src/config.h"
-#include "src/controllers/registry.h"
+#include "adaptune/report/output.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/controllers/registry.h"
 
 namespace adaptune::cli {
 

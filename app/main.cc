@@ -7,10 +7,10 @@
 #include <malloc.h>
 #endif
 
+#include "adaptune/report/interrupt.h"
 #include "adaptune/version.h"
 #include "app/common.h"
 #include "app/mpi.h"
-#include "report/interrupt.h"
 
 int main(int argc, char** argv) {
   using namespace adaptune::cli;

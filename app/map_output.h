@@ -2,9 +2,9 @@
 // The files of a map (cmd_map.cc), shared by `adaptune map` and `adaptune merge`.
 #include <string>
 
-#include "evaluators/robust_map.h"
-#include "report/output.h"
-#include "src/config.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/report/output.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune::cli {
 

@@ -5,10 +5,10 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/monte_carlo.h"
-#include "evaluators/robust_map.h"
-#include "report/output.h"
-#include "src/config.h"
+#include "adaptune/evaluators/monte_carlo.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/report/output.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune::cli {
 

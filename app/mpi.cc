@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "src/config_error.h"
+#include "adaptune/src/config_error.h"
 
 #ifdef ADAPTUNE_WITH_MPI
 #include <mpi.h>

@@ -6,9 +6,9 @@
 #   PREFIX/lib/pkgconfig/adaptune.pc
 #   PREFIX/share/adaptune/configs/ (paper.json, the default case of the installed adaptune)
 #   PREFIX/share/doc/adaptune/ (README, LICENSE, CHANGELOG, docs/, configs/README.md)
-# The headers keep the layout of the source tree, so that the library's own includes
-# ("src/config.h") resolve against PREFIX/include/adaptune; a consumer writes
-# #include <adaptune/src/config.h> (PREFIX/include is on the path too).
+# The headers keep the layout of the source tree under adaptune/, as the library includes them
+# ("adaptune/src/config.h"): PREFIX/include alone is on a consumer's include path, and a
+# consumer writes #include <adaptune/src/config.h>.
 include(CMakePackageConfigHelpers)
 
 set(ADAPTUNE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/adaptune)

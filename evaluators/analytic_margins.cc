@@ -1,4 +1,4 @@
-#include "evaluators/analytic_margins.h"
+#include "adaptune/evaluators/analytic_margins.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -6,8 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "evaluators/lti_balance.h"
-#include "src/input_channel.h"
+#include "adaptune/evaluators/lti_balance.h"
+#include "adaptune/src/input_channel.h"
 
 namespace adaptune {
 namespace {

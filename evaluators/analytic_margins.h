@@ -4,9 +4,9 @@
 #include <string>
 #include <vector>
 
-#include "src/closed_loop.h"
-#include "src/config.h"
-#include "src/transfer_function.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,12 +1,12 @@
-#include "evaluators/equivalence.h"
+#include "adaptune/evaluators/equivalence.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "src/closed_loop.h"
-#include "src/controllers/l1.h"
-#include "src/controllers/mrac.h"
-#include "src/simulator.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/controllers/l1.h"
+#include "adaptune/src/controllers/mrac.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 namespace {

@@ -2,7 +2,7 @@
 // The paper's three equivalence claims (docs/model.md section 8) measured on a case: the same
 // library calls as tests/src/closed_loop_test.cc, with the measured differences reported
 // instead of asserted.
-#include "src/config.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/frequency_response.h"
+#include "adaptune/evaluators/frequency_response.h"
 
 #include <tbb/parallel_for.h>
 
@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <unsupported/Eigen/FFT>
 
-#include "src/input_channel.h"
+#include "adaptune/src/input_channel.h"
 
 namespace adaptune {
 namespace {

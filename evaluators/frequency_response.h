@@ -3,11 +3,11 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/muad.h"
-#include "src/closed_loop.h"
-#include "src/config.h"
-#include "src/simulator.h"
-#include "src/transfer_function.h"
+#include "adaptune/evaluators/muad.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulator.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/hq_criteria.h"
+#include "adaptune/evaluators/hq_criteria.h"
 
 #include <tbb/parallel_for.h>
 

@@ -3,12 +3,12 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/frequency_response.h"
-#include "evaluators/loes.h"
-#include "evaluators/pitch_criteria.h"
-#include "evaluators/robust_map.h"
-#include "src/closed_loop.h"
-#include "src/config.h"
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/evaluators/loes.h"
+#include "adaptune/evaluators/pitch_criteria.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 

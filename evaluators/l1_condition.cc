@@ -1,4 +1,4 @@
-#include "evaluators/l1_condition.h"
+#include "adaptune/evaluators/l1_condition.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -10,11 +10,11 @@
 #include <stdexcept>
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "evaluators/lti_balance.h"
-#include "src/controllers/l1.h"
-#include "src/controllers/registry.h"
-#include "src/input_channel.h"
-#include "src/reference_model.h"
+#include "adaptune/evaluators/lti_balance.h"
+#include "adaptune/src/controllers/l1.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/reference_model.h"
 
 namespace adaptune {
 namespace {

@@ -2,8 +2,8 @@
 #include <string>
 #include <vector>
 
-#include "src/config.h"
-#include "src/transfer_function.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/loes.h"
+#include "adaptune/evaluators/loes.h"
 
 #include <algorithm>
 #include <cmath>

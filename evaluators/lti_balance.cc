@@ -1,4 +1,4 @@
-#include "evaluators/lti_balance.h"
+#include "adaptune/evaluators/lti_balance.h"
 
 #include <cmath>
 

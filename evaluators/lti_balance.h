@@ -1,7 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 
-#include "src/transfer_function.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/monte_carlo.h"
+#include "adaptune/evaluators/monte_carlo.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -11,11 +11,11 @@
 #include <set>
 #include <sstream>
 
-#include "evaluators/statistics.h"
-#include "src/closed_loop.h"
-#include "src/input_channel.h"
-#include "src/simulate_in_tasks.h"
-#include "src/simulator.h"
+#include "adaptune/evaluators/statistics.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/simulate_in_tasks.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 namespace {

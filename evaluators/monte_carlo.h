@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/robust_map.h"
-#include "evaluators/tracking_cost.h"
-#include "src/config.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 

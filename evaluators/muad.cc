@@ -1,4 +1,4 @@
-#include "evaluators/muad.h"
+#include "adaptune/evaluators/muad.h"
 
 #include <algorithm>
 #include <cmath>

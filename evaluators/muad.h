@@ -2,8 +2,8 @@
 #include <string>
 #include <vector>
 
-#include "src/json_reader.h"
-#include "src/transfer_function.h"
+#include "adaptune/src/json_reader.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/pitch_criteria.h"
+#include "adaptune/evaluators/pitch_criteria.h"
 
 #include <algorithm>
 #include <cmath>

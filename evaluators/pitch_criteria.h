@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/rank_test.h"
+#include "adaptune/evaluators/rank_test.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "evaluators/robust_map.h"
+#include "adaptune/evaluators/robust_map.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -16,8 +16,8 @@
 #include <set>
 #include <sstream>
 
-#include "evaluators/hq_criteria.h"
-#include "src/remote_batch.h"
+#include "adaptune/evaluators/hq_criteria.h"
+#include "adaptune/src/remote_batch.h"
 
 namespace adaptune {
 namespace {

@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/pitch_criteria.h"
-#include "evaluators/step_metrics.h"
-#include "src/closed_loop.h"
-#include "src/config.h"
-#include "src/remote_batch.h"
-#include "src/simulator.h"
+#include "adaptune/evaluators/pitch_criteria.h"
+#include "adaptune/evaluators/step_metrics.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/remote_batch.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "evaluators/statistics.h"
+#include "adaptune/evaluators/statistics.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "evaluators/step_metrics.h"
+#include "adaptune/evaluators/step_metrics.h"
 
 #include <algorithm>
 #include <cmath>

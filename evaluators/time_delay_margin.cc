@@ -1,4 +1,4 @@
-#include "evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/time_delay_margin.h"
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -12,9 +12,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "evaluators/robust_map.h"
-#include "src/simulate_in_tasks.h"
-#include "src/simulator.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/src/simulate_in_tasks.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "src/closed_loop.h"
-#include "src/config.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 

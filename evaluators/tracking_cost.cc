@@ -1,4 +1,4 @@
-#include "evaluators/tracking_cost.h"
+#include "adaptune/evaluators/tracking_cost.h"
 
 #include <algorithm>
 #include <cmath>

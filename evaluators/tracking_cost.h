@@ -1,9 +1,9 @@
 #pragma once
 #include <vector>
 
-#include "src/command.h"
-#include "src/config.h"
-#include "src/simulator.h"
+#include "adaptune/src/command.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 

@@ -19,19 +19,19 @@
 #include <string>
 #include <vector>
 
+#include "adaptune/evaluators/analytic_margins.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/evaluators/step_metrics.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/report/output.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/config_error.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/simulator.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/tune.h"
 #include "adaptune/version.h"
-#include "evaluators/analytic_margins.h"
-#include "evaluators/robust_map.h"
-#include "evaluators/step_metrics.h"
-#include "evaluators/time_delay_margin.h"
-#include "evaluators/tracking_cost.h"
-#include "report/output.h"
-#include "src/config.h"
-#include "src/config_error.h"
-#include "src/controllers/registry.h"
-#include "src/simulator.h"
-#include "tuner/checkpoint.h"
-#include "tuner/tune.h"
 
 namespace py = pybind11;
 

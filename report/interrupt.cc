@@ -1,4 +1,4 @@
-#include "report/interrupt.h"
+#include "adaptune/report/interrupt.h"
 
 #include <pthread.h>
 #include <signal.h>

@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "src/config.h"
-#include "src/config_error.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/config_error.h"
 
 namespace adaptune {
 

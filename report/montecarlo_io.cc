@@ -1,4 +1,4 @@
-#include "report/montecarlo_io.h"
+#include "adaptune/report/montecarlo_io.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <numeric>
 #include <sstream>
 
+#include "adaptune/report/output.h"
 #include "adaptune/version.h"
-#include "report/output.h"
 
 namespace adaptune {
 namespace {

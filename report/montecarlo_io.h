@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/monte_carlo.h"
+#include "adaptune/evaluators/monte_carlo.h"
 
 namespace adaptune {
 

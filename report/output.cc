@@ -1,4 +1,4 @@
-#include "report/output.h"
+#include "adaptune/report/output.h"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -19,8 +19,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "adaptune/report/interrupt.h"
 #include "adaptune/version.h"
-#include "report/interrupt.h"
 
 extern char** environ;  // for posix_spawnp: gnuplot inherits the environment
 

@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-#include "src/config.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 

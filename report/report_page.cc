@@ -1,7 +1,7 @@
 // The MRAC-vs-L1 report: reads a reproduce directory, draws the time-history figures with
 // gnuplot and writes one self-contained HTML page and its Markdown twin. Nothing here
 // recomputes a result, and nothing depends on the time of day, so rebuilding gives the same bytes.
-#include "report/report_page.h"
+#include "adaptune/report/report_page.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,13 +14,13 @@
 #include <sstream>
 #include <tuple>
 
-#include "report/json_view.h"
-#include "report/montecarlo_io.h"
-#include "report/output.h"
-#include "src/config.h"
-#include "src/config_error.h"
-#include "src/controllers/registry.h"
-#include "src/simulator.h"
+#include "adaptune/report/json_view.h"
+#include "adaptune/report/montecarlo_io.h"
+#include "adaptune/report/output.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/config_error.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 namespace fs = std::filesystem;

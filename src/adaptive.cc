@@ -1,4 +1,4 @@
-#include "src/adaptive.h"
+#include "adaptune/src/adaptive.h"
 
 #include <algorithm>
 

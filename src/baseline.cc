@@ -1,4 +1,4 @@
-#include "src/baseline.h"
+#include "adaptune/src/baseline.h"
 
 namespace adaptune {
 

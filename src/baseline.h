@@ -1,7 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "src/closed_loop.h"
+#include "adaptune/src/closed_loop.h"
 
 namespace adaptune {
 

@@ -3,9 +3,9 @@
 #include <string>
 #include <vector>
 
-#include "src/config.h"
-#include "src/controllers/controller.h"
-#include "src/controllers/registry.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/controllers/controller.h"
+#include "adaptune/src/controllers/registry.h"
 
 namespace adaptune {
 

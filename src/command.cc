@@ -1,4 +1,4 @@
-#include "src/command.h"
+#include "adaptune/src/command.h"
 
 #include <algorithm>
 #include <cmath>

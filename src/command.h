@@ -3,7 +3,7 @@
 #include <utility>
 #include <vector>
 
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 
 namespace adaptune {
 

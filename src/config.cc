@@ -1,4 +1,4 @@
-#include "src/config.h"
+#include "adaptune/src/config.h"
 
 #include <cctype>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "src/controllers/registry.h"
-#include "src/reference_model.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/reference_model.h"
 
 namespace adaptune {
 namespace {

@@ -4,12 +4,12 @@
 #include <string>
 #include <vector>
 
-#include "src/adaptive.h"
-#include "src/baseline.h"
-#include "src/command.h"
-#include "src/input_channel.h"
-#include "src/json_reader.h"
-#include "src/plant.h"
+#include "adaptune/src/adaptive.h"
+#include "adaptune/src/baseline.h"
+#include "adaptune/src/command.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/json_reader.h"
+#include "adaptune/src/plant.h"
 
 namespace adaptune {
 

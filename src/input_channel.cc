@@ -1,4 +1,4 @@
-#include "src/input_channel.h"
+#include "adaptune/src/input_channel.h"
 
 #include <cmath>
 

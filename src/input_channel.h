@@ -3,7 +3,7 @@
 #include <cmath>
 #include <vector>
 
-#include "src/transfer_function.h"
+#include "adaptune/src/transfer_function.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 
 #include <algorithm>
 #include <charconv>

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "src/config_error.h"
+#include "adaptune/src/config_error.h"
 
 namespace adaptune {
 

@@ -14,11 +14,11 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/adaptive.h"
-#include "src/baseline.h"
-#include "src/input_channel.h"
-#include "src/plant.h"
-#include "src/reference_model.h"
+#include "adaptune/src/adaptive.h"
+#include "adaptune/src/baseline.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/plant.h"
+#include "adaptune/src/reference_model.h"
 
 // Lane vectors are passed to and returned from always_inline helpers only, so GCC's note that
 // their ABI differs between instruction sets (-Wpsabi) does not apply.

@@ -9,9 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/controllers/registry.h"
-#include "src/input_channel.h"
-#include "src/simulator.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 namespace kernel {

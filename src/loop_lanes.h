@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "src/lanes.h"
-#include "src/loop_kernel.h"
+#include "adaptune/src/lanes.h"
+#include "adaptune/src/loop_kernel.h"
 
 namespace adaptune {
 namespace kernel {

@@ -1,4 +1,4 @@
-#include "src/plant.h"
+#include "adaptune/src/plant.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "src/reference_model.h"
+#include "adaptune/src/reference_model.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>

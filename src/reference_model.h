@@ -2,8 +2,8 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 
-#include "src/baseline.h"
-#include "src/plant.h"
+#include "adaptune/src/baseline.h"
+#include "adaptune/src/plant.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "src/simulate_in_tasks.h"
+#include "adaptune/src/simulate_in_tasks.h"
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>

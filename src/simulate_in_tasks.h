@@ -3,7 +3,7 @@
 #include <functional>
 #include <vector>
 
-#include "src/simulator.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 

@@ -1,4 +1,4 @@
-#include "src/simulator.h"
+#include "adaptune/src/simulator.h"
 
 #include <algorithm>
 #include <array>

@@ -2,7 +2,7 @@
 #include <string>
 #include <vector>
 
-#include "src/closed_loop.h"
+#include "adaptune/src/closed_loop.h"
 
 namespace adaptune {
 

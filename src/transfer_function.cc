@@ -1,4 +1,4 @@
-#include "src/transfer_function.h"
+#include "adaptune/src/transfer_function.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

@@ -17,10 +17,10 @@ endforeach()
 
 # The layers are enforced by the include paths: preprocessing with a layer's include path, its
 # own headers are found and an upper layer's are not (a compile error in a real build).
-foreach(pair "adaptune_core;src/plant.h;evaluators/step_metrics.h"
-             "adaptune_evaluators;evaluators/step_metrics.h;tuner/tune.h"
-             "adaptune_tuner;tuner/tune.h;report/output.h"
-             "adaptune_report;report/output.h;app/common.h")
+foreach(pair "adaptune_core;adaptune/src/plant.h;adaptune/evaluators/step_metrics.h"
+             "adaptune_evaluators;adaptune/evaluators/step_metrics.h;adaptune/tuner/tune.h"
+             "adaptune_tuner;adaptune/tuner/tune.h;adaptune/report/output.h"
+             "adaptune_report;adaptune/report/output.h;app/common.h")
   list(GET pair 0 layer)
   list(GET pair 1 own)
   list(GET pair 2 upper)

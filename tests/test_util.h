@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "src/config.h"
-#include "src/controllers/l1.h"
-#include "src/controllers/mrac.h"
-#include "src/controllers/registry.h"
-#include "src/transfer_function.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/controllers/l1.h"
+#include "adaptune/src/controllers/mrac.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/transfer_function.h"
 
 extern char** environ;  // for posix_spawn: the CLI inherits the environment
 

@@ -1,4 +1,4 @@
-#include "tuner/cec2006.h"
+#include "adaptune/tuner/cec2006.h"
 
 #include <algorithm>
 #include <cmath>

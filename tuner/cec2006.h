@@ -1,5 +1,5 @@
 #pragma once
-#include "tuner/problem.h"
+#include "adaptune/tuner/problem.h"
 
 namespace adaptune::tuner {
 

@@ -1,4 +1,4 @@
-#include "tuner/checkpoint.h"
+#include "adaptune/tuner/checkpoint.h"
 
 #include <algorithm>
 #include <cinttypes>
@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <optional>
 
+#include "adaptune/tuner/rng.h"
+#include "adaptune/tuner/state_json.h"
+#include "adaptune/tuner/tune.h"
 #include "adaptune/version.h"
-#include "tuner/rng.h"
-#include "tuner/state_json.h"
-#include "tuner/tune.h"
 
 namespace adaptune::tuner {
 
@@ -215,8 +215,8 @@ CheckpointWriter ReadWriter(const Json& cp, const std::string& prefix) {
     *value = cp.at(key).get<std::string>();
   }
   RequireThat(w.version == kVersion, prefix + "version",
-              "written by adaptune " + w.version + " (commit " + w.git_commit +
-                  "), this is " + kVersion +
+              "written by adaptune " + w.version + " (commit " + w.git_commit + "), this is " +
+                  kVersion +
                   ": not resumed, for another version may compute differently (resume it with "
                   "that version, or rerun)");
   return w;

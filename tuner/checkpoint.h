@@ -1,10 +1,10 @@
 #pragma once
 #include <string>
 
-#include "src/config.h"
-#include "src/controllers/registry.h"
-#include "src/json_reader.h"
-#include "tuner/ga.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/json_reader.h"
+#include "adaptune/tuner/ga.h"
 
 namespace adaptune::tuner {
 

@@ -1,4 +1,4 @@
-#include "tuner/ga.h"
+#include "adaptune/tuner/ga.h"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "tuner/rng.h"
+#include "adaptune/tuner/rng.h"
 
 namespace adaptune::tuner {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "src/json_reader.h"
-#include "tuner/problem.h"
+#include "adaptune/src/json_reader.h"
+#include "adaptune/tuner/problem.h"
 
 namespace adaptune::tuner {
 

@@ -1,4 +1,4 @@
-#include "tuner/nlopt_algorithms.h"
+#include "adaptune/tuner/nlopt_algorithms.h"
 
 #include <cmath>
 #include <nlopt.hpp>

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "tuner/ga.h"
+#include "adaptune/tuner/ga.h"
 
 namespace adaptune::tuner {
 

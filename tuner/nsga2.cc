@@ -1,4 +1,4 @@
-#include "tuner/nsga2.h"
+#include "adaptune/tuner/nsga2.h"
 
 #include <algorithm>
 #include <chrono>
@@ -7,10 +7,10 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "tuner/checkpoint.h"
-#include "tuner/ga.h"
-#include "tuner/rng.h"
-#include "tuner/state_json.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/ga.h"
+#include "adaptune/tuner/rng.h"
+#include "adaptune/tuner/state_json.h"
 
 namespace adaptune::tuner {
 

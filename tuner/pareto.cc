@@ -1,4 +1,4 @@
-#include "tuner/pareto.h"
+#include "adaptune/tuner/pareto.h"
 
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_invoke.h>
@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "evaluators/time_delay_margin.h"
-#include "evaluators/tracking_cost.h"
-#include "tuner/checkpoint.h"
-#include "tuner/tune.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/tune.h"
 
 namespace adaptune::tuner {
 

@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/time_delay_margin.h"
-#include "src/config.h"
-#include "tuner/checkpoint.h"
-#include "tuner/nsga2.h"
-#include "tuner/tuning_problem.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/src/config.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/nsga2.h"
+#include "adaptune/tuner/tuning_problem.h"
 
 namespace adaptune::tuner {
 

@@ -1,4 +1,4 @@
-#include "tuner/problem.h"
+#include "adaptune/tuner/problem.h"
 
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -10,8 +10,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/lanes.h"
-#include "src/simulate_in_tasks.h"
+#include "adaptune/src/lanes.h"
+#include "adaptune/src/simulate_in_tasks.h"
 
 namespace adaptune::tuner {
 namespace {

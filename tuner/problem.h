@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "src/remote_batch.h"
+#include "adaptune/src/remote_batch.h"
 
 namespace adaptune::tuner {
 

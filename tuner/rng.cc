@@ -1,4 +1,4 @@
-#include "tuner/rng.h"
+#include "adaptune/tuner/rng.h"
 
 #include <sstream>
 #include <stdexcept>

@@ -1,13 +1,13 @@
-#include "tuner/tune.h"
+#include "adaptune/tuner/tune.h"
 
 #include <algorithm>
 #include <cmath>
 #include <nlopt.hpp>
 #include <sstream>
 
-#include "evaluators/robust_map.h"
-#include "tuner/checkpoint.h"
-#include "tuner/nlopt_algorithms.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/nlopt_algorithms.h"
 
 namespace adaptune::tuner {
 

@@ -4,10 +4,10 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/time_delay_margin.h"
-#include "src/config.h"
-#include "tuner/ga.h"
-#include "tuner/tuning_problem.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/src/config.h"
+#include "adaptune/tuner/ga.h"
+#include "adaptune/tuner/tuning_problem.h"
 
 namespace adaptune::tuner {
 

@@ -1,4 +1,4 @@
-#include "tuner/tuning_problem.h"
+#include "adaptune/tuner/tuning_problem.h"
 
 #include <oneapi/tbb/parallel_invoke.h>
 
@@ -7,8 +7,8 @@
 #include <set>
 #include <stdexcept>
 
-#include "evaluators/time_delay_margin.h"
-#include "src/simulate_in_tasks.h"
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/src/simulate_in_tasks.h"
 
 namespace adaptune::tuner {
 

@@ -2,10 +2,10 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/tracking_cost.h"
-#include "src/closed_loop.h"
-#include "src/config.h"
-#include "tuner/problem.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/config.h"
+#include "adaptune/tuner/problem.h"
 
 namespace adaptune::tuner {
 

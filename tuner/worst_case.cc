@@ -1,4 +1,4 @@
-#include "tuner/worst_case.h"
+#include "adaptune/tuner/worst_case.h"
 
 #include <chrono>
 #include <cmath>

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/monte_carlo.h"
-#include "tuner/ga.h"
-#include "tuner/nlopt_algorithms.h"
+#include "adaptune/evaluators/monte_carlo.h"
+#include "adaptune/tuner/ga.h"
+#include "adaptune/tuner/nlopt_algorithms.h"
 
 namespace adaptune::tuner {
 

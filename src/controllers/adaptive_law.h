@@ -6,8 +6,8 @@
 // followed by what a controller adds (L1's filter state u_L1).
 #include <Eigen/Core>
 
-#include "src/adaptive.h"
-#include "src/controllers/controller.h"
+#include "adaptune/src/adaptive.h"
+#include "adaptune/src/controllers/controller.h"
 
 namespace adaptune::controllers {
 

@@ -1,6 +1,6 @@
-#include "src/controllers/baseline.h"
+#include "adaptune/src/controllers/baseline.h"
 
-#include "src/loop_kernel.h"
+#include "adaptune/src/loop_kernel.h"
 
 namespace adaptune {
 template std::shared_ptr<const LoopBase> MakeLoop<controllers::Baseline>(const CaseConfig&,

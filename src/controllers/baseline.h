@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "src/controllers/controller.h"
+#include "adaptune/src/controllers/controller.h"
 
 namespace adaptune::controllers {
 

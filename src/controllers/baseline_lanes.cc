@@ -1,7 +1,7 @@
 // The batched lockstep kernel of the baseline controller (src/loop_lanes.h), in a translation unit
 // of its own.
-#include "src/controllers/baseline.h"
-#include "src/loop_lanes.h"
+#include "adaptune/src/controllers/baseline.h"
+#include "adaptune/src/loop_lanes.h"
 
 namespace adaptune {
 template void Loop<controllers::Baseline>::RunLanes(const LoopBase* const*,

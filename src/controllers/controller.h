@@ -11,12 +11,12 @@
 #include <string_view>
 #include <vector>
 
-#include "src/baseline.h"
-#include "src/config.h"
-#include "src/input_channel.h"
-#include "src/lanes.h"
-#include "src/plant.h"
-#include "src/reference_model.h"
+#include "adaptune/src/baseline.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/input_channel.h"
+#include "adaptune/src/lanes.h"
+#include "adaptune/src/plant.h"
+#include "adaptune/src/reference_model.h"
 
 namespace adaptune {
 

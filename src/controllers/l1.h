@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "src/adaptive.h"
-#include "src/controllers/adaptive_law.h"
+#include "adaptune/src/adaptive.h"
+#include "adaptune/src/controllers/adaptive_law.h"
 
 namespace adaptune {
 class LoopBase;

@@ -1,7 +1,7 @@
 // The batched lockstep kernel of L1 (both predictor forms) (src/loop_lanes.h), in a translation
 // unit of its own.
-#include "src/controllers/l1.h"
-#include "src/loop_lanes.h"
+#include "adaptune/src/controllers/l1.h"
+#include "adaptune/src/loop_lanes.h"
 
 namespace adaptune {
 template void Loop<controllers::L1Law<controllers::ReferenceForm::kHedged>>::RunLanes(

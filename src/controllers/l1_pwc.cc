@@ -1,10 +1,10 @@
-#include "src/controllers/l1_pwc.h"
+#include "adaptune/src/controllers/l1_pwc.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "src/controllers/registry.h"
-#include "src/loop_kernel.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/loop_kernel.h"
 
 namespace adaptune::controllers {
 

@@ -1,7 +1,7 @@
 // The batched lockstep kernel of MRAC with hedging (both forms) (src/loop_lanes.h), in a
 // translation unit of its own.
-#include "src/controllers/mrac.h"
-#include "src/loop_lanes.h"
+#include "adaptune/src/controllers/mrac.h"
+#include "adaptune/src/loop_lanes.h"
 
 namespace adaptune {
 template void Loop<controllers::MracLaw<controllers::ReferenceForm::kHedged>>::RunLanes(

@@ -1,7 +1,7 @@
-#include "src/controllers/mrac_nohedge.h"
+#include "adaptune/src/controllers/mrac_nohedge.h"
 
-#include "src/controllers/registry.h"
-#include "src/loop_kernel.h"
+#include "adaptune/src/controllers/registry.h"
+#include "adaptune/src/loop_kernel.h"
 
 namespace adaptune::controllers {
 

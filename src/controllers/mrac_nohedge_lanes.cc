@@ -1,7 +1,7 @@
 // The batched lockstep kernel of MRAC without hedging (src/loop_lanes.h), in a translation unit of
 // its own.
-#include "src/controllers/mrac_nohedge.h"
-#include "src/loop_lanes.h"
+#include "adaptune/src/controllers/mrac_nohedge.h"
+#include "adaptune/src/loop_lanes.h"
 
 namespace adaptune {
 template void Loop<controllers::MracNoHedge>::RunLanes(const LoopBase* const*,

@@ -1,14 +1,14 @@
-#include "src/controllers/registry.h"
+#include "adaptune/src/controllers/registry.h"
 
 #include <algorithm>
 #include <sstream>
 #include <stdexcept>
 
-#include "src/controllers/baseline.h"
-#include "src/controllers/l1.h"
-#include "src/controllers/l1_pwc.h"
-#include "src/controllers/mrac.h"
-#include "src/controllers/mrac_nohedge.h"
+#include "adaptune/src/controllers/baseline.h"
+#include "adaptune/src/controllers/l1.h"
+#include "adaptune/src/controllers/l1_pwc.h"
+#include "adaptune/src/controllers/mrac.h"
+#include "adaptune/src/controllers/mrac_nohedge.h"
 
 namespace adaptune {
 
@@ -16,10 +16,8 @@ const std::vector<ControllerInfo>& Controllers() {
   // One line per controller. The first three are the paper's (ControllerKind::kBaseline,
   // kMrac, kL1 name them); the others follow in the order they were added.
   static const std::vector<ControllerInfo> registry = {
-      Register<controllers::Baseline>(),
-      Register<controllers::Mrac>(),
-      Register<controllers::L1>(),
-      Register<controllers::MracNoHedge>(),
+      Register<controllers::Baseline>(), Register<controllers::Mrac>(),
+      Register<controllers::L1>(),       Register<controllers::MracNoHedge>(),
       Register<controllers::L1Pwc>(),
   };
   return registry;

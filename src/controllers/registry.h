@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "src/config.h"
-#include "src/controllers/controller.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/controllers/controller.h"
 
 namespace adaptune {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "src/json_reader.h"
+#include "adaptune/src/json_reader.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -4,7 +4,7 @@
 #include <fstream>
 #include <functional>
 
-#include "evaluators/robust_map.h"
+#include "adaptune/evaluators/robust_map.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

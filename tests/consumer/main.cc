@@ -11,6 +11,8 @@
 #include <exception>
 #include <iostream>
 
+#include "src/config.h"  // the consumer's own, at a path that adaptune's headers also have
+
 int main(int argc, char** argv) {
   if (argc < 2 || argc > 3) {
     std::cerr << "usage: consumer OUT [CONFIG]\n";
@@ -26,7 +28,8 @@ int main(int argc, char** argv) {
     j["controller"] = adaptune::Name(kind);
     j["provenance"] = adaptune::Provenance(cfg);
     out.WriteJson("cost.json", j);
-    std::cout << "adaptune " << adaptune::kVersion << ": l1 J = " << adaptune::Sig(c.J, 17) << "\n";
+    std::cout << "adaptune " << adaptune::kVersion << ": l1 J = " << adaptune::Sig(c.J, 17)
+              << " (beside " << consumer::kOwnConfig << ")\n";
     return c.diverged ? 1 : 0;
   } catch (const std::exception& e) {
     std::cerr << "consumer: " << e.what() << "\n";

@@ -2,7 +2,8 @@
 #   1. cmake --install BUILD_DIR --prefix WORK/prefix puts every part where the package says;
 #   2. no installed CMake or pkg-config file names the source or the build tree;
 #   3. the consumer project (tests/consumer) configures with find_package(adaptune), builds and
-#      runs, and its L1 cost J equals the installed `adaptune cost`'s bit for bit;
+#      runs, and its L1 cost J equals the installed `adaptune cost`'s bit for bit; its own
+#      src/config.h, first on its include path, is neither taken for adaptune's nor hidden;
 #   4. the installed adaptune, started in an empty directory without --config, simulates the
 #      installed paper case and says on stderr which file it used;
 #   5. the consumer compiles and links from `pkg-config --cflags --libs adaptune` alone;
@@ -114,8 +115,8 @@ if(PKG_CONFIG)
   string(STRIP "${flags}" flags)
   separate_arguments(flags UNIX_COMMAND "${flags}")
   set(case "${prefix}/${DATADIR}/adaptune/configs/paper.json")
-  run(COMMAND ${CXX} -std=c++20 -O1 -DADAPTUNE_CASE="${case}" ${SOURCE_DIR}/tests/consumer/main.cc
-              ${flags} -o ${WORK}/pc_consumer)
+  run(COMMAND ${CXX} -std=c++20 -O1 -DADAPTUNE_CASE="${case}" -I${SOURCE_DIR}/tests/consumer
+              ${SOURCE_DIR}/tests/consumer/main.cc ${flags} -o ${WORK}/pc_consumer)
   run(COMMAND ${WORK}/pc_consumer ${WORK}/pc_out)
   file(READ ${WORK}/pc_out/cost.json pc_json)
   string(JSON pc_J GET "${pc_json}" J)

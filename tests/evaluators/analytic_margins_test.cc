@@ -1,12 +1,12 @@
 // Analytic margins of LTI loops: closed-form loops first, then the paper's baseline loop.
-#include "evaluators/analytic_margins.h"
+#include "adaptune/evaluators/analytic_margins.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include "src/config.h"
+#include "adaptune/src/config.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -1,4 +1,4 @@
-#include "evaluators/frequency_response.h"
+#include "adaptune/evaluators/frequency_response.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -12,8 +12,8 @@
 #include <random>
 #include <sstream>
 
-#include "src/config.h"
-#include "src/simulator.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

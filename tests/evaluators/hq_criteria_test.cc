@@ -2,7 +2,7 @@
 // the baseline's measured criteria against its exact LTI model, a delay that adds to tau_e, the
 // statuses of runs and fits that cannot give a criterion, the config section's checks and the
 // subcommand's files.
-#include "evaluators/hq_criteria.h"
+#include "adaptune/evaluators/hq_criteria.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "evaluators/frequency_response.h"
+#include "adaptune/evaluators/frequency_response.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -1,5 +1,5 @@
 // L1 norms of impulse responses and the L1 stability condition (docs/model.md section 16).
-#include "evaluators/l1_condition.h"
+#include "adaptune/evaluators/l1_condition.h"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +7,8 @@
 #include <limits>
 #include <numbers>
 
-#include "src/config.h"
-#include "src/input_channel.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/input_channel.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

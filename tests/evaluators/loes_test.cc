@@ -1,15 +1,15 @@
 // The LOES fit of MIL-HDBK-1797 (evaluators/loes.h): known answers of the mismatch cost, exact
 // recovery of a known short-period-plus-delay system, and the statuses of a fit that cannot be
 // made (no data in the range, an evaluation budget too small), none of them a throw.
-#include "evaluators/loes.h"
+#include "adaptune/evaluators/loes.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
-#include "evaluators/frequency_response.h"
-#include "src/config_error.h"
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/src/config_error.h"
 
 namespace adaptune {
 namespace {

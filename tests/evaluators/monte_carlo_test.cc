@@ -1,12 +1,12 @@
-#include "evaluators/monte_carlo.h"
+#include "adaptune/evaluators/monte_carlo.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numeric>
 
-#include "evaluators/statistics.h"
-#include "src/simulate_in_tasks.h"
+#include "adaptune/evaluators/statistics.h"
+#include "adaptune/src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -1,11 +1,11 @@
-#include "evaluators/muad.h"
+#include "adaptune/evaluators/muad.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "evaluators/frequency_response.h"
-#include "src/config.h"
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/src/config.h"
 
 namespace adaptune {
 namespace {

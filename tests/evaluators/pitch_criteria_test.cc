@@ -1,6 +1,6 @@
 // Bandwidth and phase delay, Gibson's dropback and the level verdicts (evaluators/
 // pitch_criteria.h) on responses whose answers are known by hand.
-#include "evaluators/pitch_criteria.h"
+#include "adaptune/evaluators/pitch_criteria.h"
 
 #include <gtest/gtest.h>
 
@@ -8,8 +8,8 @@
 #include <complex>
 #include <functional>
 
-#include "evaluators/frequency_response.h"
-#include "evaluators/hq_criteria.h"
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/evaluators/hq_criteria.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

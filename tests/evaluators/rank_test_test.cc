@@ -2,7 +2,7 @@
 // (scipy.stats.mannwhitneyu) p-values, and brute-force references written here from the
 // definitions (U by pair counting, the exact p by enumerating every split of the pooled sample),
 // which share no code with the library's midrank implementation.
-#include "evaluators/rank_test.h"
+#include "adaptune/evaluators/rank_test.h"
 
 #include <gtest/gtest.h>
 

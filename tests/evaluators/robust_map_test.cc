@@ -1,4 +1,4 @@
-#include "evaluators/robust_map.h"
+#include "adaptune/evaluators/robust_map.h"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -10,8 +10,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "src/command.h"
-#include "src/input_channel.h"
+#include "adaptune/src/command.h"
+#include "adaptune/src/input_channel.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

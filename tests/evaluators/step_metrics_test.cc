@@ -1,14 +1,14 @@
 // Step metrics and handling-quality levels (docs/model.md section 10) on hand-made signals whose
 // answers follow from the definitions by inspection.
-#include "evaluators/step_metrics.h"
+#include "adaptune/evaluators/step_metrics.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
-#include "src/config.h"
-#include "src/simulator.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulator.h"
 
 namespace adaptune {
 namespace {

@@ -1,17 +1,17 @@
 // Time-delay margin by simulation (docs/model.md section 12, version 2) against the analytic
 // margin, the search's own bookkeeping, the stability strip and the HQ delay margin.
-#include "evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/time_delay_margin.h"
 
 #include <gtest/gtest.h>
 #include <oneapi/tbb/task_arena.h>
 
 #include <cmath>
 
-#include "evaluators/analytic_margins.h"
-#include "evaluators/robust_map.h"
-#include "src/config.h"
-#include "src/simulate_in_tasks.h"
-#include "src/simulator.h"
+#include "adaptune/evaluators/analytic_margins.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulate_in_tasks.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

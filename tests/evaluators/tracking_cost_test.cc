@@ -1,12 +1,12 @@
 // Tracking cost J (docs/model.md section 11).
-#include "evaluators/tracking_cost.h"
+#include "adaptune/evaluators/tracking_cost.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "src/config.h"
-#include "src/simulator.h"
+#include "adaptune/src/config.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "report/output.h"
+#include "adaptune/report/output.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -2,7 +2,7 @@
 // reproduce, map or tune ends their children and leaves no temporary file; reproduce leaves a
 // directory named DIR.incomplete, never a DIR that looks finished; a second writer of the same
 // --out is refused; a failed write removes its temporary.
-#include "report/interrupt.h"
+#include "adaptune/report/interrupt.h"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "report/output.h"
+#include "adaptune/report/output.h"
 #include "tests/test_util.h"
 
 extern char** environ;

@@ -1,4 +1,4 @@
-#include "report/montecarlo_io.h"
+#include "adaptune/report/montecarlo_io.h"
 
 #include <gtest/gtest.h>
 

@@ -15,7 +15,7 @@
 #include <sstream>
 #include <string>
 
-#include "src/controllers/registry.h"
+#include "adaptune/src/controllers/registry.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "src/closed_loop.h"
-#include "src/controllers/l1_pwc.h"
-#include "src/controllers/mrac_nohedge.h"
-#include "src/simulator.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/controllers/l1_pwc.h"
+#include "adaptune/src/controllers/mrac_nohedge.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

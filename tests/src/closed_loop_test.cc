@@ -1,6 +1,6 @@
 // The simulation core against docs/model.md: the desired loop's step (section 3), the paper's three
 // equivalence claims (section 8), adaptation, projection and divergence.
-#include "src/closed_loop.h"
+#include "adaptune/src/closed_loop.h"
 
 #include <gtest/gtest.h>
 
@@ -8,8 +8,8 @@
 #include <cmath>
 #include <set>
 
-#include "evaluators/step_metrics.h"
-#include "src/simulator.h"
+#include "adaptune/evaluators/step_metrics.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

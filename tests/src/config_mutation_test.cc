@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "evaluators/frequency_response.h"
-#include "evaluators/hq_criteria.h"
-#include "evaluators/robust_map.h"
-#include "src/config.h"
+#include "adaptune/evaluators/frequency_response.h"
+#include "adaptune/evaluators/hq_criteria.h"
+#include "adaptune/evaluators/robust_map.h"
+#include "adaptune/src/config.h"
+#include "adaptune/tuner/tune.h"
 #include "tests/test_util.h"
-#include "tuner/tune.h"
 
 namespace adaptune {
 namespace {

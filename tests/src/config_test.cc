@@ -1,6 +1,6 @@
 // Bad input: every class of MODEL/issue-2 error names the JSON path and the violated rule, and
 // the CLI exits 2 without writing anything under --out.
-#include "src/config.h"
+#include "adaptune/src/config.h"
 
 #include <gtest/gtest.h>
 
@@ -9,8 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "src/reference_model.h"
-#include "src/transfer_function.h"
+#include "adaptune/src/reference_model.h"
+#include "adaptune/src/transfer_function.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -13,9 +13,9 @@
 #include <map>
 #include <sstream>
 
-#include "src/closed_loop.h"
-#include "src/command.h"
-#include "src/simulator.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/command.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {

@@ -2,7 +2,7 @@
 // trusted and never a crash: a table of targeted edits through `adaptune tune --resume`, a
 // deterministic mutation test of the reader the CLI uses (tuner::ReadCheckpoint), and a real
 // `tune` killed with SIGKILL mid-run and resumed to the uninterrupted result.
-#include "tuner/checkpoint.h"
+#include "adaptune/tuner/checkpoint.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -25,10 +25,10 @@
 #include <thread>
 #include <typeinfo>
 
+#include "adaptune/tuner/rng.h"
+#include "adaptune/tuner/tune.h"
 #include "adaptune/version.h"
 #include "tests/test_util.h"
-#include "tuner/rng.h"
-#include "tuner/tune.h"
 
 namespace adaptune::tuner {
 namespace {

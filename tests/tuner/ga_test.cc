@@ -1,6 +1,6 @@
 // The genetic algorithm on analytic problems: known optima (CEC 2006), determinism across
 // thread counts, checkpoint/resume, failures ranked not fatal, zero generations, bad options.
-#include "tuner/ga.h"
+#include "adaptune/tuner/ga.h"
 
 #include <gtest/gtest.h>
 
@@ -10,10 +10,10 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "tuner/cec2006.h"
-#include "tuner/checkpoint.h"
-#include "tuner/nlopt_algorithms.h"
-#include "tuner/rng.h"
+#include "adaptune/tuner/cec2006.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/nlopt_algorithms.h"
+#include "adaptune/tuner/rng.h"
 
 namespace adaptune::tuner {
 namespace {

@@ -1,7 +1,7 @@
 // NSGA-II on problems with known Pareto fronts (ZDT1, ZDT2, DTLZ2), its parts against hand
 // computations and brute force (dominance sorting, crowding distance, hypervolume against a
 // Monte Carlo estimate), determinism across thread counts and resume from a state read back.
-#include "tuner/nsga2.h"
+#include "adaptune/tuner/nsga2.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "tuner/rng.h"
+#include "adaptune/tuner/rng.h"
 
 namespace adaptune::tuner {
 namespace {

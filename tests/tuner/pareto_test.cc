@@ -1,7 +1,7 @@
 // The paper-case multi-objective problem and the `pareto` subcommand: objectives against the
 // evaluators called directly and against the subcommands a row's command runs, the margin cap,
 // byte-identical fronts for 1 and 2 threads, resume after generation k, bad input.
-#include "tuner/pareto.h"
+#include "adaptune/tuner/pareto.h"
 
 #include <gtest/gtest.h>
 
@@ -9,13 +9,13 @@
 #include <functional>
 #include <set>
 
+#include "adaptune/evaluators/time_delay_margin.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/simulate_in_tasks.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/tune.h"
 #include "adaptune/version.h"
-#include "evaluators/time_delay_margin.h"
-#include "evaluators/tracking_cost.h"
-#include "src/simulate_in_tasks.h"
 #include "tests/test_util.h"
-#include "tuner/checkpoint.h"
-#include "tuner/tune.h"
 
 namespace adaptune::tuner {
 namespace {

@@ -9,11 +9,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "evaluators/tracking_cost.h"
-#include "src/simulate_in_tasks.h"
+#include "adaptune/evaluators/tracking_cost.h"
+#include "adaptune/src/simulate_in_tasks.h"
+#include "adaptune/tuner/checkpoint.h"
+#include "adaptune/tuner/tune.h"
 #include "tests/test_util.h"
-#include "tuner/checkpoint.h"
-#include "tuner/tune.h"
 
 namespace adaptune::tuner {
 namespace {

@@ -1,10 +1,10 @@
-#include "tuner/worst_case.h"
+#include "adaptune/tuner/worst_case.h"
 
 #include <gtest/gtest.h>
 
 #include <cstring>
 
-#include "src/simulate_in_tasks.h"
+#include "adaptune/src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
 namespace adaptune::tuner {

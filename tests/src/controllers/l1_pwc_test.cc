@@ -3,17 +3,17 @@
 // one-period lag e^{-a_s T} (its q component from the first period on, the matched part after
 // 1.4 s, slowed by nz's feedthrough of the elevator) and cancelled, the controller is registered
 // with its section and genes, and its kernel is the same for every channel order.
-#include "src/controllers/l1_pwc.h"
+#include "adaptune/src/controllers/l1_pwc.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 
-#include "src/closed_loop.h"
-#include "src/simulator.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/simulator.h"
+#include "adaptune/tuner/tuning_problem.h"
 #include "tests/test_util.h"
-#include "tuner/tuning_problem.h"
 
 namespace adaptune {
 namespace {

@@ -1,16 +1,16 @@
 // MRAC without hedging: equal to MRAC with its hedge term forced to zero (to round-off), not
 // equal to MRAC with hedging (the term acts), registered with its own config section and
 // tunable gains.
-#include "src/controllers/mrac_nohedge.h"
+#include "adaptune/src/controllers/mrac_nohedge.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "src/closed_loop.h"
-#include "src/simulator.h"
+#include "adaptune/src/closed_loop.h"
+#include "adaptune/src/simulator.h"
+#include "adaptune/tuner/tuning_problem.h"
 #include "tests/test_util.h"
-#include "tuner/tuning_problem.h"
 
 namespace adaptune {
 namespace {
