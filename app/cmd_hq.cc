@@ -23,9 +23,8 @@ namespace {
 
 struct HqOptions {
   CaseOptions c;
-  std::string controllers;  // not given: every registered controller
-  std::vector<std::string>
-      delays;  // extra delays (s), comma-separated, repeatable; not given: none
+  std::string controllers;          // not given: every registered controller
+  std::vector<std::string> delays;  // extra delays (s): comma-separated lists, repeatable
   bool at_hq_margins = false;
   CommonFlags f;
   int threads = 0;

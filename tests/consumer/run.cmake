@@ -14,30 +14,7 @@
 # Arguments (-D): BUILD_DIR SOURCE_DIR WORK CXX GENERATOR BINDIR LIBDIR INCLUDEDIR DATADIR.
 cmake_minimum_required(VERSION 3.20)
 
-function(run)
-  cmake_parse_arguments(R "" "WORKING_DIRECTORY;OUTPUT;ERROR" "COMMAND" ${ARGN})
-  if(NOT R_WORKING_DIRECTORY)
-    set(R_WORKING_DIRECTORY ${WORK})
-  endif()
-  execute_process(COMMAND ${R_COMMAND} WORKING_DIRECTORY ${R_WORKING_DIRECTORY}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    string(REPLACE ";" " " cmd "${R_COMMAND}")
-    message(FATAL_ERROR "failed (${rc}): ${cmd}\n--- stdout\n${out}\n--- stderr\n${err}")
-  endif()
-  if(R_OUTPUT)
-    set(${R_OUTPUT} "${out}" PARENT_SCOPE)
-  endif()
-  if(R_ERROR)
-    set(${R_ERROR} "${err}" PARENT_SCOPE)
-  endif()
-endfunction()
-
-function(require_file path)
-  if(NOT EXISTS ${path})
-    message(FATAL_ERROR "missing after install: ${path}")
-  endif()
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/../install_helpers.cmake)
 
 set(prefix ${WORK}/prefix)
 file(REMOVE_RECURSE ${WORK})

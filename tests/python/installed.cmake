@@ -9,27 +9,14 @@
 # Arguments (-D): BUILD_DIR WORK PYTHON PYDIR BINDIR DATADIR.
 cmake_minimum_required(VERSION 3.20)
 
-function(run)
-  cmake_parse_arguments(R "" "OUTPUT" "COMMAND" ${ARGN})
-  execute_process(COMMAND ${R_COMMAND} WORKING_DIRECTORY ${WORK}/cwd RESULT_VARIABLE rc
-                  OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    string(REPLACE ";" " " cmd "${R_COMMAND}")
-    message(FATAL_ERROR "failed (${rc}): ${cmd}\n--- stdout\n${out}\n--- stderr\n${err}")
-  endif()
-  if(R_OUTPUT)
-    set(${R_OUTPUT} "${out}" PARENT_SCOPE)
-  endif()
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/../install_helpers.cmake)
 
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK}/cwd)
 set(prefix ${WORK}/prefix)
 run(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
 foreach(f __init__.py _build.py)
-  if(NOT EXISTS ${prefix}/${PYDIR}/adaptune/${f})
-    message(FATAL_ERROR "missing after install: ${prefix}/${PYDIR}/adaptune/${f}")
-  endif()
+  require_file(${prefix}/${PYDIR}/adaptune/${f})
 endforeach()
 file(GLOB module ${prefix}/${PYDIR}/adaptune/_adaptune*.so)
 if(NOT module)
@@ -55,11 +42,12 @@ print(f"installed package: {here}, case {case}, J = {J!r}")
 ]=])
 
 function(check prefix label)
-  run(COMMAND ${prefix}/${BINDIR}/adaptune cost --controller l1 --out ${WORK}/cli-${label})
+  run(COMMAND ${prefix}/${BINDIR}/adaptune cost --controller l1 --out ${WORK}/cli-${label}
+      WORKING_DIRECTORY ${WORK}/cwd)
   run(COMMAND ${CMAKE_COMMAND} -E env --unset=ADAPTUNE_CONFIG_DIR --unset=PYTHONHOME
               PYTHONPATH=${prefix}/${PYDIR} PYTHONDONTWRITEBYTECODE=1 ${PYTHON} ${WORK}/check.py
               ${prefix} ${WORK}/cli-${label}/cost.json ${DATADIR}
-      OUTPUT said)
+      WORKING_DIRECTORY ${WORK}/cwd OUTPUT said)
   message(STATUS "${label}: ${said}")
 endfunction()
 
