@@ -299,7 +299,7 @@ int Run(const ParetoCliOptions& o) {
     return h.str();
   };
   auto checkpoint = [&](double elapsed) {
-    tuner::ParetoCheckpoint cp{config, kinds, states, elapsed};
+    tuner::ParetoCheckpoint cp{config, kinds, states, elapsed, {}};
     Json j = ToJson(cp);
     j["timing"] = {{"elapsed_s", elapsed}};
     out.WriteJson("checkpoint.json", tuner::SealCheckpoint(std::move(j)));

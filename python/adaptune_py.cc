@@ -63,12 +63,12 @@ py::object ToPython(const Json& j) {
     case Json::value_t::array: {
       py::list l;
       for (const auto& v : j) l.append(ToPython(v));
-      return std::move(l);
+      return l;
     }
     case Json::value_t::object: {
       py::dict d;
       for (const auto& [k, v] : j.items()) d[py::str(k)] = ToPython(v);
-      return std::move(d);
+      return d;
     }
     default:
       return py::none();
@@ -250,7 +250,7 @@ py::object TimeDelay(const Config& c, const std::string& controller, std::option
   j["controller"] = Name(kind);
   py::dict d = ToPython(j);
   d["tried"] = VerdictArrays(tried);
-  return std::move(d);
+  return d;
 }
 
 py::object HqDelay(const Config& c, const std::string& controller, int threads) {
@@ -416,7 +416,7 @@ py::object Tune(const Config& c, const std::string& controller,
   d["timing"] = ToPython(Json{{"wall_s", wall_s}, {"search_s", search_s}, {"threads", n}});
   d["tuned_config"] =
       Config{std::make_shared<const CaseConfig>(ParseConfig(tuned)), tc.source, tc.overrides};
-  return std::move(d);
+  return d;
 }
 
 // adaptune map (app/cmd_map.cc): a named grid of map.grids, or axes in the CLI's form.

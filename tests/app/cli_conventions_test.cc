@@ -73,7 +73,9 @@ TEST(CliConventions, EverySubcommandListsPlotNoPlotQuietAndTheExitCodes) {
       EXPECT_TRUE(Has(h, "--out DIR")) << h;
       EXPECT_TRUE(Has(h, "--out DIR REQUIRED") || Has(h, "REQUIRED unless --resume")) << h;
     }
-    if (Has(h, "--config ")) EXPECT_TRUE(Has(h, "--config FILE=")) << h;
+    if (Has(h, "--config ")) {
+      EXPECT_TRUE(Has(h, "--config FILE=")) << h;
+    }
     // Every flag that takes a value names what it takes: no bare TEXT.
     EXPECT_FALSE(Has(h, " TEXT")) << h;
   }

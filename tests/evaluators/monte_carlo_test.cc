@@ -83,8 +83,9 @@ TEST(MontecarloStatistics, NormalQuantileInvertsTheCdfToRoundOff) {
     const double z = NormalQuantile(p);
     EXPECT_NEAR(NormalCdf(z) / p, 1.0, 1e-13) << p;
     // Symmetry where 1 - p is exact enough (1 - 1e-10 carries only 6 digits of p).
-    if (p >= 1e-3)
+    if (p >= 1e-3) {
       EXPECT_NEAR(NormalQuantile(1.0 - p), -z, 1e-12 * std::max(1.0, std::abs(z))) << p;
+    }
   }
   EXPECT_THROW(NormalQuantile(1.5), std::invalid_argument);
 }

@@ -17,6 +17,13 @@
 namespace adaptune {
 namespace {
 
+/// Map options of `threads` threads, the rest their defaults.
+MapOptions Threads(int threads) {
+  MapOptions o;
+  o.threads = threads;
+  return o;
+}
+
 using testing::PaperCase;
 using testing::ReadText;
 
@@ -475,7 +482,7 @@ TEST(RobustMap, OneDimensionalLambdaMap) {
   const MapParams p = ReadMapParams(cfg);
   const int points = FullProfile() ? 29 : 8;
   const MapAxis axis = RangeAxis("plant.lambda", 0.2, 3.0, points, "test");
-  const MapResult m = EvaluateMap(cfg, p, {axis}, p.controllers, {2, {}});
+  const MapResult m = EvaluateMap(cfg, p, {axis}, p.controllers, Threads(2));
   ASSERT_EQ(m.num_cells(), static_cast<size_t>(points));
   ExpectCountsSumToGrid(m);
   // lambda = 1 is a grid point (0.2 + k 2.8/(n-1)); there every controller is its nominal.
@@ -497,12 +504,13 @@ TEST(RobustMap, TwoDimensionalMapIsIndependentOfThreads) {
   const std::vector<MapAxis> axes = {RangeAxis("plant.Ma", -1.0, 0.5, n, "test"),
                                      RangeAxis("plant.Mq", -1.5, 0.0, n, "test")};
   std::atomic<size_t> calls{0}, last{0};
-  MapOptions serial{1, [&](size_t d, size_t t) {
-                      ++calls;
-                      if (d == t) last = d;
-                    }};
+  MapOptions serial = Threads(1);
+  serial.progress = [&](size_t d, size_t t) {
+    ++calls;
+    if (d == t) last = d;
+  };
   const MapResult m1 = EvaluateMap(cfg, p, axes, p.controllers, serial);
-  const MapResult m2 = EvaluateMap(cfg, p, axes, p.controllers, {2, {}});
+  const MapResult m2 = EvaluateMap(cfg, p, axes, p.controllers, Threads(2));
   // Every cell and the nominal cell per mapped controller (default: every registered one), and
   // the desired loop once.
   const size_t nc = p.controllers.size();

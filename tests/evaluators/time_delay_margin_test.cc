@@ -202,7 +202,9 @@ TEST(HqDelayMargin, AgreesWithTheLevelsOfSingleRuns) {
       const CellOutcome c =
           EvaluateStep(cfg, p, ClosedLoop(cfg, kind, truth, h.taus[i]), p.step_amplitude);
       EXPECT_EQ(c.level, h.levels[i]) << "tau " << h.taus[i];
-      if (i + 1 < h.taus.size()) EXPECT_LE(h.levels[i], 3) << "tau " << h.taus[i];
+      if (i + 1 < h.taus.size()) {
+        EXPECT_LE(h.levels[i], 3) << "tau " << h.taus[i];
+      }
     }
     std::optional<double> previous;
     const double margin = TimeDelayMargin(cfg, kind).margin_s;
@@ -384,7 +386,9 @@ TEST(CheckDelays, LanesGiveTheSingleRunsVerdictsAndTheSequentialScan) {
       EXPECT_EQ(r.tried[i].peak_last, sequential[i].peak_last) << i;
       EXPECT_EQ(r.tried[i].stable, sequential[i].stable) << i;
     }
-    if (!r.at_least) EXPECT_FALSE(r.tried[sequential.size() - 1].stable);
+    if (!r.at_least) {
+      EXPECT_FALSE(r.tried[sequential.size() - 1].stable);
+    }
   }
 }
 

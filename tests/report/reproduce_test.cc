@@ -115,7 +115,7 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
                                     "l1cond",     "equivalence",  "pareto",
                                     "report",     "montecarlo",   "worstcase_baseline"};
   for (const auto& k : tuned)
-    for (const std::string stage :
+    for (const std::string& stage :
          {"tune_" + k + "_seed1", "tune_" + k + "_seed2", "tdm_" + k, "sim_" + k, "worstcase_" + k})
       expected.push_back(stage);
   for (const auto& e : expected) EXPECT_TRUE(names.count(e)) << e;
@@ -165,7 +165,9 @@ TEST(Reproduce, QuickProfileEndToEndRendersInChromiumAndReportRebuildsSameBytes)
     ASSERT_EQ(c["runs"].size(), 2u);
     // Verified implies feasible by the screen.
     for (const auto& r : c["runs"])
-      if (r["verified"].get<bool>()) EXPECT_TRUE(r["feasible"].get<bool>()) << k;
+      if (r["verified"].get<bool>()) {
+        EXPECT_TRUE(r["feasible"].get<bool>()) << k;
+      }
     double lowest = 1e300;
     for (const auto& r : c["runs"]) lowest = std::min(lowest, r["J"].get<double>());
     EXPECT_EQ(c["statistics"]["J"]["min"].get<double>(), lowest);

@@ -299,7 +299,9 @@ TEST(Simulator, TiedModelChannelGivesTheSameBits) {
       EXPECT_EQ(a.traj.nz_m, b.traj.nz_m);
       EXPECT_EQ(a.traj.theta_nz, b.traj.theta_nz);
       EXPECT_EQ(a.traj.lambda_hat, b.traj.lambda_hat);
-      if (kind == ControllerKind::kMrac) EXPECT_EQ(a.ok(), !diverging);
+      if (kind == ControllerKind::kMrac) {
+        EXPECT_EQ(a.ok(), !diverging);
+      }
     }
   }
 }

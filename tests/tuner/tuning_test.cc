@@ -196,7 +196,9 @@ TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
     }
     EXPECT_GE(feasible, 1);
     EXPECT_LT(feasible, static_cast<int>(points.size()));
-    if (kind == ControllerKind::kMrac) EXPECT_GE(diverged, 1);  // Gamma = 1e-3 at 20 g
+    if (kind == ControllerKind::kMrac) {
+      EXPECT_GE(diverged, 1);  // Gamma = 1e-3 at 20 g
+    }
     EXPECT_EQ(p.BatchFitness(points), one);
     for (int threads : {1, 2}) EXPECT_EQ(BatchEvaluator(threads)(p, points), one) << threads;
   }
