@@ -19,6 +19,7 @@ struct BenchOptions {
   int runs = 20;
   int threads = 1;
   int batch = 1;
+  std::string kernel = "best";
   CommonFlags f;
 };
 
@@ -36,11 +37,20 @@ int Run(const BenchOptions& o) {
   RequireThat(o.runs % o.batch == 0, "--runs",
               "must be a multiple of --batch (" + std::to_string(o.runs) + " runs, --batch " +
                   std::to_string(o.batch) + ")");
+  RequireThat(o.kernel == "best" || o.kernel == "generic" || o.kernel == "avx512", "--kernel",
+              "must be one of best, generic, avx512 (got " + o.kernel + ")");
+  RequireThat(o.kernel == "best" || (o.what == "sim" && o.batch == 1), "--kernel",
+              "an instruction set of the single-run kernel needs --what sim and --batch 1");
+  RequireThat(o.kernel != "avx512" || BestKernelIsa() == LanesIsa::kAvx512, "--kernel",
+              "avx512: this CPU has no AVX-512F, DQ and VL");
   const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
   const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
   const DesiredResponse des = RequireDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
-  const SimOptions opt = OptionsFor(cfg, Record::kCost);
+  SimOptions opt = OptionsFor(cfg, Record::kCost);
+  opt.kernel_isa = o.kernel == "generic"  ? LanesIsa::kGeneric
+                   : o.kernel == "avx512" ? LanesIsa::kAvx512
+                                          : LanesIsa::kBest;
 
   // --batch B: B lanes of this loop in the batched lockstep kernel per call, the call repeated
   // runs / B times; seconds_per_run is per run-equivalent (one lane's run).
@@ -85,6 +95,7 @@ int Run(const BenchOptions& o) {
       {"threads", o.threads},
       {"batch", o.batch},
       {"lanes", LanesFor(o.batch, BestLanesIsa())},
+      {"kernel", ResolveKernelIsa(opt.kernel_isa) == LanesIsa::kAvx512 ? "avx512" : "generic"},
       {"seconds_per_run", s / o.runs},
       {"simulations_per_run", static_cast<double>(sims) / o.runs},
       {"steps_per_simulation",
@@ -110,6 +121,10 @@ void RegisterBench(CLI::App& app, int* exit_code) {
   sub->add_option("--batch", o->batch,
                   "lanes of the batched lockstep kernel (1, 2, 4 or 8; 1: the single-run kernel); "
                   "--runs counts run-equivalents and must be a multiple")
+      ->capture_default_str();
+  sub->add_option("--kernel", o->kernel,
+                  "instruction set of the single-run kernel: best (AVX-512 where the CPU has "
+                  "AVX-512F, DQ and VL), generic (x86-64's) or avx512; the same bits with each")
       ->capture_default_str();
   sub->add_option("--threads", o->threads,
                   "threads for the margin searches' delayed runs (sim and cost use one)")

@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
                                                             {"--profile", "NAME"},
                                                             {"--seed", "INT"},
                                                             {"--tuned", "CONTROLLER=PATH"},
-                                                            {"--what", "{sim,cost,tdm_check,tdm}"}};
+                                                            {"--what", "{sim,cost,tdm_check,tdm}"},
+                                                            {"--kernel", "{best,generic,avx512}"}};
   for (CLI::App* sub : app.get_subcommands({})) {
     sub->footer(kExitCodesHelp);
     for (CLI::Option* opt : sub->get_options())

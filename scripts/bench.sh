@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The speed figures of the project, from a Release build (scripts/build.sh), on this machine:
 #   1. the simulation kernel: one 25 s tuning-scenario run per controller (target <= 2 ms),
-#      and the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes),
+#      the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes), and on
+#      a CPU with AVX-512 the single-run kernel of x86-64 against the AVX-512 one (kernel_isa),
 #   2. the tuner's margin check and the full margin search, 1 and 2 threads; the Ma x Mq map
 #      with 1 and 2 threads (the same map.csv) and its speedup,
 #   3. the tuning benchmark: GA tuning of MRAC and of L1 on the paper case (population 50, until
@@ -95,6 +96,26 @@ for c in baseline mrac l1; do
       printf "\"single_run_s\":%.4g,\"per_lane_run_s\":%.4g,\"ratio\":%.3f}\n", s1, sb, s1 / sb }'
   done
 done
+# The single-run kernel's instruction sets (bench --kernel), where the CPU has AVX-512: x86-64's
+# kernel against the AVX-512 one, pinned as above, interleaved, the fastest of 3 of each.
+if "$bin" bench --controller mrac --runs 1 --kernel avx512 >/dev/null 2>&1; then
+  for c in baseline mrac l1; do
+    declare -A fastest=()
+    for rep in 1 2 3; do
+      for k in generic avx512; do
+        line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 300 --kernel "$k")
+        echo "$line"
+        v=$(num "$line" seconds_per_run)
+        if [[ -z "${fastest[$k]:-}" ]] || awk -v a="$v" -v b="${fastest[$k]}" 'BEGIN{exit !(a < b)}'; then
+          fastest[$k]=$v
+        fi
+      done
+    done
+    awk -v c="$c" -v g="${fastest[generic]}" -v w="${fastest[avx512]}" 'BEGIN {
+      printf "{\"what\":\"kernel_isa\",\"controller\":\"%s\",\"reps\":3,", c
+      printf "\"generic_s\":%.4g,\"avx512_s\":%.4g,\"ratio\":%.3f}\n", g, w, g / w }'
+  done
+fi
 for th in 1 2; do
   "$bin" bench --controller mrac --what tdm_check --runs 20 --threads "$th"
   "$bin" bench --controller l1 --what tdm --runs 10 --threads "$th"

@@ -31,12 +31,14 @@ struct LoopSignals;
 
 /// The instruction set of the batched kernel: the best this CPU has, or a given one (tests).
 enum class LanesIsa { kBest, kGeneric, kAvx2, kAvx512 };
-/// kGeneric (x86-64's SSE2), kAvx2 or kAvx512 (AVX-512F and DQ), what this CPU runs.
+/// kGeneric (x86-64's SSE2), kAvx2 or kAvx512 (AVX-512F, DQ and VL), what this CPU runs.
 inline LanesIsa BestLanesIsa() {
-  static const LanesIsa best =
-      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") ? LanesIsa::kAvx512
-      : __builtin_cpu_supports("avx2")                                        ? LanesIsa::kAvx2
-                                                                              : LanesIsa::kGeneric;
+  static const LanesIsa best = __builtin_cpu_supports("avx512f") &&
+                                       __builtin_cpu_supports("avx512dq") &&
+                                       __builtin_cpu_supports("avx512vl")
+                                   ? LanesIsa::kAvx512
+                               : __builtin_cpu_supports("avx2") ? LanesIsa::kAvx2
+                                                                : LanesIsa::kGeneric;
   return best;
 }
 /// `requested`, or the best for kBest. @throws std::invalid_argument if this CPU lacks it.
@@ -44,8 +46,9 @@ inline LanesIsa ResolveLanesIsa(LanesIsa requested) {
   const LanesIsa best = BestLanesIsa();
   if (requested == LanesIsa::kBest) return best;
   if (static_cast<int>(requested) > static_cast<int>(best))
-    throw std::invalid_argument("SimOptions::lanes_isa: this CPU has no " +
-                                std::string(requested == LanesIsa::kAvx2 ? "AVX2" : "AVX-512F"));
+    throw std::invalid_argument(
+        "SimOptions::lanes_isa: this CPU has no " +
+        std::string(requested == LanesIsa::kAvx2 ? "AVX2" : "AVX-512F, DQ and VL"));
   return requested;
 }
 /// The lanes of one register of `isa` (not kBest): 8 (AVX-512F), 4 (AVX2), 2 (SSE2).
@@ -57,6 +60,23 @@ inline int RegisterLanes(LanesIsa isa) {
 inline int LanesFor(int width, LanesIsa isa) {
   const int r = RegisterLanes(isa);
   return width < r ? width : r;
+}
+/// The instruction set of the single-run kernel (LoopBase::Run): kAvx512 where the CPU has
+/// AVX-512F, DQ and VL, whose 32 vector registers hold states that x86-64's 16 spill to the
+/// stack (EVEX code, no FMA: -ffp-contract=off, so the same bits), else kGeneric. There is no
+/// AVX2 single-run kernel: VEX code alone gained 0-6 % (README "Speed").
+inline LanesIsa BestKernelIsa() {
+  return BestLanesIsa() == LanesIsa::kAvx512 ? LanesIsa::kAvx512 : LanesIsa::kGeneric;
+}
+/// `requested` (kGeneric or kAvx512), or the best for kBest. @throws std::invalid_argument for
+/// kAvx2, or kAvx512 on a CPU without it.
+inline LanesIsa ResolveKernelIsa(LanesIsa requested) {
+  if (requested == LanesIsa::kBest) return BestKernelIsa();
+  if (requested == LanesIsa::kAvx2)
+    throw std::invalid_argument("SimOptions::kernel_isa: there is no AVX2 single-run kernel");
+  if (requested == LanesIsa::kAvx512 && BestKernelIsa() != LanesIsa::kAvx512)
+    throw std::invalid_argument("SimOptions::kernel_isa: this CPU has no AVX-512F, DQ and VL");
+  return requested;
 }
 /// The width SimulateBatch uses by default: 4 (AVX2) where the CPU has AVX2, else 2. Not 8 on
 /// an AVX-512 CPU: that kernel is slower than AVX2's (README, "Batched lockstep simulation":

@@ -86,27 +86,47 @@ class Loop final : public LoopBase {
     // The orders a short-period input channel has in practice (the paper's is 5); others run
     // through the general kernel. Without a pure delay the controllers' model of the channel
     // is tied to the real channel (LoopCore::ModelOutput): a kernel of its own.
-    if (core_.tau > 0.0 || !opt.tie_model_channel) return Dispatch<false>(r, opt);
-    return Dispatch<true>(r, opt);
+    // The kernel for AVX-512 where the CPU has it (ResolveKernelIsa).
+    const bool wide = ResolveKernelIsa(opt.kernel_isa) == LanesIsa::kAvx512;
+    if (core_.tau > 0.0 || !opt.tie_model_channel)
+      return wide ? Dispatch<false, true>(r, opt) : Dispatch<false, false>(r, opt);
+    return wide ? Dispatch<true, true>(r, opt) : Dispatch<true, false>(r, opt);
   }
 
  private:
-  template <bool kTied>
+  template <bool kTied, bool kWide>
   SimulationResult Dispatch(const std::vector<double>& r, const SimOptions& opt) const {
     switch (core_.channel.order()) {
       case 3:
-        return Kernel<3, kTied>(r, opt);
+        return Kernel<3, kTied, kWide>(r, opt);
       case 4:
-        return Kernel<4, kTied>(r, opt);
+        return Kernel<4, kTied, kWide>(r, opt);
       case 5:
-        return Kernel<5, kTied>(r, opt);
+        return Kernel<5, kTied, kWide>(r, opt);
       case 6:
-        return Kernel<6, kTied>(r, opt);
+        return Kernel<6, kTied, kWide>(r, opt);
       case 7:
-        return Kernel<7, kTied>(r, opt);
+        return Kernel<7, kTied, kWide>(r, opt);
       default:
-        return Kernel<0, false>(r, opt);
+        return Kernel<0, false, kWide>(r, opt);
     }
+  }
+  template <int O, bool kTied, bool kWide>
+  SimulationResult Kernel(const std::vector<double>& r, const SimOptions& opt) const {
+    if constexpr (kWide) {
+      return KernelAvx512<O, kTied>(r, opt);
+    } else {
+      return KernelBody<O, kTied>(r, opt);
+    }
+  }
+  /// The same kernel compiled for AVX-512F, DQ and VL (a function-level target, picked at run
+  /// time): EVEX code whose 32 vector registers keep more of the step's states and stage
+  /// derivatives out of memory. No fused multiply-add (-ffp-contract=off), and Eigen, compiled
+  /// for the default target, keeps its SSE2 code paths: every result the same bits.
+  template <int O, bool kTied>
+  [[gnu::noinline, gnu::target("avx512f,avx512dq,avx512vl")]] SimulationResult KernelAvx512(
+      const std::vector<double>& r, const SimOptions& opt) const {
+    return KernelBody<O, kTied>(r, opt);
   }
 
   // The largest stacked state the general kernel (O = 0) holds.
@@ -130,7 +150,8 @@ class Loop final : public LoopBase {
   // the record of u_cmd at step boundaries, and the controller's after-step hook runs after
   // each step. A non-finite state or |nz| > divergence_nz ends the run as diverged.
   template <int O, bool kTied>
-  SimulationResult Kernel(const std::vector<double>& r, const SimOptions& opt) const {
+  [[gnu::always_inline]] inline SimulationResult KernelBody(const std::vector<double>& r,
+                                                            const SimOptions& opt) const {
     constexpr int kCapacity = O > 0 ? 3 + O + C::States(O) : kMaxStates;
     const int ns = O > 0 ? kCapacity : num_states();
     using Vec = std::array<double, kCapacity>;

@@ -247,8 +247,9 @@ struct LanesKernel {
   }
 
   /// KernelLanes for B lanes in one register: B = 2 compiled for the x86-64 baseline (SSE2), 4
-  /// for AVX2, 8 for AVX-512F (function-level targets; RunLanes picks B = LanesFor(width, the
-  /// instruction set), so a kernel runs only where its instructions exist). The build has
+  /// for AVX2 (with AVX-512VL's registers when the instruction set is AVX-512), 8 for AVX-512F
+  /// (function-level targets; RunLanes picks B = LanesFor(width, the instruction set), so a
+  /// kernel runs only where its instructions exist). The build has
   /// -ffp-contract=off (no fused multiply-adds, which AVX-512F brings), and the operations are
   /// element-wise IEEE arithmetic: the same bits whichever runs.
   template <int B, int O, bool kTied>
@@ -257,7 +258,11 @@ struct LanesKernel {
     if constexpr (B == 8) {
       KernelLanesAvx512<O, kTied>(loops, r, count, opt, out);
     } else if constexpr (B == 4) {
-      KernelLanesAvx2<O, kTied>(loops, r, count, opt, out);
+      if (ResolveLanesIsa(opt.lanes_isa) == LanesIsa::kAvx512) {
+        KernelLanesAvx512Vl<O, kTied>(loops, r, count, opt, out);
+      } else {
+        KernelLanesAvx2<O, kTied>(loops, r, count, opt, out);
+      }
     } else {
       KernelLanesGeneric<O, kTied>(loops, r, count, opt, out);
     }
@@ -270,6 +275,14 @@ struct LanesKernel {
   }
   template <int O, bool kTied>
   [[gnu::noinline, gnu::target("avx2")]] static void KernelLanesAvx2(
+      const Loop<C>* const* loops, const std::vector<double>* const* r, int count,
+      const SimOptions& opt, SimulationResult* out) {
+    KernelLanes<4, O, kTied>(loops, r, count, opt, out);
+  }
+  /// 4 lanes on a CPU with AVX-512: AVX2's 256-bit vectors with AVX-512VL's 32 registers
+  /// (EVEX code), which keep more of a step's lane states out of memory than AVX2's 16.
+  template <int O, bool kTied>
+  [[gnu::noinline, gnu::target("avx2,avx512f,avx512dq,avx512vl")]] static void KernelLanesAvx512Vl(
       const Loop<C>* const* loops, const std::vector<double>* const* r, int count,
       const SimOptions& opt, SimulationResult* out) {
     KernelLanes<4, O, kTied>(loops, r, count, opt, out);

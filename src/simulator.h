@@ -49,6 +49,9 @@ struct SimOptions {
   bool tie_model_channel = true;
   /// The instruction set of SimulateBatch's lanes (the same bits with each; a test runs each).
   LanesIsa lanes_isa = LanesIsa::kBest;
+  /// The instruction set of the single-run kernel (ResolveKernelIsa: kBest, kGeneric or
+  /// kAvx512; the same bits with each; a test runs each).
+  LanesIsa kernel_isa = LanesIsa::kBest;
 };
 
 /// The case's integration options (sim.dt, sim.divergence_nz), keeping `record`.

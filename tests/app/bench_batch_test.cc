@@ -1,10 +1,11 @@
-// adaptune bench --batch: the batched kernel's timing line, and its bad inputs (exit 2, the
-// field named).
+// adaptune bench --batch and --kernel: the batched kernel's timing line, the single-run kernel's
+// instruction set, and their bad inputs (exit 2, the field named).
 #include <gtest/gtest.h>
 
 #include <string>
 
 #include "adaptune/src/json_reader.h"
+#include "adaptune/src/simulator.h"
 #include "tests/test_util.h"
 
 namespace adaptune {
@@ -51,6 +52,37 @@ TEST(Bench, BadBatchIsRefusedNamingTheField) {
   const testing::CliResult what = RunCli("bench --what cost --runs 4 --batch 4" + config);
   EXPECT_EQ(what.exit_code, 2) << what.output;
   EXPECT_NE(what.output.find("--batch"), std::string::npos) << what.output;
+}
+
+TEST(Bench, KernelChoosesTheSingleRunKernelsInstructionSetWithTheSameBits) {
+  const std::string config = " --config " + testing::PaperConfigPath();
+  const bool avx512 = BestKernelIsa() == LanesIsa::kAvx512;
+  const testing::CliResult best = RunCli("bench --controller mrac --runs 4" + config);
+  const testing::CliResult generic =
+      RunCli("bench --controller mrac --runs 4 --kernel generic" + config);
+  ASSERT_EQ(best.exit_code, 0) << best.output;
+  ASSERT_EQ(generic.exit_code, 0) << generic.output;
+  const Json b = LastLine(best.output), g = LastLine(generic.output);
+  EXPECT_EQ(b["kernel"], avx512 ? "avx512" : "generic");
+  EXPECT_EQ(g["kernel"], "generic");
+  EXPECT_EQ(b["checksum"].get<double>(), g["checksum"].get<double>());
+  const testing::CliResult wide =
+      RunCli("bench --controller mrac --runs 4 --kernel avx512" + config);
+  if (avx512) {
+    ASSERT_EQ(wide.exit_code, 0) << wide.output;
+    EXPECT_EQ(LastLine(wide.output)["kernel"], "avx512");
+    EXPECT_EQ(LastLine(wide.output)["checksum"].get<double>(), g["checksum"].get<double>());
+  } else {
+    EXPECT_EQ(wide.exit_code, 2) << wide.output;
+    EXPECT_NE(wide.output.find("--kernel"), std::string::npos) << wide.output;
+  }
+  for (const std::string& args :
+       {std::string("--kernel avx2"), std::string("--kernel x"),
+        std::string("--kernel generic --batch 4"), std::string("--kernel generic --what cost")}) {
+    const testing::CliResult r = RunCli("bench --runs 4 " + args + config);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find("--kernel"), std::string::npos) << args << ": " << r.output;
+  }
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
-// The batched lockstep kernel (SimulateBatch, src/lanes.h): every lane's SimulationResult equals
-// the single run's bit for bit, for every registered controller and kernel form, with lanes of
+// The batched lockstep kernel (SimulateBatch, src/lanes.h) and the single-run kernel of each
+// instruction set: every lane's SimulationResult, and every single run's, equals the single run
+// of x86-64's kernel bit for bit, for every registered controller and kernel form, with lanes of
 // different gains, plant coefficients, delays (tau = 0 and > 0) and horizons, including lanes
 // that diverge mid-run next to lanes that do not.
 #include <gtest/gtest.h>
@@ -78,6 +79,27 @@ std::vector<LanesIsa> AvailableIsas() {
 const char* IsaName(LanesIsa isa) {
   return isa == LanesIsa::kGeneric ? "generic" : isa == LanesIsa::kAvx2 ? "avx2" : "avx512f";
 }
+/// The instruction sets of the single-run kernel this CPU runs (ResolveKernelIsa).
+std::vector<LanesIsa> AvailableKernelIsas() {
+  std::vector<LanesIsa> v = {LanesIsa::kGeneric};
+  if (BestKernelIsa() == LanesIsa::kAvx512) v.push_back(LanesIsa::kAvx512);
+  return v;
+}
+/// Options whose single-run kernel is x86-64's, the reference every other one is compared with.
+SimOptions Generic(SimOptions opt) {
+  opt.kernel_isa = LanesIsa::kGeneric;
+  return opt;
+}
+/// Each single-run kernel of this CPU against `want`, x86-64's.
+void CheckKernelIsas(const ClosedLoop& loop, const std::vector<double>& r, const SimOptions& opt,
+                     const SimulationResult& want) {
+  for (const LanesIsa isa : AvailableKernelIsas()) {
+    SCOPED_TRACE(std::string("single-run kernel ") + IsaName(isa));
+    SimOptions o = opt;
+    o.kernel_isa = isa;
+    ExpectSameResult(want, Simulate(loop, r, o));
+  }
+}
 
 /// One lane: its case (gains), its true plant and delay, and its horizon.
 struct LaneSpec {
@@ -122,7 +144,8 @@ std::vector<LaneSpec> Lanes(ControllerKind kind, bool delays) {
   return lanes;
 }
 
-/// Runs the lanes one by one and in batches of every width, and compares.
+/// Runs the lanes one by one (x86-64's single-run kernel, and each other one of this CPU) and in
+/// batches of every width, and compares.
 void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const SimOptions& opt,
                 bool expect_divergence) {
   std::vector<ClosedLoop> loops;
@@ -138,8 +161,9 @@ void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const S
   for (size_t j = 0; j < loops.size(); ++j) {
     ptrs.push_back(&loops[j]);
     rs.push_back(&commands[j]);
-    single.push_back(Simulate(loops[j], commands[j], opt));
+    single.push_back(Simulate(loops[j], commands[j], Generic(opt)));
     const SimulationResult& s = single.back();
+    CheckKernelIsas(loops[j], commands[j], opt, s);
     if (!s.ok() && s.steps > 0 && s.steps + 1 < static_cast<int>(commands[j].size()))
       ++diverged_mid_run;
     if (s.ok()) ++ok;
@@ -256,7 +280,52 @@ TEST(Batch, MixedKindsAndOrdersGroupAndKeepTheirPlaces) {
   ASSERT_EQ(batch.size(), loops.size());
   for (size_t i = 0; i < loops.size(); ++i) {
     SCOPED_TRACE("loop " + std::to_string(i));
-    ExpectSameResult(Simulate(loops[i], r, opt), batch[i]);
+    ExpectSameResult(Simulate(loops[i], r, Generic(opt)), batch[i]);
+  }
+}
+
+TEST(Batch, SingleRunKernelsOfEveryOrderKeepTheBits) {
+  // The single-run kernel of each instruction set (AVX-512 where the CPU has it) against
+  // x86-64's for channel orders 5, 7 and 8 (8: the general kernel, of no fixed order), every
+  // controller and the desired loop, tied and untied, with and without a pure delay.
+  const CaseConfig order7 = PaperCase(
+      {"input.structural_filter.num=[1, 0.5]", "input.structural_filter.den=[0.01, 1.2, 1]"});
+  const CaseConfig order8 = PaperCase({"input.structural_filter.num=[1, 0.5]",
+                                       "input.structural_filter.den=[0.0001, 0.022, 1.21, 1]"});
+  ASSERT_EQ(ClosedLoop(order8, ControllerKind::kMrac).channel().order(), 8);
+  for (const CaseConfig& cfg : {PaperCase(), order7, order8}) {
+    const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, StepsFor(10.0, cfg.sim.dt));
+    for (const ControllerKind kind : KindsAndDesired()) {
+      const PlantParams truth = kind.desired() ? DesiredPlant(cfg) : cfg.plant;
+      for (const double tau : {0.0, 0.03}) {
+        for (const bool tie : {true, false}) {
+          const ClosedLoop loop(cfg, kind, truth, tau);
+          SCOPED_TRACE(std::string(Name(kind)) + ", order " +
+                       std::to_string(loop.channel().order()) + ", tau " + std::to_string(tau) +
+                       (tie ? "" : ", untied"));
+          SimOptions opt = OptionsFor(cfg, Record::kAll);
+          opt.tie_model_channel = tie;
+          const SimulationResult want = Simulate(loop, r, Generic(opt));
+          EXPECT_TRUE(want.ok()) << want.Brief();
+          CheckKernelIsas(loop, r, opt, want);
+        }
+      }
+    }
+  }
+}
+
+TEST(Batch, SingleRunKernelRefusesAnInstructionSetItHasNot) {
+  const CaseConfig cfg = PaperCase();
+  const ClosedLoop loop(cfg, ControllerKind::kMrac);
+  const std::vector<double> r(11, 1.0);
+  SimOptions opt = OptionsFor(cfg, Record::kNz);
+  opt.kernel_isa = LanesIsa::kAvx2;
+  EXPECT_THROW(Simulate(loop, r, opt), std::invalid_argument);
+  opt.kernel_isa = LanesIsa::kAvx512;
+  if (BestKernelIsa() == LanesIsa::kAvx512) {
+    EXPECT_TRUE(Simulate(loop, r, opt).ok());
+  } else {
+    EXPECT_THROW(Simulate(loop, r, opt), std::invalid_argument);
   }
 }
 
