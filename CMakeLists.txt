@@ -21,6 +21,16 @@ endif()
 # run computes.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 
+# -DADAPTUNE_NATIVE=ON (off by default): every target compiled for the CPU of the building
+# machine (-march=native). Not the same bits as the default build: its trajectories differ by
+# rounding that grows over a run (scripts/test-native.sh measures by how much, against a
+# tolerance; README "Speed"). The default build already runs the single-run kernel for AVX-512
+# where the CPU has it (src/loop_kernel.h), with the default build's bits.
+option(ADAPTUNE_NATIVE "Compile for this machine's CPU (-march=native; not the default's bits)" OFF)
+if(ADAPTUNE_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
 # -DADAPTUNE_SANITIZE=ON (scripts/test-sanitizers.sh, its own build dir build-asan/): every target
 # compiled and linked with AddressSanitizer (and LeakSanitizer), UndefinedBehaviorSanitizer and
 # float-cast-overflow, each finding fatal (-fno-sanitize-recover=all), at -O1 -g with frame

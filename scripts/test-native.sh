@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# The native job (.ci/run runs it after the normal suite): adaptune built with
+# -DADAPTUNE_NATIVE=ON (-march=native, the building machine's instruction sets) in build-native/,
+# and how far its results are from the default build's (build/, which scripts/test.sh builds
+# first). The native build does not keep the default build's bits, so this is a tolerance, not
+# an identity. For every controller bench runs:
+#   - the tuning command's run (`simulate`, every sample as written, 10 significant digits): the
+#     largest difference of nz, u_cmd and eta within ADAPTUNE_NATIVE_TOL (default 1e-9; g, and
+#     the units of u_cmd and eta),
+#   - at full precision, relative to the default build's within the same tolerance: the tuning
+#     cost J (`cost`), and bench's checksum (the final nz of 8 runs) of the single-run kernel
+#     and of 4 lanes, without and with a pure delay of 0.1 s (the tied and untied kernels).
+# It prints every difference, and both builds' single-run times pinned to CPU 1, for reading.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
+tol="${ADAPTUNE_NATIVE_TOL:-1e-9}"
+bash scripts/install-deps.sh
+[[ -x build/bin/adaptune ]] || bash scripts/build.sh
+cmake -S . -B build-native -DCMAKE_BUILD_TYPE=Release -DADAPTUNE_NATIVE=ON -DADAPTUNE_PYTHON=OFF \
+  -DBUILD_TESTING=OFF >/dev/null
+cmake --build build-native -j"$(nproc)" --target adaptune
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+# Every controller bench runs (its --controller's choices).
+controllers=$(build/bin/adaptune bench --help | sed -n 's/.*one of {\(.*\)}.*/\1/p' | tr -d ,)
+[[ -n "$controllers" ]] || {
+  echo "native: bench --help names no controllers" >&2
+  exit 1
+}
+for c in $controllers; do
+  for b in build build-native; do
+    "$b/bin/adaptune" simulate --controller "$c" --quiet --out "$out/$b-$c" >/dev/null 2>&1
+    for tau in 0 0.1; do
+      for batch in 1 4; do
+        "$b/bin/adaptune" bench --controller "$c" --runs 8 --batch "$batch" \
+          --set "input.tau=$tau" 2>/dev/null >"$out/$b-$c-bench-$tau-$batch.json"
+      done
+    done
+    if [[ "$c" != desired ]]; then
+      "$b/bin/adaptune" cost --controller "$c" --quiet --out "$out/$b-$c-cost" >/dev/null 2>&1
+    fi
+  done
+done
+python3 - "$out" "$tol" $controllers <<'PY'
+import csv, json, os, sys
+out, tol, controllers = sys.argv[1], float(sys.argv[2]), sys.argv[3:]
+def columns(path):
+    with open(path) as f:
+        rows = [r for r in csv.reader(l for l in f if not l.startswith("#"))]
+    head = rows[0]
+    return {h: [float(r[i]) for r in rows[1:]] for i, h in enumerate(head)}
+def number(obj, key):
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if k == key and isinstance(v, (int, float)):
+                return v
+            found = number(v, key)
+            if found is not None:
+                return found
+    return None
+failed = False
+for c in controllers:
+    a = columns(os.path.join(out, "build-" + c, "timeseries.csv"))
+    b = columns(os.path.join(out, "build-native-" + c, "timeseries.csv"))
+    diffs = {}
+    for col in ("nz", "u_cmd", "eta"):
+        if col in a:
+            if len(a[col]) != len(b[col]):
+                print(f"native: {c} {col}: {len(b[col])} samples, the default build's {len(a[col])}")
+                failed = True
+                continue
+            diffs[col] = max(abs(x - y) for x, y in zip(a[col], b[col]))
+    line = ", ".join(f"max |d {k}| = {v:.3g}" for k, v in diffs.items())
+    bad = [k for k, v in diffs.items() if not v <= tol]
+    if c != "desired":
+        ja = number(json.load(open(os.path.join(out, "build-" + c + "-cost", "cost.json"))), "J")
+        jb = number(json.load(open(os.path.join(out, "build-native-" + c + "-cost", "cost.json"))), "J")
+        rel = abs(ja - jb) / abs(ja)
+        line += f", J {jb!r} against {ja!r} (relative {rel:.3g})"
+        if not rel <= tol:
+            bad.append("J")
+    for tau in ("0", "0.1"):
+        for batch in ("1", "4"):
+            name = f"bench-{tau}-{batch}.json"
+            ca = json.load(open(os.path.join(out, f"build-{c}-{name}")))["checksum"]
+            cb = json.load(open(os.path.join(out, f"build-native-{c}-{name}")))["checksum"]
+            rel = abs(ca - cb) / max(abs(ca), 1e-300)
+            line += f", checksum tau {tau} batch {batch} relative {rel:.3g}"
+            if not rel <= tol:
+                bad.append(f"checksum tau {tau} batch {batch}")
+    print(f"native: {c}: {line}" + (f"; over {tol:g}: {', '.join(bad)}" if bad else ""))
+    failed = failed or bool(bad)
+if failed:
+    print(f"native: the -march=native build is further than {tol:g} from the default build",
+          file=sys.stderr)
+    sys.exit(1)
+PY
+if command -v taskset >/dev/null; then
+  for c in mrac l1; do
+    for b in build build-native; do
+      s=$(taskset -c 1 "$b/bin/adaptune" bench --controller "$c" --runs 200 2>/dev/null |
+        python3 -c 'import json, sys; print("%.3f" % (1e3 * json.load(sys.stdin)["seconds_per_run"]))')
+      echo "native: $c single run, $b: $s ms (one measurement, for reading)"
+    done
+  done
+fi
