@@ -9,17 +9,6 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-find_program(CCACHE_PROGRAM ccache)
-if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
-endif()
-
-# No -ffast-math and no -march=native: results must be bit-identical across machines of the
-# same kind and across thread counts. No contraction of a * b + c into a fused multiply-add
-# either: the x86-64 baseline has no FMA instructions, but the batched kernel's AVX-512 variant
-# (src/loop_kernel.h, a function-level target) does, and its lanes must compute what the single
-# run computes.
-add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 
 # -DADAPTUNE_NATIVE=ON (off by default): every target compiled for the CPU of the building
 # machine (-march=native). Not the same bits as the default build: its trajectories differ by
@@ -30,6 +19,19 @@ option(ADAPTUNE_NATIVE "Compile for this machine's CPU (-march=native; not the d
 if(ADAPTUNE_NATIVE)
   add_compile_options(-march=native)
 endif()
+find_program(CCACHE_PROGRAM ccache)
+# Not for a native build (ADAPTUNE_NATIVE, above): ccache keys on the text -march=native, not on
+# the CPU it stands for, so a cache kept across machines could hand one CPU's objects to another.
+if(CCACHE_PROGRAM AND NOT ADAPTUNE_NATIVE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# No -ffast-math and, by default, no -march=native: results must be bit-identical across machines
+# of the same kind and across thread counts. No contraction of a * b + c into a fused
+# multiply-add either: the x86-64 baseline has no FMA instructions, but the AVX-512 variants of
+# the kernels (function-level targets: the single run's in src/loop_kernel.h, the lanes' in
+# src/loop_lanes.h) do, and they must compute what the x86-64 kernel computes.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 
 # -DADAPTUNE_SANITIZE=ON (scripts/test-sanitizers.sh, its own build dir build-asan/): every target
 # compiled and linked with AddressSanitizer (and LeakSanitizer), UndefinedBehaviorSanitizer and

@@ -78,16 +78,23 @@ num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
 # drift over a minute does not land on one figure.
 cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' | awk -F- '{ print ($2 == "" ? $1 : $2) }' |
   tail -1)
+# time_into KEY ARGS...: one `bench ARGS` pinned to $cpu, its line printed and its
+# seconds_per_run kept in fastest[KEY] if it is the fastest so far.
+time_into() {
+  local key="$1" line v
+  shift
+  line=$(taskset -c "$cpu" "$bin" bench "$@")
+  echo "$line"
+  v=$(num "$line" seconds_per_run)
+  if [[ -z "${fastest[$key]:-}" ]] || awk -v a="$v" -v b="${fastest[$key]}" 'BEGIN{exit !(a < b)}'; then
+    fastest[$key]=$v
+  fi
+}
 for c in baseline mrac l1; do
   declare -A fastest=()
   for rep in 1 2 3; do
     for b in 1 2 4 8; do
-      line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 400 --batch "$b")
-      echo "$line"
-      v=$(num "$line" seconds_per_run)
-      if [[ -z "${fastest[$b]:-}" ]] || awk -v a="$v" -v b="${fastest[$b]}" 'BEGIN{exit !(a < b)}'; then
-        fastest[$b]=$v
-      fi
+      time_into "$b" --controller "$c" --runs 400 --batch "$b"
     done
   done
   for b in 2 4 8; do
@@ -98,17 +105,19 @@ for c in baseline mrac l1; do
 done
 # The single-run kernel's instruction sets (bench --kernel), where the CPU has AVX-512: x86-64's
 # kernel against the AVX-512 one, pinned as above, interleaved, the fastest of 3 of each.
-if "$bin" bench --controller mrac --runs 1 --kernel avx512 >/dev/null 2>&1; then
+# (bench --kernel avx512 exits 2 on a CPU without it; anything else but 0 is a failure.)
+probe=0
+"$bin" bench --controller mrac --runs 1 --kernel avx512 >/dev/null 2>&1 || probe=$?
+[[ $probe == 0 || $probe == 2 ]] || {
+  echo "bench.sh: bench --kernel avx512 failed (exit $probe)" >&2
+  exit 1
+}
+if [[ $probe == 0 ]]; then
   for c in baseline mrac l1; do
     declare -A fastest=()
     for rep in 1 2 3; do
       for k in generic avx512; do
-        line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 300 --kernel "$k")
-        echo "$line"
-        v=$(num "$line" seconds_per_run)
-        if [[ -z "${fastest[$k]:-}" ]] || awk -v a="$v" -v b="${fastest[$k]}" 'BEGIN{exit !(a < b)}'; then
-          fastest[$k]=$v
-        fi
+        time_into "$k" --controller "$c" --runs 300 --kernel "$k"
       done
     done
     awk -v c="$c" -v g="${fastest[generic]}" -v w="${fastest[avx512]}" 'BEGIN {

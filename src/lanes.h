@@ -29,7 +29,8 @@ namespace adaptune {
 struct LoopCore;
 struct LoopSignals;
 
-/// The instruction set of the batched kernel: the best this CPU has, or a given one (tests).
+/// The instruction set of a kernel (the batched kernel's, SimOptions::lanes_isa, and the
+/// single-run kernel's, SimOptions::kernel_isa): the best this CPU has, or a given one (tests).
 enum class LanesIsa { kBest, kGeneric, kAvx2, kAvx512 };
 /// kGeneric (x86-64's SSE2), kAvx2 or kAvx512 (AVX-512F, DQ and VL), what this CPU runs.
 inline LanesIsa BestLanesIsa() {
@@ -51,7 +52,7 @@ inline LanesIsa ResolveLanesIsa(LanesIsa requested) {
         std::string(requested == LanesIsa::kAvx2 ? "AVX2" : "AVX-512F, DQ and VL"));
   return requested;
 }
-/// The lanes of one register of `isa` (not kBest): 8 (AVX-512F), 4 (AVX2), 2 (SSE2).
+/// The lanes of one register of `isa` (not kBest): 8 (AVX-512), 4 (AVX2), 2 (SSE2).
 inline int RegisterLanes(LanesIsa isa) {
   return isa == LanesIsa::kAvx512 ? 8 : isa == LanesIsa::kAvx2 ? 4 : 2;
 }
@@ -64,7 +65,7 @@ inline int LanesFor(int width, LanesIsa isa) {
 /// The instruction set of the single-run kernel (LoopBase::Run): kAvx512 where the CPU has
 /// AVX-512F, DQ and VL, whose 32 vector registers hold states that x86-64's 16 spill to the
 /// stack (EVEX code, no FMA: -ffp-contract=off, so the same bits), else kGeneric. There is no
-/// AVX2 single-run kernel: VEX code alone gained 0-6 % (README "Speed").
+/// AVX2 single-run kernel: VEX code alone gained at most 6 % (README "Speed").
 inline LanesIsa BestKernelIsa() {
   return BestLanesIsa() == LanesIsa::kAvx512 ? LanesIsa::kAvx512 : LanesIsa::kGeneric;
 }

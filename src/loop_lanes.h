@@ -247,7 +247,7 @@ struct LanesKernel {
   }
 
   /// KernelLanes for B lanes in one register: B = 2 compiled for the x86-64 baseline (SSE2), 4
-  /// for AVX2 (with AVX-512VL's registers when the instruction set is AVX-512), 8 for AVX-512F
+  /// for AVX2 (with AVX-512VL's registers when the instruction set is AVX-512), 8 for AVX-512
   /// (function-level targets; RunLanes picks B = LanesFor(width, the instruction set), so a
   /// kernel runs only where its instructions exist). The build has
   /// -ffp-contract=off (no fused multiply-adds, which AVX-512F brings), and the operations are

@@ -67,6 +67,9 @@ std::vector<SimulationResult> SimulateBatch(const std::vector<const ClosedLoop*>
   if (r.size() != loops.size())
     throw std::invalid_argument("SimulateBatch: " + std::to_string(loops.size()) + " loops and " +
                                 std::to_string(r.size()) + " commands");
+  // Both instruction sets checked here, not only where a loop happens to need one.
+  ResolveLanesIsa(opt.lanes_isa);
+  ResolveKernelIsa(opt.kernel_isa);
   if (width == 0) width = BestBatchWidth();
   if (width != 1 && width != 2 && width != 4 && width != 8)
     throw std::invalid_argument("SimulateBatch: width " + std::to_string(width) +

@@ -188,6 +188,12 @@ void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const S
   }
 }
 
+/// The paper case with a second-order structural filter in the channel: order 7.
+CaseConfig Order7Case() {
+  return PaperCase(
+      {"input.structural_filter.num=[1, 0.5]", "input.structural_filter.den=[0.01, 1.2, 1]"});
+}
+
 std::vector<ControllerKind> KindsAndDesired() {
   std::vector<ControllerKind> k = AllControllers();
   k.push_back(ControllerKind::kDesired);
@@ -263,8 +269,7 @@ TEST(Batch, MixedKindsAndOrdersGroupAndKeepTheirPlaces) {
   // Loops of different controllers, channel orders and delays in one call: each result at its
   // loop's place, equal to its single run.
   const CaseConfig cfg = PaperCase();
-  const CaseConfig order7 = PaperCase(
-      {"input.structural_filter.num=[1, 0.5]", "input.structural_filter.den=[0.01, 1.2, 1]"});
+  const CaseConfig order7 = Order7Case();
   ASSERT_EQ(ClosedLoop(order7, ControllerKind::kMrac).channel().order(), 7);
   std::vector<ClosedLoop> loops;
   for (const ControllerKind kind : AllControllers()) {
@@ -285,20 +290,24 @@ TEST(Batch, MixedKindsAndOrdersGroupAndKeepTheirPlaces) {
 }
 
 TEST(Batch, SingleRunKernelsOfEveryOrderKeepTheBits) {
-  // The single-run kernel of each instruction set (AVX-512 where the CPU has it) against
-  // x86-64's for channel orders 5, 7 and 8 (8: the general kernel, of no fixed order), every
-  // controller and the desired loop, tied and untied, with and without a pure delay.
-  const CaseConfig order7 = PaperCase(
-      {"input.structural_filter.num=[1, 0.5]", "input.structural_filter.den=[0.01, 1.2, 1]"});
+  // The AVX-512 single-run kernel against x86-64's for channel orders 5, 7 and 8 (8: the general
+  // kernel, of no fixed order), every controller and the desired loop, tied and untied without
+  // a pure delay, and with one. 10 s runs: every loop stays finite (MRAC without hedging, with
+  // its default gains, diverges after 12 s of the tuning command), so whole runs are compared.
+  if (BestKernelIsa() != LanesIsa::kAvx512) GTEST_SKIP() << "this CPU has no AVX-512F, DQ and VL";
+  const CaseConfig order7 = Order7Case();
   const CaseConfig order8 = PaperCase({"input.structural_filter.num=[1, 0.5]",
                                        "input.structural_filter.den=[0.0001, 0.022, 1.21, 1]"});
+  ASSERT_EQ(ClosedLoop(order7, ControllerKind::kMrac).channel().order(), 7);
   ASSERT_EQ(ClosedLoop(order8, ControllerKind::kMrac).channel().order(), 8);
   for (const CaseConfig& cfg : {PaperCase(), order7, order8}) {
     const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, StepsFor(10.0, cfg.sim.dt));
     for (const ControllerKind kind : KindsAndDesired()) {
       const PlantParams truth = kind.desired() ? DesiredPlant(cfg) : cfg.plant;
       for (const double tau : {0.0, 0.03}) {
-        for (const bool tie : {true, false}) {
+        // With a pure delay the kernel is the untied one either way.
+        for (const bool tie :
+             tau > 0.0 ? std::vector<bool>{true} : std::vector<bool>{true, false}) {
           const ClosedLoop loop(cfg, kind, truth, tau);
           SCOPED_TRACE(std::string(Name(kind)) + ", order " +
                        std::to_string(loop.channel().order()) + ", tau " + std::to_string(tau) +
