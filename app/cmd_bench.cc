@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <iostream>
+#include <stdexcept>
 
 #include "adaptune/evaluators/time_delay_margin.h"
 #include "adaptune/evaluators/tracking_cost.h"
@@ -41,16 +42,21 @@ int Run(const BenchOptions& o) {
               "must be one of best, generic, avx512 (got " + o.kernel + ")");
   RequireThat(o.kernel == "best" || (o.what == "sim" && o.batch == 1), "--kernel",
               "an instruction set of the single-run kernel needs --what sim and --batch 1");
-  RequireThat(o.kernel != "avx512" || BestKernelIsa() == LanesIsa::kAvx512, "--kernel",
-              "avx512: this CPU has no AVX-512F, DQ and VL");
+  const LanesIsa kernel_isa = o.kernel == "generic"  ? LanesIsa::kGeneric
+                              : o.kernel == "avx512" ? LanesIsa::kAvx512
+                                                     : LanesIsa::kBest;
+  // ResolveKernelIsa's rules, and its message, under the flag's name.
+  try {
+    ResolveKernelIsa(kernel_isa);
+  } catch (const std::invalid_argument& e) {
+    RequireThat(false, "--kernel", o.kernel + " is not available here (" + e.what() + ")");
+  }
   const int steps = StepsFor(cfg.sim.horizon, cfg.sim.dt);
   const std::vector<double> r = cfg.command.Sample(cfg.sim.dt, steps);
   const DesiredResponse des = RequireDesired(cfg, r);
   const ClosedLoop loop(cfg, kind);
   SimOptions opt = OptionsFor(cfg, Record::kCost);
-  opt.kernel_isa = o.kernel == "generic"  ? LanesIsa::kGeneric
-                   : o.kernel == "avx512" ? LanesIsa::kAvx512
-                                          : LanesIsa::kBest;
+  opt.kernel_isa = kernel_isa;
 
   // --batch B: B lanes of this loop in the batched lockstep kernel per call, the call repeated
   // runs / B times; seconds_per_run is per run-equivalent (one lane's run).

@@ -61,15 +61,11 @@ def columns(path):
         rows = [r for r in csv.reader(l for l in f if not l.startswith("#"))]
     head = rows[0]
     return {h: [float(r[i]) for r in rows[1:]] for i, h in enumerate(head)}
-def number(obj, key):
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if k == key and isinstance(v, (int, float)):
-                return v
-            found = number(v, key)
-            if found is not None:
-                return found
-    return None
+def cost_j(path):
+    j = json.load(open(path))["J"]
+    if not isinstance(j, (int, float)):
+        sys.exit(f"native: {path}: J is not a number")
+    return j
 failed = False
 for c in controllers:
     a = columns(os.path.join(out, "build-" + c, "timeseries.csv"))
@@ -88,8 +84,8 @@ for c in controllers:
     line = ", ".join(f"max |d {k}| = {v:.3g}" for k, v in diffs.items())
     bad = [k for k in diffs if over[k]]
     if c != "desired":
-        ja = number(json.load(open(os.path.join(out, "build-" + c + "-cost", "cost.json"))), "J")
-        jb = number(json.load(open(os.path.join(out, "build-native-" + c + "-cost", "cost.json"))), "J")
+        ja = cost_j(os.path.join(out, "build-" + c + "-cost", "cost.json"))
+        jb = cost_j(os.path.join(out, "build-native-" + c + "-cost", "cost.json"))
         rel = abs(ja - jb) / abs(ja)
         line += f", J {jb!r} against {ja!r} (relative {rel:.3g})"
         if not rel <= tol:

@@ -32,7 +32,12 @@ struct LoopSignals;
 /// The instruction set of a kernel (the batched kernel's, SimOptions::lanes_isa, and the
 /// single-run kernel's, SimOptions::kernel_isa): the best this CPU has, or a given one (tests).
 enum class LanesIsa { kBest, kGeneric, kAvx2, kAvx512 };
-/// kGeneric (x86-64's SSE2), kAvx2 or kAvx512 (AVX-512F, DQ and VL), what this CPU runs.
+/// The subsets of AVX-512 that kAvx512 means: the function-level target of every kernel for
+/// AVX-512 (src/loop_kernel.h, src/loop_lanes.h), the three features BestLanesIsa asks the CPU
+/// for (__builtin_cpu_supports takes one literal each), and their name in messages.
+#define ADAPTUNE_AVX512_TARGET "avx512f,avx512dq,avx512vl"
+inline constexpr const char* kAvx512Features = "AVX-512F, DQ and VL";
+/// kGeneric (x86-64's SSE2), kAvx2 or kAvx512 (ADAPTUNE_AVX512_TARGET), what this CPU runs.
 inline LanesIsa BestLanesIsa() {
   static const LanesIsa best = __builtin_cpu_supports("avx512f") &&
                                        __builtin_cpu_supports("avx512dq") &&
@@ -49,7 +54,7 @@ inline LanesIsa ResolveLanesIsa(LanesIsa requested) {
   if (static_cast<int>(requested) > static_cast<int>(best))
     throw std::invalid_argument(
         "SimOptions::lanes_isa: this CPU has no " +
-        std::string(requested == LanesIsa::kAvx2 ? "AVX2" : "AVX-512F, DQ and VL"));
+        std::string(requested == LanesIsa::kAvx2 ? "AVX2" : kAvx512Features));
   return requested;
 }
 /// The lanes of one register of `isa` (not kBest): 8 (AVX-512), 4 (AVX2), 2 (SSE2).
@@ -63,7 +68,7 @@ inline int LanesFor(int width, LanesIsa isa) {
   return width < r ? width : r;
 }
 /// The instruction set of the single-run kernel (LoopBase::Run): kAvx512 where the CPU has
-/// AVX-512F, DQ and VL, whose 32 vector registers hold states that x86-64's 16 spill to the
+/// kAvx512Features, whose 32 vector registers hold states that x86-64's 16 spill to the
 /// stack (EVEX code, no FMA: -ffp-contract=off, so the same bits), else kGeneric. There is no
 /// AVX2 single-run kernel: VEX code alone gained at most 6 % (README "Speed").
 inline LanesIsa BestKernelIsa() {
@@ -76,7 +81,8 @@ inline LanesIsa ResolveKernelIsa(LanesIsa requested) {
   if (requested == LanesIsa::kAvx2)
     throw std::invalid_argument("SimOptions::kernel_isa: there is no AVX2 single-run kernel");
   if (requested == LanesIsa::kAvx512 && BestKernelIsa() != LanesIsa::kAvx512)
-    throw std::invalid_argument("SimOptions::kernel_isa: this CPU has no AVX-512F, DQ and VL");
+    throw std::invalid_argument(std::string("SimOptions::kernel_isa: this CPU has no ") +
+                                kAvx512Features);
   return requested;
 }
 /// The width SimulateBatch uses by default: 4 (AVX2) where the CPU has AVX2, else 2. Not 8 on

@@ -124,7 +124,7 @@ class Loop final : public LoopBase {
   /// derivatives out of memory. No fused multiply-add (-ffp-contract=off), and Eigen, compiled
   /// for the default target, keeps its SSE2 code paths: every result the same bits.
   template <int O, bool kTied>
-  [[gnu::noinline, gnu::target("avx512f,avx512dq,avx512vl")]] SimulationResult KernelAvx512(
+  [[gnu::noinline, gnu::target(ADAPTUNE_AVX512_TARGET)]] SimulationResult KernelAvx512(
       const std::vector<double>& r, const SimOptions& opt) const {
     return KernelBody<O, kTied>(r, opt);
   }

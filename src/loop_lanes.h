@@ -282,7 +282,7 @@ struct LanesKernel {
   /// 4 lanes on a CPU with AVX-512: AVX2's 256-bit vectors with AVX-512VL's 32 registers
   /// (EVEX code), which keep more of a step's lane states out of memory than AVX2's 16.
   template <int O, bool kTied>
-  [[gnu::noinline, gnu::target("avx2,avx512f,avx512dq,avx512vl")]] static void KernelLanesAvx512Vl(
+  [[gnu::noinline, gnu::target("avx2," ADAPTUNE_AVX512_TARGET)]] static void KernelLanesAvx512Vl(
       const Loop<C>* const* loops, const std::vector<double>* const* r, int count,
       const SimOptions& opt, SimulationResult* out) {
     KernelLanes<4, O, kTied>(loops, r, count, opt, out);

@@ -69,7 +69,7 @@ void ExpectSameResult(const SimulationResult& want, const SimulationResult& got)
 }
 
 /// The instruction sets of the batched kernel this CPU runs (each is compared with the single
-/// runs; a CPU without AVX2 or AVX-512F tests fewer).
+/// runs; a CPU without AVX2 or AVX-512 tests fewer).
 std::vector<LanesIsa> AvailableIsas() {
   std::vector<LanesIsa> v = {LanesIsa::kGeneric};
   if (BestLanesIsa() != LanesIsa::kGeneric) v.push_back(LanesIsa::kAvx2);
@@ -77,7 +77,7 @@ std::vector<LanesIsa> AvailableIsas() {
   return v;
 }
 const char* IsaName(LanesIsa isa) {
-  return isa == LanesIsa::kGeneric ? "generic" : isa == LanesIsa::kAvx2 ? "avx2" : "avx512f";
+  return isa == LanesIsa::kGeneric ? "generic" : isa == LanesIsa::kAvx2 ? "avx2" : "avx512";
 }
 /// The instruction sets of the single-run kernel this CPU runs (ResolveKernelIsa).
 std::vector<LanesIsa> AvailableKernelIsas() {
@@ -294,7 +294,7 @@ TEST(Batch, SingleRunKernelsOfEveryOrderKeepTheBits) {
   // kernel, of no fixed order), every controller and the desired loop, tied and untied without
   // a pure delay, and with one. 10 s runs: every loop stays finite (MRAC without hedging, with
   // its default gains, diverges after 12 s of the tuning command), so whole runs are compared.
-  if (BestKernelIsa() != LanesIsa::kAvx512) GTEST_SKIP() << "this CPU has no AVX-512F, DQ and VL";
+  if (BestKernelIsa() != LanesIsa::kAvx512) GTEST_SKIP() << "this CPU has no " << kAvx512Features;
   const CaseConfig order7 = Order7Case();
   const CaseConfig order8 = PaperCase({"input.structural_filter.num=[1, 0.5]",
                                        "input.structural_filter.den=[0.0001, 0.022, 1.21, 1]"});
