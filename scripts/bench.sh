@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The speed figures of the project, from a Release build (scripts/build.sh), on this machine:
-#   1. the simulation kernel: one 25 s tuning-scenario run per controller (target <= 2 ms),
+#   1. the simulation kernel: one 25 s tuning-scenario run per controller (target <= 2 ms;
+#      for MRAC and L1 the spread of 5 repetitions on each CPU, single_run_spread, with the
+#      core's clock and adder throughput before and after, host: scripts/host_probe.c),
 #      the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes), and on
 #      a CPU with AVX-512 the single-run kernel of x86-64 against the AVX-512 one (kernel_isa),
 #   2. the tuner's margin check and the full margin search, 1 and 2 threads; the Ma x Mq map
@@ -72,6 +74,31 @@ for c in baseline mrac l1; do
 done
 # Value of a numeric key in a one-line JSON object (nlohmann::json's dump).
 num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
+# The host's state for reading the kernels' figures (scripts/host_probe.c): the core clock and
+# the scalar adder throughput, pinned to a CPU, before and after that CPU's timings.
+cc -O2 -o "$out/host_probe" scripts/host_probe.c
+probe_host() { echo "{\"cpu\":$1,\"at\":\"$2\",$(taskset -c "$1" "$out/host_probe" | sed 's/^{//')"; }
+# The one-run figure as the issue of record states it: five repetitions of `bench --runs 200`
+# (the default kernel) per controller, on each CPU, their spread against 2 ms.
+for cpu in $(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+  awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }'); do
+  probe_host "$cpu" before
+  for c in mrac l1; do
+    times=()
+    for rep in 1 2 3 4 5; do
+      line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 200)
+      times+=("$(num "$line" seconds_per_run)")
+    done
+    kernel=$(sed -E 's/.*"kernel":"([^"]*)".*/\1/' <<<"$line")
+    printf '%s\n' "${times[@]}" | awk -v c="$c" -v cpu="$cpu" -v k="$kernel" '
+      NR == 1 || $1 < lo { lo = $1 } NR == 1 || $1 > hi { hi = $1 }
+      END {
+        printf "{\"what\":\"single_run_spread\",\"controller\":\"%s\",\"cpu\":%d,", c, cpu
+        printf "\"kernel\":\"%s\",\"reps\":5,\"runs\":200,\"min_s\":%.4g,\"max_s\":%.4g,", k, lo, hi
+        printf "\"target_s\":0.002,\"met\":%s}\n", hi <= 0.002 ? "true" : "false" }'
+  done
+  probe_host "$cpu" after
+done
 # The batched lockstep kernel (B lanes per call) against the single-run kernel (B = 1), pinned
 # to the last CPU of this process, measured here, one after the other: throughput per run. Three
 # interleaved repetitions (B = 1, 2, 4, 8, then again), the fastest of each, so that the host's
