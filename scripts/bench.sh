@@ -6,7 +6,7 @@
 #      the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes), and on
 #      a CPU with AVX-512 the single-run kernel of x86-64 against the AVX-512 one (kernel_isa),
 #   2. the tuner's margin check and the full margin search, 1 and 2 threads; the Ma x Mq map
-#      with 1 and 2 threads (the same map.csv) and its speedup,
+#      with 1 and 2 threads (the same map.csv; the fastest of 3 of each) and its speedup,
 #   3. the tuning benchmark: GA tuning of MRAC and of L1 on the paper case (population 50, until
 #      stall or 60 generations, seed 1), 1 thread then 2 threads (targets: both 2-thread tunings
 #      together <= 300 s, speedup >= 1.8, identical results).
@@ -156,19 +156,30 @@ for th in 1 2; do
   "$bin" bench --controller mrac --what tdm_check --runs 20 --threads "$th"
   "$bin" bench --controller l1 --what tdm --runs 10 --threads "$th"
 done
-# The paper case's Ma x Mq map, 1 then 2 threads: the same map.csv, and the speedup.
-declare -A mapwall
-for th in 1 2; do
-  "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th" >&2
-  mapwall[$th]=$(grep -m1 '"wall_time_s":' "$out/map-$th/map.json" | sed -E 's/^[^:]*: *//; s/,$//')
+# The paper case's Ma x Mq map with 1 and 2 threads, interleaved, the fastest of 3 of each (the
+# host's drift, as for the kernels), and the speedup; every map.csv the same as the first.
+declare -A mapwall pairwall
+for rep in 1 2 3; do
+  for th in 1 2; do
+    "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th-$rep" >&2
+    w=$(grep -m1 '"wall_time_s":' "$out/map-$th-$rep/map.json" | sed -E 's/^[^:]*: *//; s/,$//')
+    if [[ -z "${mapwall[$th]:-}" ]] || awk -v a="$w" -v b="${mapwall[$th]}" 'BEGIN{exit !(a < b)}'; then
+      mapwall[$th]=$w
+    fi
+    pairwall[$th-$rep]=$w
+    cmp -s "$out/map-1-1/map.csv" "$out/map-$th-$rep/map.csv" || {
+      echo "bench: map.csv of $th threads (repetition $rep) differs from the first" >&2
+      exit 1
+    }
+  done
 done
-cmp -s "$out/map-1/map.csv" "$out/map-2/map.csv" || {
-  echo "bench: map.csv differs between 1 and 2 threads" >&2
-  exit 1
-}
-awk -v w1="${mapwall[1]}" -v w2="${mapwall[2]}" 'BEGIN {
-  printf "{\"what\":\"map_speedup\",\"wall_1_thread_s\":%.3f,\"wall_2_threads_s\":%.3f,", w1, w2
-  printf "\"speedup\":%.3f}\n", w1 / w2 }'
+# speedup: of the fastest of each; pair_speedups: of each repetition's pair, run back to back
+# (a ratio above 2 means the host changed speed between them).
+pairs="${pairwall[1-1]} ${pairwall[2-1]} ${pairwall[1-2]} ${pairwall[2-2]} ${pairwall[1-3]} ${pairwall[2-3]}"
+awk -v w1="${mapwall[1]}" -v w2="${mapwall[2]}" -v p="$pairs" 'BEGIN {
+  printf "{\"what\":\"map_speedup\",\"reps\":3,\"wall_1_thread_s\":%.3f,\"wall_2_threads_s\":%.3f,", w1, w2
+  split(p, w, " ")
+  printf "\"speedup\":%.3f,\"pair_speedups\":[%.3f,%.3f,%.3f]}\n", w1 / w2, w[1] / w[2], w[3] / w[4], w[5] / w[6] }'
 
 # The JSON value of a key of result.json (nlohmann::json's dump, one key per line, keys sorted:
 # the first match is the best individual's). Fails loudly if the key is missing.
