@@ -1,7 +1,7 @@
 /* The state of the core a benchmark ran on, for reading its figures (scripts/bench.sh compiles
  * and runs it next to the kernels, pinned to the same CPU). One JSON line:
  *   clock_ghz: the core clock, from a chain of dependent integer additions (one cycle each on
- *     every x86-64 core since the Pentium Pro);
+ *     the x86-64 cores of this decade, AMD's and Intel's);
  *   scalar_fp_adds_per_cycle: the throughput of scalar double additions (12 independent chains,
  *     more than latency x pipes), in cycles of that clock: 2 on Zen 3 to Zen 5 and on Intel cores
  *     since Skylake when the core is not shared, less when another thread takes the adder pipes.
