@@ -119,6 +119,16 @@ int main(int argc, char** argv) {
         return kExitBadInput;
       }
     }
+    // Arguments the command does not take, in the order given. (CLI11 checks the required
+    // options first, so a misspelt flag, simulate --contrller mrac, read as "--out is required",
+    // and its own message lists them last to first.)
+    if (const std::vector<std::string> extra = app.remaining(true); !extra.empty()) {
+      std::cerr << "adaptune: error: the following argument"
+                << (extra.size() > 1 ? "s were" : " was") << " not expected:";
+      for (const std::string& a : extra) std::cerr << ' ' << a;
+      std::cerr << " (see --help)\n";
+      return kExitBadInput;
+    }
     std::cerr << "adaptune: error: " << e.what() << " (see --help)\n";
     return kExitBadInput;
   }

@@ -240,6 +240,30 @@ TEST(BadInput, AnUnknownOptionWithoutASubcommandIsNamed) {
   EXPECT_NE(none.output.find("A subcommand is required"), std::string::npos) << none.output;
 }
 
+// Arguments a command does not take are named in the order given, even when a required option
+// is missing too (CLI11 checks the required options first: a misspelt flag once read as "--out
+// is required", and CLI11's own message lists them last to first).
+TEST(BadInput, UnexpectedArgumentsAreNamedInOrderBeforeAMissingRequiredOption) {
+  for (const auto& [args, want] : std::vector<std::pair<std::string, std::string>>{
+           {"simulate --contrller mrac",
+            "the following arguments were not expected: --contrller mrac"},
+           {"simulate -x", "the following argument was not expected: -x"},
+           {"-x simulate", "the following argument was not expected: -x"},
+           {"tune --controller mrac --sed 3", "the following arguments were not expected: --sed 3"},
+           {"simulate --out never-written --contrller mrac",
+            "the following arguments were not expected: --contrller mrac"}}) {
+    SCOPED_TRACE(args);
+    const auto r = RunCli(args);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_EQ(r.output, "adaptune: error: " + want + " (see --help)\n");
+  }
+  EXPECT_FALSE(fs::exists("never-written"));
+  // Without an unexpected argument, the missing option is what is reported.
+  const auto r = RunCli("simulate --controller mrac");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_EQ(r.output, "adaptune: error: --out is required (see --help)\n");
+}
+
 // A command table is read strictly: two decimal fields a line, a header only as the first line.
 TEST(BadInput, CommandTablesAreReadStrictly) {
   TempDir tmp("bad-table");
