@@ -45,9 +45,11 @@ int Run(const BenchOptions& o) {
   const LanesIsa kernel_isa = o.kernel == "generic"  ? LanesIsa::kGeneric
                               : o.kernel == "avx512" ? LanesIsa::kAvx512
                                                      : LanesIsa::kBest;
-  // ResolveKernelIsa's rules, and its message, under the flag's name.
+  // ResolveKernelIsa's rules, and its message, under the flag's name; resolved once, for the
+  // runs and the line.
+  LanesIsa resolved_isa = LanesIsa::kGeneric;
   try {
-    ResolveKernelIsa(kernel_isa);
+    resolved_isa = ResolveKernelIsa(kernel_isa);
   } catch (const std::invalid_argument& e) {
     RequireThat(false, "--kernel", o.kernel + " is not available here (" + e.what() + ")");
   }
@@ -101,7 +103,7 @@ int Run(const BenchOptions& o) {
       {"threads", o.threads},
       {"batch", o.batch},
       {"lanes", LanesFor(o.batch, BestLanesIsa())},
-      {"kernel", ResolveKernelIsa(opt.kernel_isa) == LanesIsa::kAvx512 ? "avx512" : "generic"},
+      {"kernel", resolved_isa == LanesIsa::kAvx512 ? "avx512" : "generic"},
       {"seconds_per_run", s / o.runs},
       {"simulations_per_run", static_cast<double>(sims) / o.runs},
       {"steps_per_simulation",
@@ -129,8 +131,9 @@ void RegisterBench(CLI::App& app, int* exit_code) {
                   "--runs counts run-equivalents and must be a multiple")
       ->capture_default_str();
   sub->add_option("--kernel", o->kernel,
-                  "instruction set of the single-run kernel: best (AVX-512 where the CPU has "
-                  "AVX-512F, DQ and VL), generic (x86-64's) or avx512; the same bits with each")
+                  std::string("instruction set of the single-run kernel: best (AVX-512 where "
+                              "the CPU has ") +
+                      kAvx512Features + "), generic (x86-64's) or avx512; the same bits with each")
       ->capture_default_str();
   sub->add_option("--threads", o->threads,
                   "threads for the margin searches' delayed runs (sim and cost use one)")
