@@ -27,11 +27,48 @@ inline void Reserve(Trajectory* tr, size_t n, Record rec) {
     v->reserve(n);
 }
 
-inline void Append(Trajectory* tr, double t, double r, const LoopSignals& s, Record rec) {
-  tr->nz.push_back(s.nz);
-  if (rec == Record::kNz) return;
-  tr->u_cmd.push_back(s.u_cmd);
-  if (rec == Record::kCost) return;
+/// A run's record, written by the step loop without a call: nz and u_cmd are sized for every
+/// sample up front and written by index, and Finish trims them to the samples kept. A full
+/// record's other columns are appended out of line (AppendRest), behind one branch. (Appending
+/// through push_back cost a call per step, around which the loop's registers were saved and
+/// restored.)
+class Recorder {
+ public:
+  Recorder() = default;
+  Recorder(Trajectory* tr, size_t n, Record rec) { Open(tr, n, rec); }
+  /// Room for n samples in tr.
+  void Open(Trajectory* tr, size_t n, Record rec) {
+    tr_ = tr;
+    rec_ = rec;
+    Reserve(tr, n, rec);
+    tr->nz.resize(n);
+    nz_ = tr->nz.data();
+    if (rec == Record::kNz) return;
+    tr->u_cmd.resize(n);
+    u_cmd_ = tr->u_cmd.data();
+  }
+  /// Sample n's nz and u_cmd; true when the record is full and AppendRest must add the rest.
+  [[gnu::always_inline]] bool Append(int n, double nz, double u_cmd) {
+    nz_[n] = nz;
+    if (rec_ == Record::kNz) return false;
+    u_cmd_[n] = u_cmd;
+    return rec_ == Record::kAll;
+  }
+  /// Keeps the first `kept` samples.
+  void Finish(size_t kept) {
+    tr_->nz.resize(kept);
+    if (rec_ != Record::kNz) tr_->u_cmd.resize(kept);
+  }
+
+ private:
+  Trajectory* tr_ = nullptr;
+  Record rec_ = Record::kAll;
+  double* nz_ = nullptr;
+  double* u_cmd_ = nullptr;
+};
+
+/// The columns of a full record other than nz and u_cmd (Recorder).
+[[gnu::noinline]] inline void AppendRest(Trajectory* tr, double t, double r, const LoopSignals& s) {
   tr->t.push_back(t);
   tr->r.push_back(r);
   tr->q.push_back(s.q);
@@ -162,7 +199,7 @@ class Loop final : public LoopBase {
     const double h = opt.dt;
     const double h2 = 0.5 * h;
     const double h6 = h / 6.0;
-    kernel::Reserve(&res.traj, N + 1, opt.record);
+    kernel::Recorder record(&res.traj, N + 1, opt.record);
     DelayLine delay(core_.tau, h, N + 1);
     if (kTied && delay.active()) throw std::logic_error("a tied kernel run with a pure delay");
     const bool delayed = !kTied && delay.active();
@@ -202,15 +239,17 @@ class Loop final : public LoopBase {
         }
         res.message = os.str();
         res.final_signals = sample[(n & 1) ^ 1];
+        record.Finish(n);
         break;
       }
       if (delayed) delay.Push(s0.u_cmd);
       // Stage 1 at t_n; its eta_rate belongs to the sample.
       Deriv<O, kTied>(x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0, k1.data());
-      kernel::Append(&res.traj, t, rn, s0, opt.record);
+      if (record.Append(n, s0.nz, s0.u_cmd)) kernel::AppendRest(&res.traj, t, rn, s0);
       res.t_end = t;
       if (n == N) {
         res.final_signals = s0;
+        record.Finish(n + 1);
         break;
       }
 

@@ -18,14 +18,10 @@
 namespace adaptune {
 namespace kernel {
 
-/// Append for lane j of the batched kernel: the same columns from the lane's signals.
+/// AppendRest for lane j of the batched kernel: the same columns from the lane's signals.
 template <int B>
-inline void AppendLane(Trajectory* tr, double t, double r, const SignalLanes<B>& s, int j,
-                       Record rec) {
-  tr->nz.push_back(s.nz[j]);
-  if (rec == Record::kNz) return;
-  tr->u_cmd.push_back(s.u_cmd[j]);
-  if (rec == Record::kCost) return;
+[[gnu::noinline]] void AppendRestLane(Trajectory* tr, double t, double r, const SignalLanes<B>& s,
+                                      int j) {
   tr->t.push_back(t);
   tr->r.push_back(r);
   tr->q.push_back(s.q[j]);
@@ -321,6 +317,7 @@ struct LanesKernel {
 
     int N[B];
     bool active[B], ended[B];
+    kernel::Recorder record[B];
     lanes::Mask<B> delayed{};  // all bits set in a lane with a pure delay (0 once it drops out)
     V tau_steps = lanes::Splat<B>(0.0);
     bool any_delayed = false;
@@ -334,7 +331,7 @@ struct LanesKernel {
       res.dt = opt.dt;
       N[j] = static_cast<int>(r[j]->size()) - 1;
       most_steps = std::max(most_steps, N[j] + 1);
-      kernel::Reserve(&res.traj, N[j] + 1, opt.record);
+      record[j].Open(&res.traj, N[j] + 1, opt.record);
       const bool has_delay = DelayLine::Active(cores[j]->tau);
       if (kTied && has_delay) throw std::logic_error("a tied kernel run with a pure delay");
       if (!kTied && has_delay) {
@@ -397,6 +394,7 @@ struct LanesKernel {
           out[j].status = SimStatus::kDiverged;
           out[j].message = kernel::DivergedMessage(finite, s0.nz[j], t, opt.divergence_nz);
           out[j].final_signals = kernel::LaneSignals(last, j);
+          record[j].Finish(n);
           active[j] = false;
           ended[j] = true;
           --live;
@@ -411,10 +409,12 @@ struct LanesKernel {
       ctrl.template Derivatives<O, kTied>(core, x, rn, &s0, k1);
       for (int j = 0; j < B; ++j) {
         if (!active[j]) continue;
-        kernel::AppendLane(&out[j].traj, t, rn[j], s0, j, opt.record);
+        if (record[j].Append(n, s0.nz[j], s0.u_cmd[j]))
+          kernel::AppendRestLane(&out[j].traj, t, rn[j], s0, j);
         out[j].t_end = t;
         if (n == N[j]) {
           out[j].final_signals = kernel::LaneSignals(s0, j);
+          record[j].Finish(n + 1);
           active[j] = false;
           ended[j] = true;
           --live;
