@@ -85,6 +85,26 @@ class Recorder {
   tr->theta_eI.push_back(s.theta[2]);
 }
 
+/// acc = k1 + 2 k2 + 2 k3 for the n states at `at`, eight at a time in GCC's vector extension
+/// (one AVX-512 instruction per operation, or four SSE2 ones): the part of the RK4 sum that does
+/// not wait for stage 4, off the step's critical path, with each state's operations in the
+/// scalar sum's order, so the same bits. The last block may run past the n states, into the
+/// arrays' padding or states the sum does not use.
+template <int n>
+[[gnu::always_inline]] inline void PartialSum(const double* k1, const double* k2, const double* k3,
+                                              double* acc, int at) {
+  using D8 = double __attribute__((vector_size(64)));
+  for (int i = at; i < at + n; i += 8) {
+    D8 a, b, c;
+    __builtin_memcpy(&a, k1 + i, sizeof a);
+    __builtin_memcpy(&b, k2 + i, sizeof b);
+    __builtin_memcpy(&c, k3 + i, sizeof c);
+    const D8 two = {2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0};
+    const D8 r = a + two * b + two * c;
+    __builtin_memcpy(acc + i, &r, sizeof r);
+  }
+}
+
 /// The block of states a tied kernel does not integrate: the controllers' model of the channel,
 /// C::ModelStates(O) states at 3 + O (LoopCore::ModelOutput). Its states are the real channel's,
 /// and ModelOutput and ModelDerivatives never read them. The RK4 sums skip [begin, end), and the
@@ -170,17 +190,18 @@ class Loop final : public LoopBase {
   static constexpr int kMaxStates = 3 + kMaxChannelOrder + C::States(kMaxChannelOrder);
 
   template <int O, bool kTied>
-  [[gnu::always_inline]] inline void Eval(const double* x, double r, LoopSignals* s) const {
-    core_.Evaluate<O>(x, r, s);
-    ctrl_.template Evaluate<O, kTied>(core_, x, r, s);
+  [[gnu::always_inline]] static void Eval(const LoopCore& core, const C& ctrl, const double* x,
+                                          double r, LoopSignals* s) {
+    core.Evaluate<O>(x, r, s);
+    ctrl.template Evaluate<O, kTied>(core, x, r, s);
   }
   // The real channel's derivatives come first, then the controller's (in a tied kernel without
   // the model's: it is not integrated).
   template <int O, bool kTied>
-  [[gnu::always_inline]] inline void Deriv(const double* x, double r, double u_real, LoopSignals* s,
-                                           double* dx) const {
-    core_.Derivatives<O>(x, r, u_real, s, dx);
-    ctrl_.template Derivatives<O, kTied>(core_, x, r, s, dx);
+  [[gnu::always_inline]] static void Deriv(const LoopCore& core, const C& ctrl, const double* x,
+                                           double r, double u_real, LoopSignals* s, double* dx) {
+    core.Derivatives<O>(x, r, u_real, s, dx);
+    ctrl.template Derivatives<O, kTied>(core, x, r, s, dx);
   }
 
   // Fixed-step classical RK4; u_cmd is evaluated from each stage's state, the pure delay reads
@@ -189,8 +210,10 @@ class Loop final : public LoopBase {
   template <int O, bool kTied>
   [[gnu::always_inline]] inline SimulationResult KernelBody(const std::vector<double>& r,
                                                             const SimOptions& opt) const {
-    constexpr int kCapacity = O > 0 ? 3 + O + C::States(O) : kMaxStates;
-    const int ns = O > 0 ? kCapacity : num_states();
+    constexpr int kStates = O > 0 ? 3 + O + C::States(O) : kMaxStates;
+    const int ns = O > 0 ? kStates : num_states();
+    // Room for the partial RK4 sum's last block of 8 (kernel::PartialSum).
+    constexpr int kCapacity = (kStates + 7) / 8 * 8 + 8;
     using Vec = std::array<double, kCapacity>;
 
     SimulationResult res;
@@ -208,7 +231,12 @@ class Loop final : public LoopBase {
     using Tied = kernel::TiedBlock<C, O, kTied>;
     constexpr int skip_begin = Tied::begin;
     constexpr int skip_end = Tied::end;
-    Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{};
+    // The loop's parameters copied into this frame: no store of the step loop (the record's)
+    // can reach them, so the compiler reads them where they are used instead of reloading each
+    // one from the loop object and spilling it every step.
+    const LoopCore core = core_;
+    const C ctrl = ctrl_;
+    Vec x{}, k1{}, k2{}, k3{}, k4{}, xs{}, acc{};
     ctrl_.Initial(x.data() + core_.ControllerOffset<O>());
     // The signals of the samples n and n - 1 (the one a run that diverges at n ends with; before
     // the first sample, the default), so that no step copies them.
@@ -217,7 +245,7 @@ class Loop final : public LoopBase {
       const double t = n * h;
       const double rn = r[n];
       LoopSignals& s0 = sample[n & 1];
-      Eval<O, kTied>(x.data(), rn, &s0);
+      Eval<O, kTied>(core, ctrl, x.data(), rn, &s0);
       // One sum tells whether any state is non-finite; two partial sums, so that it vectorises.
       double sum0 = 0.0, sum1 = 0.0;
       int i = 0;
@@ -244,7 +272,8 @@ class Loop final : public LoopBase {
       }
       if (delayed) delay.Push(s0.u_cmd);
       // Stage 1 at t_n; its eta_rate belongs to the sample.
-      Deriv<O, kTied>(x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0, k1.data());
+      Deriv<O, kTied>(core, ctrl, x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0,
+                      k1.data());
       if (record.Append(n, s0.nz, s0.u_cmd)) kernel::AppendRest(&res.traj, t, rn, s0);
       res.t_end = t;
       if (n == N) {
@@ -257,19 +286,28 @@ class Loop final : public LoopBase {
       const double u_half = delayed ? delay.At(n, 0.5) : 0.0;
       for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k1[i];
       for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k1[i];
-      Eval<O, kTied>(xs.data(), rn, &s);
-      Deriv<O, kTied>(xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k2.data());
+      Eval<O, kTied>(core, ctrl, xs.data(), rn, &s);
+      Deriv<O, kTied>(core, ctrl, xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k2.data());
       for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h2 * k2[i];
       for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h2 * k2[i];
-      Eval<O, kTied>(xs.data(), rn, &s);
-      Deriv<O, kTied>(xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k3.data());
+      Eval<O, kTied>(core, ctrl, xs.data(), rn, &s);
+      Deriv<O, kTied>(core, ctrl, xs.data(), rn, delayed ? u_half : s.u_cmd, &s, k3.data());
+      // k1 + 2 k2 + 2 k3 of the RK4 sum, in the order the sum is written.
+      if constexpr (O > 0) {
+        kernel::PartialSum<skip_begin>(k1.data(), k2.data(), k3.data(), acc.data(), 0);
+        kernel::PartialSum<kStates - skip_end>(k1.data(), k2.data(), k3.data(), acc.data(),
+                                               skip_end);
+      } else {
+        for (int i = 0; i < ns; ++i) acc[i] = k1[i] + 2.0 * k2[i] + 2.0 * k3[i];
+      }
       for (int i = 0; i < skip_begin; ++i) xs[i] = x[i] + h * k3[i];
       for (int i = skip_end; i < ns; ++i) xs[i] = x[i] + h * k3[i];
-      Eval<O, kTied>(xs.data(), rn, &s);
-      Deriv<O, kTied>(xs.data(), rn, delayed ? delay.At(n, 1.0) : s.u_cmd, &s, k4.data());
-      for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-      for (int i = skip_end; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-      ctrl_.template AfterStep<O>(core_, x.data(), n + 1, h);
+      Eval<O, kTied>(core, ctrl, xs.data(), rn, &s);
+      Deriv<O, kTied>(core, ctrl, xs.data(), rn, delayed ? delay.At(n, 1.0) : s.u_cmd, &s,
+                      k4.data());
+      for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (acc[i] + k4[i]);
+      for (int i = skip_end; i < ns; ++i) x[i] += h6 * (acc[i] + k4[i]);
+      ctrl.template AfterStep<O>(core, x.data(), n + 1, h);
       res.steps = n + 1;
     }
     return res;
