@@ -1,6 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "adaptune/src/json_reader.h"
@@ -55,6 +56,8 @@ class Projection {
     return derivative;
   }
   double ThetaDerivative(int i, double theta, double d) const {
+    // Inside the set, the common case, in one test (a NaN theta goes on to Limit).
+    if (std::abs(theta) < p_.theta_max[i]) return d;
     return Limit(theta, d, -p_.theta_max[i], p_.theta_max[i]);
   }
   double LambdaDerivative(double lambda_hat, double d) const {
