@@ -267,6 +267,9 @@ class Loop final : public LoopBase {
         }
         res.message = os.str();
         res.final_signals = sample[(n & 1) ^ 1];
+        // The last sample kept is n - 1, after n steps.
+        if (n > 0) res.t_end = (n - 1) * h;
+        res.steps = n;
         record.Finish(n);
         break;
       }
@@ -275,9 +278,10 @@ class Loop final : public LoopBase {
       Deriv<O, kTied>(core, ctrl, x.data(), rn, delayed ? delay.At(n, 0.0) : s0.u_cmd, &s0,
                       k1.data());
       if (record.Append(n, s0.nz, s0.u_cmd)) kernel::AppendRest(&res.traj, t, rn, s0);
-      res.t_end = t;
       if (n == N) {
         res.final_signals = s0;
+        res.t_end = t;
+        res.steps = n;
         record.Finish(n + 1);
         break;
       }
@@ -308,7 +312,6 @@ class Loop final : public LoopBase {
       for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (acc[i] + k4[i]);
       for (int i = skip_end; i < ns; ++i) x[i] += h6 * (acc[i] + k4[i]);
       ctrl.template AfterStep<O>(core, x.data(), n + 1, h);
-      res.steps = n + 1;
     }
     return res;
   }

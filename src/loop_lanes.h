@@ -343,6 +343,21 @@ struct LanesKernel {
       ++live;
     }
     kernel::DelayLanes<B> delay(tau_steps, delayed, any_delayed ? most_steps + 1 : 0);
+    // Each lane's command, read without a test: command[j][n & index_mask[j]] is its run's sample
+    // n while it is live, then the one zero. (No buffer of zeros: a fresh one per batch cost
+    // page faults.)
+    static constexpr double kZero = 0.0;
+    const double* command[B];
+    int index_mask[B];
+    for (int j = 0; j < B; ++j) {
+      command[j] = active[j] ? r[j]->data() : &kZero;
+      index_mask[j] = active[j] ? -1 : 0;
+    }
+    // The first sample at which a live lane ends; a lane that ended this step (trim to reset).
+    int next_end = most_steps;
+    for (int j = 0; j < B; ++j)
+      if (active[j]) next_end = std::min(next_end, N[j]);
+    bool any_ended = false;
     // The delayed input at t_n: the last step's read at t_n when every delay is at least 2 steps.
     const bool reuse_end_read = !kTied && any_delayed && delay.long_delays();
     V u_end{};  // the delayed input at t_n + h, read in stage 4
@@ -368,7 +383,7 @@ struct LanesKernel {
       SignalLanes<B>& s0 = sample[n & 1];
       const SignalLanes<B>& last = sample[(n & 1) ^ 1];
       V rn;
-      for (int j = 0; j < B; ++j) rn[j] = active[j] ? (*r[j])[n] : 0.0;
+      for (int j = 0; j < B; ++j) rn[j] = command[j][n & index_mask[j]];
       core.template Evaluate<O>(x, rn, &s0);
       ctrl.template Evaluate<O, kTied>(core, x, rn, &s0);
       V sum0 = lanes::Splat<B>(0.0), sum1 = lanes::Splat<B>(0.0);
@@ -394,9 +409,14 @@ struct LanesKernel {
           out[j].status = SimStatus::kDiverged;
           out[j].message = kernel::DivergedMessage(finite, s0.nz[j], t, opt.divergence_nz);
           out[j].final_signals = kernel::LaneSignals(last, j);
+          // The last sample kept is n - 1, after n steps.
+          if (n > 0) out[j].t_end = (n - 1) * h;
+          out[j].steps = n;
           record[j].Finish(n);
+          command[j] = &kZero;
+          index_mask[j] = 0;
           active[j] = false;
-          ended[j] = true;
+          ended[j] = any_ended = true;
           --live;
         }
       }
@@ -408,16 +428,26 @@ struct LanesKernel {
           k1);
       ctrl.template Derivatives<O, kTied>(core, x, rn, &s0, k1);
       for (int j = 0; j < B; ++j) {
-        if (!active[j]) continue;
-        if (record[j].Append(n, s0.nz[j], s0.u_cmd[j]))
+        if (active[j] && record[j].Append(n, s0.nz[j], s0.u_cmd[j]))
           kernel::AppendRestLane(&out[j].traj, t, rn[j], s0, j);
-        out[j].t_end = t;
-        if (n == N[j]) {
-          out[j].final_signals = kernel::LaneSignals(s0, j);
-          record[j].Finish(n + 1);
-          active[j] = false;
-          ended[j] = true;
-          --live;
+      }
+      if (n == next_end) {
+        next_end = most_steps;
+        for (int j = 0; j < B; ++j) {
+          if (!active[j]) continue;
+          if (n == N[j]) {
+            out[j].final_signals = kernel::LaneSignals(s0, j);
+            out[j].t_end = t;
+            out[j].steps = n;
+            record[j].Finish(n + 1);
+            command[j] = &kZero;
+            index_mask[j] = 0;
+            active[j] = false;
+            ended[j] = any_ended = true;
+            --live;
+          } else {
+            next_end = std::min(next_end, N[j]);
+          }
         }
       }
       if (live == 0) break;
@@ -446,15 +476,15 @@ struct LanesKernel {
       for (int i = 0; i < skip_begin; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
       for (int i = skip_end; i < ns; ++i) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
       ctrl.template AfterStep<O>(core, x, n + 1, h);
-      for (int j = 0; j < B; ++j) {
-        if (active[j]) {
-          out[j].steps = n + 1;
-        } else if (ended[j]) {
+      if (any_ended) {
+        for (int j = 0; j < B; ++j) {
+          if (!ended[j]) continue;
           // Dropped out in this step: back to trim, harmless until the others end.
           for (int i = 0; i < ns; ++i) x[i][j] = trim[i][j];
           delayed[j] = 0;
           ended[j] = false;
         }
+        any_ended = false;
       }
     }
   }
