@@ -89,7 +89,8 @@ class Recorder {
 /// (one AVX-512 instruction per operation, or four SSE2 ones): the part of the RK4 sum that does
 /// not wait for stage 4, off the step's critical path, with each state's operations in the
 /// scalar sum's order, so the same bits. The last block may run past the n states, into the
-/// arrays' padding or states the sum does not use.
+/// skipped block, the next range's states (the same values, which that range's own call writes
+/// again) or the arrays' padding.
 template <int n>
 [[gnu::always_inline]] inline void PartialSum(const double* k1, const double* k2, const double* k3,
                                               double* acc, int at) {

@@ -344,9 +344,9 @@ struct LanesKernel {
     }
     kernel::DelayLanes<B> delay(tau_steps, delayed, any_delayed ? most_steps + 1 : 0);
     // Each lane's command, read without a test: command[j][n & index_mask[j]] is its run's sample
-    // n while it is live, then the one zero. (A vector of zeros per batch, tried first, made
-    // MRAC's lanes at B = 4 about 2x slower on an AVX-512 host, for a reason not found: perf stat
-    // counted the same page faults.)
+    // n while it is live, then the one zero. (A vector of zeros per batch for them, tried first,
+    // made MRAC's lanes at B = 4 about 2x slower on an AVX-512 host, for a reason not found: perf
+    // stat counted the same page faults.)
     static constexpr double kZero = 0.0;
     const double* command[B];
     int index_mask[B];
