@@ -8,6 +8,7 @@
 #include <memory>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 
 #include "adaptune/src/controllers/registry.h"
 #include "adaptune/src/input_channel.h"
@@ -16,11 +17,8 @@
 namespace adaptune {
 namespace kernel {
 
-inline void Reserve(Trajectory* tr, size_t n, Record rec) {
-  tr->nz.reserve(n);
-  if (rec == Record::kNz) return;
-  tr->u_cmd.reserve(n);
-  if (rec == Record::kCost) return;
+/// Room for n samples in a full record's columns other than nz and u_cmd (AppendRest).
+inline void ReserveRest(Trajectory* tr, size_t n) {
   for (auto* v :
        {&tr->t, &tr->r, &tr->q, &tr->alpha, &tr->eta, &tr->eta_rate, &tr->eta_hat, &tr->u_c,
         &tr->nz_m, &tr->q_m, &tr->lambda_hat, &tr->theta_nz, &tr->theta_q, &tr->theta_eI})
@@ -40,12 +38,12 @@ class Recorder {
   void Open(Trajectory* tr, size_t n, Record rec) {
     tr_ = tr;
     rec_ = rec;
-    Reserve(tr, n, rec);
     tr->nz.resize(n);
     nz_ = tr->nz.data();
     if (rec == Record::kNz) return;
     tr->u_cmd.resize(n);
     u_cmd_ = tr->u_cmd.data();
+    if (rec == Record::kAll) ReserveRest(tr, n);
   }
   /// Sample n's nz and u_cmd; true when the record is full and AppendRest must add the rest.
   [[gnu::always_inline]] bool Append(int n, double nz, double u_cmd) {
@@ -83,6 +81,17 @@ class Recorder {
   tr->theta_nz.push_back(s.theta[0]);
   tr->theta_q.push_back(s.theta[1]);
   tr->theta_eI.push_back(s.theta[2]);
+}
+
+/// The message of a run that diverged at time t, with its nz there (both kernels' words).
+inline std::string DivergedMessage(bool finite, double nz, double t, double divergence_nz) {
+  std::ostringstream os;
+  if (!finite) {
+    os << "non-finite state at t = " << t << " s";
+  } else {
+    os << "|nz| = " << std::abs(nz) << " g exceeded " << divergence_nz << " g at t = " << t << " s";
+  }
+  return os.str();
 }
 
 /// acc = k1 + 2 k2 + 2 k3 for the n states at `at`, eight at a time in GCC's vector extension
@@ -259,14 +268,7 @@ class Loop final : public LoopBase {
       const bool finite = std::isfinite(sum) && std::isfinite(s0.nz) && std::isfinite(s0.u_cmd);
       if (!finite || std::abs(s0.nz) > opt.divergence_nz) {
         res.status = SimStatus::kDiverged;
-        std::ostringstream os;
-        if (!finite) {
-          os << "non-finite state at t = " << t << " s";
-        } else {
-          os << "|nz| = " << std::abs(s0.nz) << " g exceeded " << opt.divergence_nz
-             << " g at t = " << t << " s";
-        }
-        res.message = os.str();
+        res.message = kernel::DivergedMessage(finite, s0.nz, t, opt.divergence_nz);
         res.final_signals = sample[(n & 1) ^ 1];
         // The last sample kept is n - 1, after n steps.
         if (n > 0) res.t_end = (n - 1) * h;

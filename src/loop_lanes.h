@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,26 +16,6 @@
 
 namespace adaptune {
 namespace kernel {
-
-/// AppendRest for lane j of the batched kernel: the same columns from the lane's signals.
-template <int B>
-[[gnu::noinline]] void AppendRestLane(Trajectory* tr, double t, double r, const SignalLanes<B>& s,
-                                      int j) {
-  tr->t.push_back(t);
-  tr->r.push_back(r);
-  tr->q.push_back(s.q[j]);
-  tr->alpha.push_back(s.alpha[j]);
-  tr->eta.push_back(s.eta[j]);
-  tr->eta_rate.push_back(s.eta_rate[j]);
-  tr->eta_hat.push_back(s.eta_hat[j]);
-  tr->u_c.push_back(s.u_c[j]);
-  tr->nz_m.push_back(s.nz_m[j]);
-  tr->q_m.push_back(s.q_m[j]);
-  tr->lambda_hat.push_back(s.lambda_hat[j]);
-  tr->theta_nz.push_back(s.theta[0][j]);
-  tr->theta_q.push_back(s.theta[1][j]);
-  tr->theta_eI.push_back(s.theta[2][j]);
-}
 
 /// Lane j's signals as LoopSignals.
 template <int B>
@@ -59,15 +38,11 @@ inline LoopSignals LaneSignals(const SignalLanes<B>& s, int j) {
   return o;
 }
 
-/// The message of a run that diverged at time t (the single-run kernel's words).
-inline std::string DivergedMessage(bool finite, double nz, double t, double divergence_nz) {
-  std::ostringstream os;
-  if (!finite) {
-    os << "non-finite state at t = " << t << " s";
-  } else {
-    os << "|nz| = " << std::abs(nz) << " g exceeded " << divergence_nz << " g at t = " << t << " s";
-  }
-  return os.str();
+/// AppendRest for lane j of the batched kernel, out of the step loop as AppendRest is.
+template <int B>
+[[gnu::noinline]] void AppendRestLane(Trajectory* tr, double t, double r, const SignalLanes<B>& s,
+                                      int j) {
+  AppendRest(tr, t, r, LaneSignals(s, j));
 }
 
 /// The pure delays of B lanes: one record of every lane's u_cmd at each step boundary, and
