@@ -11,6 +11,7 @@
 // compare every lane with the single run bit for bit.
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -135,11 +136,6 @@ template <int B>
 [[gnu::always_inline]] inline Vec<B> Select(Mask<B> m, Vec<B> a, Vec<B> b) {
   return m ? a : b;
 }
-/// Per lane: v - v == 0, i.e. v is neither infinite nor NaN.
-template <int B>
-[[gnu::always_inline]] inline Mask<B> IsFinite(Vec<B> v) {
-  return (v - v) == Splat<B>(0.0);
-}
 
 }  // namespace lanes
 
@@ -250,10 +246,20 @@ struct CoreLanes {
     return i < 2 ? (t0 + t1) + t2 : t0 + (t1 + t2);
   }
 
-  /// Projection::Limit: a derivative pointing out of [lo, hi] at its boundary is 0.
+  /// Projection::Limit: a derivative pointing out of [lo, hi] at its boundary is 0. As bounds
+  /// on d, so that no two masks are combined: d is at most 0 where value >= hi (else at most
+  /// +inf) and at least 0 where value <= lo (else at least -inf), each bound a compare and a
+  /// select, which is Limit's result in every case (both boundaries at once, d = -0, a NaN
+  /// value or d). GCC 12 scalarises a mask formed by & or | (or by two nested selects of one
+  /// value, which it folds into &) in a helper of the default target, even once the helper is
+  /// inlined into the AVX-512 kernel: lane by lane, a compare, a set and a negation.
   [[gnu::always_inline]] static V Limit(V value, V d, V lo, V hi) {
     const V zero = lanes::Splat<B>(0.0);
-    return lanes::Select<B>(((value >= hi) & (d > zero)) | ((value <= lo) & (d < zero)), zero, d);
+    const V inf = lanes::Splat<B>(std::numeric_limits<double>::infinity());
+    const V upper = lanes::Select<B>(value >= hi, zero, inf);
+    const V below = lanes::Select<B>(upper < d, upper, d);
+    const V lower = lanes::Select<B>(value <= lo, zero, -inf);
+    return lanes::Select<B>(below < lower, lower, below);
   }
   /// std::clamp(v, lo, hi) as libstdc++ writes it: min(max(v, lo), hi), max(a, b) = a < b ? b : a
   /// and min(a, b) = b < a ? b : a (a NaN stays NaN).
