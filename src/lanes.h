@@ -86,11 +86,11 @@ inline LanesIsa ResolveKernelIsa(LanesIsa requested) {
                                 kAvx512Features);
   return requested;
 }
-/// The width SimulateBatch uses by default: 4 (AVX2) where the CPU has AVX2, else 2. Not 8 on
-/// an AVX-512 CPU: that kernel is slower than AVX2's (README, "Batched lockstep simulation":
-/// GCC 12 scalarises its lane comparisons, which the always_inline helpers of the default target
-/// form before they are inlined into the AVX-512 function).
-inline int BestBatchWidth() { return BestLanesIsa() == LanesIsa::kGeneric ? 2 : 4; }
+/// The width SimulateBatch and the studies use by default: one register of the CPU's best
+/// instruction set, 8 lanes with AVX-512 (F, DQ and VL), 4 with AVX2, else 2. (Before
+/// 2026-12-25 it was 4 on an AVX-512 CPU: the 8-lane kernel was slower, because GCC 12
+/// scalarised the masks that CoreLanes::Limit combined; README, "Batched lockstep simulation".)
+inline int BestBatchWidth() { return RegisterLanes(BestLanesIsa()); }
 
 namespace lanes {
 

@@ -76,10 +76,10 @@ SimulationResult Simulate(const ClosedLoop& loop, const std::vector<double>& r,
 /// tied or not) run `width` at a time in lockstep lanes (src/lanes.h), the others one by one. A
 /// lane that diverges or finishes drops out; the others go on. width: 1 (one by one), 2, 4 or 8
 /// (at most one register of the CPU's instruction set per kernel: LanesFor); 0: BestBatchWidth()
-/// (4 with AVX2, else 2). Serial; the results do not depend on width or on how the loops are
-/// grouped. @throws std::invalid_argument if r.size() != loops.size() or width is not 0, 1, 2, 4
-/// or 8, or options.lanes_isa or options.kernel_isa names an instruction set this CPU (or that
-/// kernel) lacks.
+/// (8 with AVX-512, 4 with AVX2, else 2). Serial; the results do not depend on width or on how
+/// the loops are grouped. @throws std::invalid_argument if r.size() != loops.size() or width is
+/// not 0, 1, 2, 4 or 8, or options.lanes_isa or options.kernel_isa names an instruction set
+/// this CPU (or that kernel) lacks.
 std::vector<SimulationResult> SimulateBatch(const std::vector<const ClosedLoop*>& loops,
                                             const std::vector<const std::vector<double>*>& r,
                                             const SimOptions& options, int width = 0);

@@ -186,6 +186,12 @@ TEST(TuningProblem, BatchFitnessIsFitnessBitForBit) {
       x[3] = -1.0;  // another gamma_lambda
       if (g > -6.0) points.push_back(x);
     }
+    // BatchGroupSize() is 24 on an AVX-512 CPU: the same points at a smaller gamma_lambda.
+    for (size_t k = 0; points.size() <= BatchGroupSize() + 2; ++k) {
+      Genes x = points[k];
+      x[3] -= 0.25;
+      points.push_back(x);
+    }
     ASSERT_GT(points.size(), BatchGroupSize());
     std::vector<FitnessValue> one;
     int feasible = 0, diverged = 0;
