@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "adaptune/evaluators/statistics.h"
+#include "adaptune/src/lanes.h"
 #include "adaptune/src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
@@ -260,7 +261,10 @@ TEST(MontecarloEvaluation, ChunksInLanesAreThePointsOneByOne) {
                                           ControllerKind::kL1};
   std::vector<std::vector<double>> values;
   std::vector<std::uint64_t> indices;
-  for (std::uint64_t i = 0; i < 5; ++i) {
+  // One more admissible sample than one kernel's lanes (8 with AVX-512), so that EvaluatePoints
+  // below cuts them into several chunks.
+  const auto samples = static_cast<std::uint64_t>(BestBatchWidth()) + 1;
+  for (std::uint64_t i = 0; i < samples; ++i) {
     values.push_back(DrawSample(mc, 3, i));
     indices.push_back(i);
   }

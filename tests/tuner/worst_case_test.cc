@@ -4,6 +4,7 @@
 
 #include <cstring>
 
+#include "adaptune/src/lanes.h"
 #include "adaptune/src/simulate_in_tasks.h"
 #include "tests/test_util.h"
 
@@ -78,7 +79,10 @@ TEST(WorstCaseProblem, BatchFitnessIsFitnessBitForBit) {
   const MonteCarloParams mc = ReadMonteCarloParams(cfg);
   const WorstCaseProblem p(cfg, map, mc, ControllerKind::kMrac, Objective::kOvershoot);
   ASSERT_TRUE(p.HasBatchFitness());
-  const std::vector<Genes> points = {{0.0, 0.0}, {1.0, 1.0}, {0.5, 0.2}, {0.9, 0.7}, {0.1, 0.95}};
+  std::vector<Genes> points = {{0.0, 0.0}, {1.0, 1.0}, {0.5, 0.2}, {0.9, 0.7}, {0.1, 0.95}};
+  // More points than one kernel's lanes (8 with AVX-512), so that they go in several chunks.
+  for (int k = 0; points.size() <= static_cast<size_t>(BestBatchWidth()); ++k)
+    points.push_back({0.05 + 0.1 * k, 0.85 - 0.1 * k});
   std::vector<FitnessValue> one;
   for (const Genes& x : points) one.push_back(SafeFitness(p, x));
   ExpectSameBits(p.BatchFitness(points), one);
