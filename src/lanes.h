@@ -88,8 +88,8 @@ inline LanesIsa ResolveKernelIsa(LanesIsa requested) {
 }
 /// The width SimulateBatch and the studies use by default: one register of the CPU's best
 /// instruction set, 8 lanes with AVX-512 (F, DQ and VL), 4 with AVX2, else 2. (Before
-/// 2026-12-25 it was 4 on an AVX-512 CPU: the 8-lane kernel was slower, because GCC 12
-/// scalarised the masks that CoreLanes::Limit combined; README, "Batched lockstep simulation".)
+/// 2026-12-25 it was 4 on an AVX-512 CPU: 8 lanes ran slower than 4, as GCC 12 scalarised the
+/// masks of Limit and the divergence test; README, "Batched lockstep simulation".)
 inline int BestBatchWidth() { return RegisterLanes(BestLanesIsa()); }
 
 namespace lanes {
