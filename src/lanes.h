@@ -247,12 +247,12 @@ struct CoreLanes {
   }
 
   /// Projection::Limit: a derivative pointing out of [lo, hi] at its boundary is 0. As bounds
-  /// on d, so that no two masks are combined: d is at most 0 where value >= hi (else at most
-  /// +inf) and at least 0 where value <= lo (else at least -inf), each bound a compare and a
-  /// select, which is Limit's result in every case (both boundaries at once, d = -0, a NaN
-  /// value or d). GCC 12 scalarises a mask formed by & or | (or by two nested selects of one
-  /// value, which it folds into &) in a helper of the default target, even once the helper is
-  /// inlined into the AVX-512 kernel: lane by lane, a compare, a set and a negation.
+  /// on d, so that no two compares are combined: d is at most 0 where value >= hi (else at
+  /// most +inf) and at least 0 where value <= lo (else at least -inf), each bound a compare and
+  /// a select: Limit's result in every case (both boundaries at once, d = -0, a NaN value or
+  /// d). GCC 12 scalarises two compares combined by & or | (or by nested selects of one value,
+  /// which it folds into &) in a helper of the default target, even once it is inlined into the
+  /// AVX-512 kernel (PitchBreak's stored mask & one compare is not): lane by lane, a vcomisd.
   [[gnu::always_inline]] static V Limit(V value, V d, V lo, V hi) {
     const V zero = lanes::Splat<B>(0.0);
     const V inf = lanes::Splat<B>(std::numeric_limits<double>::infinity());

@@ -372,8 +372,8 @@ struct LanesKernel {
       const V sum = sum0 + sum1;
       // Every lane finite and within the limit (the common case) in a few lane operations; only
       // otherwise lane by lane, the single run's test. z is +0 where sum, nz and u_cmd are all
-      // finite and NaN where one is not, so that one compare tests the four conditions (masks
-      // combined by & are scalarised: CoreLanes::Limit).
+      // finite and NaN where one is not, so that one compare tests the four conditions
+      // (compares combined by & are scalarised: CoreLanes::Limit).
       const V z = ((sum - sum) + (s0.nz - s0.nz)) + (s0.u_cmd - s0.u_cmd);
       const lanes::Mask<B> fine = ((s0.nz < 0.0 ? -s0.nz : s0.nz) + z) <= divergence_nz;
       bool all_fine = true;
