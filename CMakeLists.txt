@@ -56,13 +56,22 @@ include(GNUInstallDirs)
 # build without them.
 option(BUILD_TESTING "Build the tests (needs GoogleTest)" ON)
 
-# Program version: the project version plus the git commit the build was configured from.
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} describe --always --dirty --abbrev=12
-                OUTPUT_VARIABLE ADAPTUNE_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT ADAPTUNE_GIT)
-  set(ADAPTUNE_GIT "unknown")
-endif()
-configure_file(src/version.h.in ${CMAKE_BINARY_DIR}/generated/adaptune/version.h @ONLY)
+# Program version: the project version plus the git commit of the source tree, written to
+# build/generated/adaptune/version.h when the build is configured and again at every build (the
+# adaptune_version target, on which adaptune_core and so every target that includes the header
+# depends). The header changes only when the commit does.
+set(ADAPTUNE_SOURCE_DIR ${CMAKE_SOURCE_DIR})
+set(ADAPTUNE_VERSION ${PROJECT_VERSION})
+set(ADAPTUNE_VERSION_HEADER ${CMAKE_BINARY_DIR}/generated/adaptune/version.h)
+include(cmake/version.cmake)
+add_custom_target(
+  adaptune_version
+  COMMAND ${CMAKE_COMMAND} -DADAPTUNE_SOURCE_DIR=${ADAPTUNE_SOURCE_DIR}
+          -DADAPTUNE_VERSION=${ADAPTUNE_VERSION} -DADAPTUNE_VERSION_HEADER=${ADAPTUNE_VERSION_HEADER}
+          -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${ADAPTUNE_VERSION_HEADER}
+  COMMENT "Program version: the git commit of the source tree"
+  VERBATIM)
 
 # Layers, each one library target with its declared dependencies:
 #   adaptune_core (src/, src/controllers/) <- adaptune_evaluators (evaluators/)
@@ -95,6 +104,7 @@ target_include_directories(
                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(adaptune_core PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)
 target_compile_features(adaptune_core PUBLIC cxx_std_20)
+add_dependencies(adaptune_core adaptune_version)
 
 file(GLOB ADAPTUNE_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/evaluators/*.cc)
 adaptune_layer(adaptune_evaluators evaluators adaptune)
