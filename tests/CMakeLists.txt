@@ -32,6 +32,16 @@ foreach(pair "adaptune_core;adaptune/src/plant.h;adaptune/evaluators/step_metric
                    ${CMAKE_CURRENT_SOURCE_DIR}/check_layer.cmake)
 endforeach()
 
+# The program version's git commit follows the source tree at every build (cmake/version.cmake).
+find_package(Git QUIET)
+if(GIT_FOUND)
+  add_test(NAME Version.HeaderFollowsTheCommitOfTheSourceTree
+           COMMAND ${CMAKE_COMMAND} -DSCRIPT=${CMAKE_SOURCE_DIR}/cmake/version.cmake
+                   -DTEMPLATE=${CMAKE_SOURCE_DIR}/src/version.h.in
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/version-test -P
+                   ${CMAKE_CURRENT_SOURCE_DIR}/version_script.cmake)
+endif()
+
 # The installed package, used as a user's project would (tests/consumer/run.cmake): install into
 # a temporary prefix, build and run tests/consumer against it with find_package(adaptune) and
 # with pkg-config, run the installed adaptune from an empty directory. Not in the sanitizer
