@@ -114,9 +114,10 @@ struct LaneSpec {
 /// its state overflows within 25 s), which diverges mid-run whatever the controller, lane 5 a
 /// long pure delay and lane 7 one shorter than a step (0.4 dt: the delayed record's read at the
 /// end of a step holds its newest sample), which keeps its kernel of 2, 4 or 8 lanes on
-/// DelayLanes' general read. Ten, so that the last kernel of 4 or 8 lanes is part full (lanes 8
-/// and 9, one without and one with a delay of exactly 2 steps: the shortest that takes
-/// DelayLanes' short read and reuses the end-of-step read; so do lanes 0-3 at width 4).
+/// DelayLanes' general read. Ten, so that the last kernel of 4 lanes is part full (lanes 8 and
+/// 9, one without and one with a delay of exactly 2 steps: the shortest that takes DelayLanes'
+/// short read and reuses the end-of-step read; so do lanes 0-3 at width 4); CheckLanes runs a
+/// part-full kernel of 8 lanes from six of them.
 std::vector<LaneSpec> Lanes(ControllerKind kind, bool delays) {
   const CaseConfig base = PaperCase();
   const double scale[] = {1.0, 0.3, 3.0, 1.0, 2.0, 1.5, 0.5, 1.2, 0.8, 1.1};
@@ -184,6 +185,26 @@ void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const S
         SCOPED_TRACE("lane " + std::to_string(j) + ": " + single[j].Brief());
         ExpectSameResult(single[j], batch[j]);
       }
+    }
+    // An 8-lane kernel part full: at width 8 the ten lanes' tail of 2 takes the 4-lane kernel
+    // (RunLanes gives at most 4 live runs the narrower one), so six lanes run here, in one
+    // kernel where they batch together (tau = 0, or untied), among them the unstable lane 3 and
+    // lanes 8 and 9 (DelayLanes' short read: no delay below 2 steps).
+    SCOPED_TRACE(std::string(IsaName(isa)) + ", six lanes at width 8");
+    SimOptions lanes_opt = opt;
+    lanes_opt.lanes_isa = isa;
+    const size_t six[] = {0, 1, 2, 3, 8, 9};
+    std::vector<const ClosedLoop*> part;
+    std::vector<const std::vector<double>*> part_r;
+    for (const size_t j : six) {
+      part.push_back(ptrs[j]);
+      part_r.push_back(rs[j]);
+    }
+    const std::vector<SimulationResult> batch = SimulateBatch(part, part_r, lanes_opt, 8);
+    ASSERT_EQ(batch.size(), part.size());
+    for (size_t k = 0; k < part.size(); ++k) {
+      SCOPED_TRACE("lane " + std::to_string(six[k]) + ": " + single[six[k]].Brief());
+      ExpectSameResult(single[six[k]], batch[k]);
     }
   }
 }
