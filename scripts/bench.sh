@@ -6,15 +6,16 @@
 #      the batched lockstep kernel's throughput per run against it (B = 2, 4, 8 lanes), and on
 #      a CPU with AVX-512 the single-run kernel of x86-64 against the AVX-512 one (kernel_isa),
 #   2. the tuner's margin check and the full margin search, 1 and 2 threads; the Ma x Mq map
-#      with 1 and 2 threads (the same map.csv; the fastest of 3 of each) and its speedup,
+#      with 1 and 2 threads (the same map.csv; the fastest of 5 of each) and its speedup,
 #   3. the tuning benchmark: GA tuning of MRAC and of L1 on the paper case (population 50, until
 #      stall or 60 generations, seed 1), 1 thread then 2 threads (targets: both 2-thread tunings
 #      together <= 300 s, speedup >= 1.8, identical results).
 # Every figure is one JSON line on stdout. Each kernel figure is also taken pinned to each CPU
 # (taskset), because the two vCPUs of a shared host need not run equally fast, and the tuning
 # speedup can only be read against that.
-# The host's share of each vCPU drifts by 10-20 % over minutes here, so --reps N runs every
-# tuning N times (interleaved) and the speedup is taken from the fastest wall time of each.
+# The host's share of each vCPU drifts by 10-20 % over minutes here, and a 2-thread run needs
+# both at once, so every tuning runs twice by default (--reps N: N times), interleaved, and the
+# speedup is taken from the fastest wall time of each.
 #   4. this build's single-run and batched kernels against another commit's, built beside it in
 #      build-rev/<commit> (interleaved, pinned, the fastest of 7 of each): by default the newest
 #      release tag (v*) if there is one and it is not HEAD, or --against REV; --against none skips,
@@ -23,12 +24,12 @@
 #   bash scripts/bench.sh                # 1-3, and 4 if there is a release tag (about 9 minutes
 #                                        # on 2 cores, and the other build's, cached in build-rev/)
 #   bash scripts/bench.sh --quick        # tunings stopped after 12 generations (about 2 minutes)
-#   bash scripts/bench.sh --reps 3       # each tuning three times
+#   bash scripts/bench.sh --reps 3       # each tuning three times (2 by default)
 #   bash scripts/bench.sh --against c9873f8 --full-profile   # and the full profile (25 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 generations=60
-reps=1
+reps=2
 against=""
 full_profile=0
 while [[ $# -gt 0 ]]; do
@@ -156,10 +157,10 @@ for th in 1 2; do
   "$bin" bench --controller mrac --what tdm_check --runs 20 --threads "$th"
   "$bin" bench --controller l1 --what tdm --runs 10 --threads "$th"
 done
-# The paper case's Ma x Mq map with 1 and 2 threads, interleaved, the fastest of 3 of each (the
+# The paper case's Ma x Mq map with 1 and 2 threads, interleaved, the fastest of 5 of each (the
 # host's drift, as for the kernels), and the speedup; every map.csv the same as the first.
 declare -A mapwall pairwall
-for rep in 1 2 3; do
+for rep in 1 2 3 4 5; do
   for th in 1 2; do
     "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th-$rep" >&2
     w=$(grep -m1 '"wall_time_s":' "$out/map-$th-$rep/map.json" | sed -E 's/^[^:]*: *//; s/,$//')
@@ -175,11 +176,14 @@ for rep in 1 2 3; do
 done
 # speedup: of the fastest of each; pair_speedups: of each repetition's pair, run back to back
 # (a ratio above 2 means the host changed speed between them).
-pairs="${pairwall[1-1]} ${pairwall[2-1]} ${pairwall[1-2]} ${pairwall[2-2]} ${pairwall[1-3]} ${pairwall[2-3]}"
+pairs=""
+for rep in 1 2 3 4 5; do pairs="$pairs ${pairwall[1-$rep]} ${pairwall[2-$rep]}"; done
 awk -v w1="${mapwall[1]}" -v w2="${mapwall[2]}" -v p="$pairs" 'BEGIN {
-  printf "{\"what\":\"map_speedup\",\"reps\":3,\"wall_1_thread_s\":%.3f,\"wall_2_threads_s\":%.3f,", w1, w2
-  split(p, w, " ")
-  printf "\"speedup\":%.3f,\"pair_speedups\":[%.3f,%.3f,%.3f]}\n", w1 / w2, w[1] / w[2], w[3] / w[4], w[5] / w[6] }'
+  printf "{\"what\":\"map_speedup\",\"reps\":5,\"wall_1_thread_s\":%.3f,\"wall_2_threads_s\":%.3f,", w1, w2
+  n = split(p, w, " ")
+  printf "\"speedup\":%.3f,\"pair_speedups\":[", w1 / w2
+  for (i = 1; i < n; i += 2) printf "%s%.3f", (i > 1 ? "," : ""), w[i] / w[i + 1]
+  printf "]}\n" }'
 
 # The JSON value of a key of result.json (nlohmann::json's dump, one key per line, keys sorted:
 # the first match is the best individual's). Fails loudly if the key is missing.
