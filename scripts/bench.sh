@@ -9,7 +9,9 @@
 #      with 1 and 2 threads (the same map.csv; the fastest of 5 of each) and its speedup,
 #   3. the tuning benchmark: GA tuning of MRAC and of L1 on the paper case (population 50, until
 #      stall or 60 generations, seed 1), 1 thread then 2 threads (targets: both 2-thread tunings
-#      together <= 300 s, speedup >= 1.8, identical results).
+#      together <= 300 s, speedup >= 1.8, identical results); around the maps and each tuning,
+#      the host probe on two CPUs at once (host_pair), and the tunings' speedup also in cycles of
+#      the probes' clock (cycle_speedup_*), which the host's clock drift does not move.
 # Every figure is one JSON line on stdout. Each kernel figure is also taken pinned to each CPU
 # (taskset), because the two vCPUs of a shared host need not run equally fast, and the tuning
 # speedup can only be read against that.
@@ -79,6 +81,29 @@ num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
 # the scalar adder throughput, pinned to a CPU, before and after that CPU's timings.
 cc -O2 -o "$out/host_probe" scripts/host_probe.c
 probe_host() { echo "{\"cpu\":$1,\"at\":\"$2\",$(taskset -c "$1" "$out/host_probe" | sed 's/^{//')"; }
+# The same probe on two CPUs at once (the first two this script may run on), for the 2-thread
+# figures: an adder throughput near 1 a cycle on both means the host ran the two vCPUs as the two
+# threads of one physical core (seen once on the AVX-512 host), which halves what a second thread can add.
+# Sets pair_clock, the mean of the two clocks (GHz; empty with fewer than two CPUs).
+pair_clock=""
+pair_cpus=($(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+  awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }' | head -2))
+probe_pair() {
+  [[ ${#pair_cpus[@]} == 2 ]] || return 0
+  taskset -c "${pair_cpus[0]}" "$out/host_probe" >"$out/probe-a" &
+  local first=$!
+  taskset -c "${pair_cpus[1]}" "$out/host_probe" >"$out/probe-b"
+  wait "$first"
+  local a b
+  a=$(cat "$out/probe-a")
+  b=$(cat "$out/probe-b")
+  printf '{"what":"host_pair","at":"%s","cpus":[%s,%s],"clock_ghz":[%s,%s],' "$1" \
+    "${pair_cpus[0]}" "${pair_cpus[1]}" "$(num "$a" clock_ghz)" "$(num "$b" clock_ghz)"
+  printf '"scalar_fp_adds_per_cycle":[%s,%s]}\n' "$(num "$a" scalar_fp_adds_per_cycle)" \
+    "$(num "$b" scalar_fp_adds_per_cycle)"
+  pair_clock=$(awk -v x="$(num "$a" clock_ghz)" -v y="$(num "$b" clock_ghz)" \
+    'BEGIN { printf "%.4f", (x + y) / 2 }')
+}
 # The one-run figure as the issue of record states it: five repetitions of `bench --runs 200`
 # (the default kernel) per controller, on each CPU, their spread against 2 ms.
 for cpu in $(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
@@ -160,6 +185,7 @@ done
 # The paper case's Ma x Mq map with 1 and 2 threads, interleaved, the fastest of 5 of each (the
 # host's drift, as for the kernels), and the speedup; every map.csv the same as the first.
 declare -A mapwall pairwall
+probe_pair "before the maps"
 for rep in 1 2 3 4 5; do
   for th in 1 2; do
     "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th-$rep" >&2
@@ -174,6 +200,7 @@ for rep in 1 2 3 4 5; do
     }
   done
 done
+probe_pair "after the maps"
 # speedup: of the fastest of each; pair_speedups: of each repetition's pair, run back to back
 # (a ratio above 2 means the host changed speed between them).
 pairs=""
@@ -197,16 +224,30 @@ field() {
   echo "$v"
 }
 timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_time_s)"'
-declare -A wall
+declare -A wall cycles
 for rep in $(seq 1 "$reps"); do
   for c in mrac l1; do
     for th in 1 2; do
       dir="$out/$c-$th-$rep"
+      probe_pair "before $c, $th thread(s), repetition $rep"
+      clock_before=$pair_clock
       "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
         --quiet --out "$dir" >&2
       w=$(field "$dir/result.json" wall_time_s)
+      probe_pair "after $c, $th thread(s), repetition $rep"
       if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
         wall[$c-$th]=$w
+      fi
+      # The run's wall time in cycles of the probes' mean clock before and after it (Gcycles):
+      # the host's clock drifts by up to 20 % within minutes here, which the wall time carries.
+      gcycles=""
+      if [[ -n "$pair_clock" ]]; then
+        gcycles=$(awk -v w="$w" -v a="$clock_before" -v b="$pair_clock" \
+          'BEGIN { printf "%.3f", w * (a + b) / 2 }')
+        if [[ -z "${cycles[$c-$th]:-}" ]] ||
+          awk -v a="$gcycles" -v b="${cycles[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
+          cycles[$c-$th]=$gcycles
+        fi
       fi
       evaluations=$(field "$dir/result.json" evaluations)
       gens=$(field "$dir/result.json" generations)
@@ -215,7 +256,7 @@ for rep in $(seq 1 "$reps"); do
       feasible=$(field "$dir/result.json" feasible)
       echo "{\"what\":\"tune\",\"controller\":\"$c\",\"threads\":$th,\"rep\":$rep,\"wall_s\":$w,\
 \"evaluations\":$evaluations,\"generations\":$gens,\"J\":$J,\"time_delay_margin_s\":$margin,\
-\"feasible\":$feasible}"
+\"feasible\":$feasible,\"gcycles\":${gcycles:-null}}"
     done
     # Same seed, 1 vs 2 threads: every number but the timings must agree bit for bit.
     if ! diff <(grep -Ev "$timing" "$out/$c-1-$rep/result.json") \
@@ -226,11 +267,16 @@ for rep in $(seq 1 "$reps"); do
   done
 done
 awk -v m1="${wall[mrac-1]}" -v l1="${wall[l1-1]}" -v m2="${wall[mrac-2]}" -v l2="${wall[l1-2]}" \
-  -v g="$generations" -v n="$reps" 'BEGIN {
+  -v cm1="${cycles[mrac-1]:-}" -v cl1="${cycles[l1-1]:-}" -v cm2="${cycles[mrac-2]:-}" \
+  -v cl2="${cycles[l1-2]:-}" -v g="$generations" -v n="$reps" 'BEGIN {
     printf "{\"what\":\"tune_speedup\",\"max_generations\":%d,\"reps\":%d,", g, n
     printf "\"wall_1_thread_s\":%.2f,\"wall_2_threads_s\":%.2f,", m1 + l1, m2 + l2
     printf "\"speedup_mrac\":%.3f,\"speedup_l1\":%.3f,", m1 / m2, l1 / l2
-    printf "\"speedup\":%.3f}\n", (m1 + l1) / (m2 + l2) }'
+    printf "\"speedup\":%.3f", (m1 + l1) / (m2 + l2)
+    # The same of the fewest cycles of each (wall time at the probes mean clock): the speedup
+    # of the code, which a drift of the host clock does not move.
+    if (cm1 != "") printf ",\"cycle_speedup_mrac\":%.3f,\"cycle_speedup_l1\":%.3f", cm1 / cm2, cl1 / cl2
+    printf "}\n" }'
 
 # 4. This build's kernels against another commit's (the newest release tag by default).
 if [[ -z "$against" ]]; then
