@@ -23,9 +23,9 @@
 #      release tag (v*) if there is one and it is not HEAD, or --against REV; --against none skips,
 #   5. with --full-profile, the wall time of `reproduce --profile full` (2 threads) and its stages
 #      (pipeline.json): tunings, fronts, Monte Carlo and worst cases, the rest.
-#   bash scripts/bench.sh                # 1-3, and 4 if there is a release tag (about 9 minutes
+#   bash scripts/bench.sh                # 1-3, and 4 if there is a release tag (about 10 minutes
 #                                        # on 2 cores, and the other build's, cached in build-rev/)
-#   bash scripts/bench.sh --quick        # tunings stopped after 12 generations (about 2 minutes)
+#   bash scripts/bench.sh --quick        # tunings stopped after 12 generations (about 3 minutes)
 #   bash scripts/bench.sh --reps 3       # each tuning three times (2 by default)
 #   bash scripts/bench.sh --against c9873f8 --full-profile   # and the full profile (25 minutes)
 set -euo pipefail
