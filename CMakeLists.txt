@@ -59,14 +59,18 @@ option(BUILD_TESTING "Build the tests (needs GoogleTest)" ON)
 # Program version: the project version plus the git commit of the source tree, written to
 # build/generated/adaptune/version.h when the build is configured and again at every build (the
 # adaptune_version target, on which adaptune_core and so every target that includes the header
-# depends). The header changes only when the commit does.
+# depends). The header changes only when `git describe` does: a new commit, or the tree turning
+# dirty or clean.
 set(ADAPTUNE_SOURCE_DIR ${CMAKE_SOURCE_DIR})
 set(ADAPTUNE_VERSION ${PROJECT_VERSION})
 set(ADAPTUNE_VERSION_HEADER ${CMAKE_BINARY_DIR}/generated/adaptune/version.h)
+find_package(Git QUIET)
+set(ADAPTUNE_GIT_EXECUTABLE ${GIT_EXECUTABLE})
 include(cmake/version.cmake)
 add_custom_target(
   adaptune_version
   COMMAND ${CMAKE_COMMAND} -DADAPTUNE_SOURCE_DIR=${ADAPTUNE_SOURCE_DIR}
+          -DADAPTUNE_GIT_EXECUTABLE=${ADAPTUNE_GIT_EXECUTABLE}
           -DADAPTUNE_VERSION=${ADAPTUNE_VERSION} -DADAPTUNE_VERSION_HEADER=${ADAPTUNE_VERSION_HEADER}
           -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
   BYPRODUCTS ${ADAPTUNE_VERSION_HEADER}

@@ -32,11 +32,12 @@ foreach(pair "adaptune_core;adaptune/src/plant.h;adaptune/evaluators/step_metric
                    ${CMAKE_CURRENT_SOURCE_DIR}/check_layer.cmake)
 endforeach()
 
-# The program version's git commit follows the source tree at every build (cmake/version.cmake).
-find_package(Git QUIET)
+# The program version's git commit follows the source tree at every build (cmake/version.cmake;
+# git found by the top-level CMakeLists.txt).
 if(GIT_FOUND)
   add_test(NAME Version.HeaderFollowsTheCommitOfTheSourceTree
            COMMAND ${CMAKE_COMMAND} -DSCRIPT=${CMAKE_SOURCE_DIR}/cmake/version.cmake
+                   -DGIT=${GIT_EXECUTABLE}
                    -DTEMPLATE=${CMAKE_SOURCE_DIR}/src/version.h.in
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/version-test -P
                    ${CMAKE_CURRENT_SOURCE_DIR}/version_script.cmake)

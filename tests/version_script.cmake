@@ -1,15 +1,22 @@
 # Test of cmake/version.cmake, the script that writes adaptune/version.h at every build: in a
 # scratch git repository, the header names the commit the tree is at, follows a new commit, and
 # is not rewritten (so nothing recompiles) while the commit stays the same.
-# Inputs: SCRIPT (cmake/version.cmake), TEMPLATE (src/version.h.in), WORK (a scratch folder).
+# Inputs: SCRIPT (cmake/version.cmake), TEMPLATE (src/version.h.in), WORK (a scratch folder),
+# GIT (the git executable).
+# The scratch repository only: no repository or index of a calling git hook, no signing or hooks
+# of the user's configuration.
+unset(ENV{GIT_DIR})
+unset(ENV{GIT_WORK_TREE})
+unset(ENV{GIT_INDEX_FILE})
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK}/repo/src)
 file(COPY ${TEMPLATE} DESTINATION ${WORK}/repo/src)
 set(header ${WORK}/generated/adaptune/version.h)
 function(git)
-  execute_process(COMMAND git -C ${WORK}/repo -c user.name=adaptune -c user.email=test@adaptune
-                          ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
-                          OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${GIT} -C ${WORK}/repo -c user.name=adaptune -c user.email=test@adaptune
+                          -c commit.gpgsign=false -c core.hooksPath=${WORK}/no-hooks ${ARGN}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "git ${ARGN}: ${err}")
   endif()
@@ -17,7 +24,8 @@ function(git)
 endfunction()
 function(write_header)
   execute_process(COMMAND ${CMAKE_COMMAND} -DADAPTUNE_SOURCE_DIR=${WORK}/repo
-                          -DADAPTUNE_VERSION=9.8.7 -DADAPTUNE_VERSION_HEADER=${header} -P ${SCRIPT}
+                          -DADAPTUNE_VERSION=9.8.7 -DADAPTUNE_VERSION_HEADER=${header}
+                          -DADAPTUNE_GIT_EXECUTABLE=${GIT} -P ${SCRIPT}
                   RESULT_VARIABLE rc)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "${SCRIPT} failed")
