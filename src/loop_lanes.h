@@ -219,8 +219,9 @@ struct LanesKernel {
 
   /// KernelLanes for B lanes in one register: B = 2 compiled for the x86-64 baseline (SSE2), 4
   /// for AVX2 (with AVX-512VL's registers when the instruction set is AVX-512), 8 for AVX-512
-  /// (function-level targets; RunLanes picks B = LanesFor(width, the instruction set), so a
-  /// kernel runs only where its instructions exist). The build has
+  /// (function-level targets; RunLanes picks B = LanesFor(width, the instruction set), or 4
+  /// for a chunk of at most 4 runs when that is 8, so a kernel runs only where its
+  /// instructions exist). The build has
   /// -ffp-contract=off (no fused multiply-adds, which AVX-512F brings), and the operations are
   /// element-wise IEEE arithmetic: the same bits whichever runs.
   template <int B, int O, bool kTied>
@@ -489,10 +490,10 @@ void Loop<C>::RunLanes(const LoopBase* const* loops, const std::vector<double>* 
         }
         const Loop* group[8];
         for (int j = 0; j < count; ++j) group[j] = static_cast<const Loop*>(loops[i + j]);
-        // At most 4 live runs (a tail, or a late round of margin checks) take the 4-lane
-        // kernel: on the AVX-512 host it costs 0.67x the 8-lane one (MRAC, 2.33 against
+        // A chunk of at most 4 runs (a tail, or a late round of margin checks) takes the
+        // 4-lane kernel: on the AVX-512 host it costs 0.67x the 8-lane one (MRAC, 2.33 against
         // 3.45 ms), and the same bits. Not 2 lanes: SSE2's kernel costs more than 4 lanes of
-        // AVX-512VL (2.55 ms).
+        // AVX-512VL (2.55 ms). (Lanes that drop out inside a kernel stay in it.)
         const int kernel = lanes == 8 && count <= 4 ? 4 : lanes;
         LanesKernel<C>::DispatchLanes(kernel, order, tied, group, r + i, count, opt, out + i);
       }

@@ -186,10 +186,11 @@ void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const S
         ExpectSameResult(single[j], batch[j]);
       }
     }
-    // An 8-lane kernel part full: at width 8 the ten lanes' tail of 2 takes the 4-lane kernel
-    // (RunLanes gives at most 4 live runs the narrower one), so six lanes run here, in one
-    // kernel where they batch together (tau = 0, or untied), among them the unstable lane 3 and
-    // lanes 8 and 9 (DelayLanes' short read: no delay below 2 steps).
+    // An 8-lane kernel part full. At width 8 a chunk of at most 4 runs takes the 4-lane kernel,
+    // so the ten lanes' tail of 2 no longer reaches it where all ten batch together (tau = 0,
+    // or untied; with delays and tied, the untied six of them do). So six lanes run here, in
+    // one kernel where they batch together, among them the unstable lane 3 and lanes 8 and 9
+    // (DelayLanes' short read: no delay below 2 steps).
     SCOPED_TRACE(std::string(IsaName(isa)) + ", six lanes at width 8");
     SimOptions lanes_opt = opt;
     lanes_opt.lanes_isa = isa;
