@@ -11,7 +11,8 @@
 #      stall or 60 generations, seed 1), 1 thread then 2 threads (targets: both 2-thread tunings
 #      together <= 300 s, speedup >= 1.8, identical results); around the maps and each tuning,
 #      the host probe on two CPUs at once (host_pair), and the tunings' speedup also in cycles of
-#      the probes' clock (cycle_speedup_*), which the host's clock drift does not move.
+#      the probes' clock (cycle_speedup_*), which corrects for a drift of the host's clock
+#      between the probes, not for a slowdown at the same clock.
 # Every figure is one JSON line on stdout. Each kernel figure is also taken pinned to each CPU
 # (taskset), because the two vCPUs of a shared host need not run equally fast, and the tuning
 # speedup can only be read against that.
@@ -82,8 +83,9 @@ num() { sed -E "s/.*\"$2\":([^,}]*).*/\1/" <<<"$1"; }
 cc -O2 -o "$out/host_probe" scripts/host_probe.c
 probe_host() { echo "{\"cpu\":$1,\"at\":\"$2\",$(taskset -c "$1" "$out/host_probe" | sed 's/^{//')"; }
 # The same probe on two CPUs at once (the first two this script may run on), for the 2-thread
-# figures: an adder throughput near 1 a cycle on both means the host ran the two vCPUs as the two
-# threads of one physical core (seen once on the AVX-512 host), which halves what a second thread can add.
+# figures: an adder throughput near 1 a cycle on both means the host ran the two vCPUs as the
+# two threads of one physical core (seen once on the AVX-512 host), which halves what a second
+# thread can add.
 # Sets pair_clock, the mean of the two clocks (GHz; empty with fewer than two CPUs).
 pair_clock=""
 pair_cpus=($(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
@@ -229,7 +231,9 @@ for rep in $(seq 1 "$reps"); do
   for c in mrac l1; do
     for th in 1 2; do
       dir="$out/$c-$th-$rep"
-      probe_pair "before $c, $th thread(s), repetition $rep"
+      # The probe after one tuning is the one before the next.
+      [[ -n "${probed:-}" ]] || probe_pair "before the tunings"
+      probed=1
       clock_before=$pair_clock
       "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
         --quiet --out "$dir" >&2
@@ -238,8 +242,9 @@ for rep in $(seq 1 "$reps"); do
       if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
         wall[$c-$th]=$w
       fi
-      # The run's wall time in cycles of the probes' mean clock before and after it (Gcycles):
-      # the host's clock drifts by up to 20 % within minutes here, which the wall time carries.
+      # The run's wall time in cycles of the probes' mean clock before and after it (Gcycles;
+      # the mean of both CPUs, as a 1-thread run may run on either): the host's clock drifts by
+      # up to 20 % within minutes here, which the wall time carries.
       gcycles=""
       if [[ -n "$pair_clock" ]]; then
         gcycles=$(awk -v w="$w" -v a="$clock_before" -v b="$pair_clock" \
@@ -273,8 +278,8 @@ awk -v m1="${wall[mrac-1]}" -v l1="${wall[l1-1]}" -v m2="${wall[mrac-2]}" -v l2=
     printf "\"wall_1_thread_s\":%.2f,\"wall_2_threads_s\":%.2f,", m1 + l1, m2 + l2
     printf "\"speedup_mrac\":%.3f,\"speedup_l1\":%.3f,", m1 / m2, l1 / l2
     printf "\"speedup\":%.3f", (m1 + l1) / (m2 + l2)
-    # The same of the fewest cycles of each (wall time at the probes mean clock): the speedup
-    # of the code, which a drift of the host clock does not move.
+    # The same of the fewest cycles of each (wall time at the probes mean clock): a drift of
+    # the host clock between the runs is taken out, a slowdown at the same clock is not.
     if (cm1 != "") printf ",\"cycle_speedup_mrac\":%.3f,\"cycle_speedup_l1\":%.3f", cm1 / cm2, cl1 / cl2
     printf "}\n" }'
 
