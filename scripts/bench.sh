@@ -66,12 +66,20 @@ bash scripts/build.sh >&2
 bin=build/bin/adaptune
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
+# The CPUs this process may run on, as taskset lists them ("0,1" or "0-3"), one per element.
+cpus=($(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+  awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }'))
+# keep_min ARRAY KEY VALUE: ARRAY[KEY] becomes VALUE if it is unset or VALUE is smaller.
+keep_min() {
+  local -n into=$1
+  if [[ -z "${into[$2]:-}" ]] || awk -v a="$3" -v b="${into[$2]}" 'BEGIN{exit !(a < b)}'; then
+    into[$2]=$3
+  fi
+}
 
 for c in baseline mrac l1; do
   "$bin" bench --controller "$c" --runs 300
-  # The CPUs this process may run on, as taskset lists them ("0,1" or "0-3").
-  for cpu in $(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
-    awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }'); do
+  for cpu in "${cpus[@]}"; do
     line=$(taskset -c "$cpu" "$bin" bench --controller "$c" --runs 300)
     echo "{\"cpu\":$cpu,${line#\{}"
   done
@@ -88,8 +96,7 @@ probe_host() { echo "{\"cpu\":$1,\"at\":\"$2\",$(taskset -c "$1" "$out/host_prob
 # thread can add.
 # Sets pair_clock, the mean of the two clocks (GHz; empty with fewer than two CPUs).
 pair_clock=""
-pair_cpus=($(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
-  awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }' | head -2))
+pair_cpus=("${cpus[@]:0:2}")
 probe_pair() {
   [[ ${#pair_cpus[@]} == 2 ]] || return 0
   taskset -c "${pair_cpus[0]}" "$out/host_probe" >"$out/probe-a" &
@@ -108,8 +115,7 @@ probe_pair() {
 }
 # The one-run figure as the issue of record states it: five repetitions of `bench --runs 200`
 # (the default kernel) per controller, on each CPU, their spread against 2 ms.
-for cpu in $(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
-  awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); ++i) print i }'); do
+for cpu in "${cpus[@]}"; do
   probe_host "$cpu" before
   for c in mrac l1; do
     times=()
@@ -131,8 +137,7 @@ done
 # to the last CPU of this process, measured here, one after the other: throughput per run. Three
 # interleaved repetitions (B = 1, 2, 4, 8, then again), the fastest of each, so that the host's
 # drift over a minute does not land on one figure.
-cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' | awk -F- '{ print ($2 == "" ? $1 : $2) }' |
-  tail -1)
+cpu=${cpus[-1]}
 # time_into KEY ARGS...: one `bench ARGS` pinned to $cpu, its line printed and its
 # seconds_per_run kept in fastest[KEY] if it is the fastest so far.
 time_into() {
@@ -141,9 +146,7 @@ time_into() {
   line=$(taskset -c "$cpu" "$bin" bench "$@")
   echo "$line"
   v=$(num "$line" seconds_per_run)
-  if [[ -z "${fastest[$key]:-}" ]] || awk -v a="$v" -v b="${fastest[$key]}" 'BEGIN{exit !(a < b)}'; then
-    fastest[$key]=$v
-  fi
+  keep_min fastest "$key" "$v"
 }
 for c in baseline mrac l1; do
   declare -A fastest=()
@@ -192,9 +195,7 @@ for rep in 1 2 3 4 5; do
   for th in 1 2; do
     "$bin" map --threads "$th" --no-plot --quiet --out "$out/map-$th-$rep" >&2
     w=$(grep -m1 '"wall_time_s":' "$out/map-$th-$rep/map.json" | sed -E 's/^[^:]*: *//; s/,$//')
-    if [[ -z "${mapwall[$th]:-}" ]] || awk -v a="$w" -v b="${mapwall[$th]}" 'BEGIN{exit !(a < b)}'; then
-      mapwall[$th]=$w
-    fi
+    keep_min mapwall "$th" "$w"
     pairwall[$th-$rep]=$w
     cmp -s "$out/map-1-1/map.csv" "$out/map-$th-$rep/map.csv" || {
       echo "bench: map.csv of $th threads (repetition $rep) differs from the first" >&2
@@ -227,21 +228,18 @@ field() {
 }
 timing='"(elapsed_total_s|evaluations_per_s|search_s|threads|wall_time_s)"'
 declare -A wall cycles
+# The probe after one tuning is the one before the next.
+probe_pair "before the tunings"
 for rep in $(seq 1 "$reps"); do
   for c in mrac l1; do
     for th in 1 2; do
       dir="$out/$c-$th-$rep"
-      # The probe after one tuning is the one before the next.
-      [[ -n "${probed:-}" ]] || probe_pair "before the tunings"
-      probed=1
       clock_before=$pair_clock
       "$bin" tune --controller "$c" --seed 1 --threads "$th" --max-generations "$generations" \
         --quiet --out "$dir" >&2
       w=$(field "$dir/result.json" wall_time_s)
       probe_pair "after $c, $th thread(s), repetition $rep"
-      if [[ -z "${wall[$c-$th]:-}" ]] || awk -v a="$w" -v b="${wall[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
-        wall[$c-$th]=$w
-      fi
+      keep_min wall "$c-$th" "$w"
       # The run's wall time in cycles of the probes' mean clock before and after it (Gcycles;
       # the mean of both CPUs, as a 1-thread run may run on either): the host's clock drifts by
       # up to 20 % within minutes here, which the wall time carries.
@@ -249,10 +247,7 @@ for rep in $(seq 1 "$reps"); do
       if [[ -n "$pair_clock" ]]; then
         gcycles=$(awk -v w="$w" -v a="$clock_before" -v b="$pair_clock" \
           'BEGIN { printf "%.3f", w * (a + b) / 2 }')
-        if [[ -z "${cycles[$c-$th]:-}" ]] ||
-          awk -v a="$gcycles" -v b="${cycles[$c-$th]}" 'BEGIN{exit !(a < b)}'; then
-          cycles[$c-$th]=$gcycles
-        fi
+        keep_min cycles "$c-$th" "$gcycles"
       fi
       evaluations=$(field "$dir/result.json" evaluations)
       gens=$(field "$dir/result.json" generations)
