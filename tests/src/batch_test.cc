@@ -174,39 +174,35 @@ void CheckLanes(const std::vector<LaneSpec>& specs, ControllerKind kind, const S
   if (expect_divergence) {
     EXPECT_GE(diverged_mid_run, 1);
   }
-  for (const LanesIsa isa : AvailableIsas()) {
-    for (const int width : {1, 2, 4, 8}) {
-      SCOPED_TRACE(std::string(IsaName(isa)) + ", width " + std::to_string(width));
-      SimOptions lanes_opt = opt;
-      lanes_opt.lanes_isa = isa;
-      const std::vector<SimulationResult> batch = SimulateBatch(ptrs, rs, lanes_opt, width);
-      ASSERT_EQ(batch.size(), single.size());
-      for (size_t j = 0; j < single.size(); ++j) {
-        SCOPED_TRACE("lane " + std::to_string(j) + ": " + single[j].Brief());
-        ExpectSameResult(single[j], batch[j]);
-      }
+  // The lanes `pick` in batches of `width` on `isa`, each against its single run.
+  auto check = [&](LanesIsa isa, int width, const std::vector<size_t>& pick) {
+    SCOPED_TRACE(std::string(IsaName(isa)) + ", width " + std::to_string(width) + ", " +
+                 std::to_string(pick.size()) + " lanes");
+    SimOptions lanes_opt = opt;
+    lanes_opt.lanes_isa = isa;
+    std::vector<const ClosedLoop*> part;
+    std::vector<const std::vector<double>*> part_r;
+    for (const size_t j : pick) {
+      part.push_back(ptrs[j]);
+      part_r.push_back(rs[j]);
     }
+    const std::vector<SimulationResult> batch = SimulateBatch(part, part_r, lanes_opt, width);
+    ASSERT_EQ(batch.size(), part.size());
+    for (size_t k = 0; k < part.size(); ++k) {
+      SCOPED_TRACE("lane " + std::to_string(pick[k]) + ": " + single[pick[k]].Brief());
+      ExpectSameResult(single[pick[k]], batch[k]);
+    }
+  };
+  std::vector<size_t> all(loops.size());
+  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
+  for (const LanesIsa isa : AvailableIsas()) {
+    for (const int width : {1, 2, 4, 8}) check(isa, width, all);
     // An 8-lane kernel part full. At width 8 a chunk of at most 4 runs takes the 4-lane kernel,
     // so the ten lanes' tail of 2 no longer reaches it where all ten batch together (tau = 0,
     // or untied; with delays and tied, the untied six of them do). So six lanes run here, in
     // one kernel where they batch together, among them the unstable lane 3 and lanes 8 and 9
     // (DelayLanes' short read: no delay below 2 steps).
-    SCOPED_TRACE(std::string(IsaName(isa)) + ", six lanes at width 8");
-    SimOptions lanes_opt = opt;
-    lanes_opt.lanes_isa = isa;
-    const size_t six[] = {0, 1, 2, 3, 8, 9};
-    std::vector<const ClosedLoop*> part;
-    std::vector<const std::vector<double>*> part_r;
-    for (const size_t j : six) {
-      part.push_back(ptrs[j]);
-      part_r.push_back(rs[j]);
-    }
-    const std::vector<SimulationResult> batch = SimulateBatch(part, part_r, lanes_opt, 8);
-    ASSERT_EQ(batch.size(), part.size());
-    for (size_t k = 0; k < part.size(); ++k) {
-      SCOPED_TRACE("lane " + std::to_string(six[k]) + ": " + single[six[k]].Brief());
-      ExpectSameResult(single[six[k]], batch[k]);
-    }
+    check(isa, 8, {0, 1, 2, 3, 8, 9});
   }
 }
 
