@@ -1,6 +1,9 @@
 #include "adaptune/src/input_channel.h"
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 namespace adaptune {
 
@@ -41,6 +44,11 @@ std::vector<double> Multiply(const std::vector<double>& p, const std::vector<dou
   return r;
 }
 
+// The chains this thread checked and passed lately, as the bits of their coefficients (the
+// newest last), and how many checks it ran.
+thread_local std::vector<std::vector<std::uint64_t>> passed_chains;
+thread_local std::uint64_t realisation_checks = 0;
+
 }  // namespace
 
 InputChannel::InputChannel(const std::vector<TransferFunction>& tfs) : tfs_(tfs) {
@@ -60,18 +68,37 @@ InputChannel::InputChannel(const std::vector<TransferFunction>& tfs) : tfs_(tfs)
     c_[i] = ss.C(0, i);
   }
   // The companion realisation must reproduce the chain: compare frequency responses from well
-  // below to well above the channel's bandwidth.
+  // below to well above the channel's bandwidth. The check was 90 % of a closed loop's
+  // construction (13 frequency responses of two realisations, a complex LU each), and a margin
+  // search or a generation builds many loops on one chain: each thread remembers the chains
+  // that passed last, by the bits of their coefficients, and checks only a chain it has not.
+  // What is built is the same either way; a chain that fails is checked, and throws, each time.
+  std::vector<std::uint64_t> key;
+  for (const TransferFunction& tf : tfs) {
+    for (const std::vector<double>* poly : {&tf.num, &tf.den}) {
+      key.push_back(poly->size());
+      for (double v : *poly) key.push_back(std::bit_cast<std::uint64_t>(v));
+    }
+  }
+  if (std::find(passed_chains.begin(), passed_chains.end(), key) != passed_chains.end()) return;
+  ++realisation_checks;
   const StateSpace chain = ToStateSpace();
   for (double w = 1e-2; w <= 1e4; w *= 3.0) {
     const std::complex<double> want = chain.At(w)(0);
     const std::complex<double> got = ss.At(w)(0);
-    RequireThat(std::abs(got - want) <= 1e-9 * std::abs(want) + 1e-14, "input",
-                "the input channel is too ill-conditioned to simulate as one companion form "
-                "(relative error " +
-                    FormatNumber(std::abs(got - want) / std::abs(want)) + " at " + FormatNumber(w) +
-                    " rad/s)");
+    RequireThat(std::abs(got - want) <= 1e-9 * std::abs(want) + 1e-14, "input", [&] {
+      return "the input channel is too ill-conditioned to simulate as one companion form "
+             "(relative error " +
+             FormatNumber(std::abs(got - want) / std::abs(want)) + " at " + FormatNumber(w) +
+             " rad/s)";
+    });
   }
+  constexpr size_t kRemembered = 8;
+  if (passed_chains.size() == kRemembered) passed_chains.erase(passed_chains.begin());
+  passed_chains.push_back(std::move(key));
 }
+
+std::uint64_t InputChannel::RealisationChecks() { return realisation_checks; }
 
 InputChannel InputChannel::FromParams(const InputChannelParams& p) {
   return InputChannel({p.structural_filter, p.computer_delay, p.actuator});

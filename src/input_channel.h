@@ -1,6 +1,7 @@
 #pragma once
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "adaptune/src/transfer_function.h"
@@ -31,8 +32,10 @@ inline constexpr int kMaxChannelOrder = 16;
 /// stage for the adaptive loops, so this is the simulator's hot spot). Stateless: the states live
 /// in the caller's vector. The chain must be strictly proper so that eta does not depend on u_cmd
 /// instantaneously (no algebraic loop through the controller). Construction checks the
-/// realisation against the product of the blocks' own frequency responses, so a chain too
-/// ill-conditioned for one companion form is rejected rather than simulated wrongly.
+/// realisation against the blocks' realisations in series, so a chain too ill-conditioned for
+/// one companion form is rejected rather than simulated wrongly; a thread that built a chain
+/// which passed does not check the same coefficients again while they are among the last 8 it
+/// checked (a margin search builds a loop per delay on one chain).
 class InputChannel {
   template <int B>
   friend struct CoreLanes;  // the batched kernel gathers the numbers (src/lanes.h)
@@ -43,6 +46,9 @@ class InputChannel {
   /// @throws ConfigError if the chain is not strictly proper, too large or ill-conditioned.
   explicit InputChannel(const std::vector<TransferFunction>& blocks);
   static InputChannel FromParams(const InputChannelParams& p);
+  /// How many realisation checks construction has run on the calling thread. A test hook: it
+  /// stays unchanged when a chain is built again that this thread checked lately.
+  static std::uint64_t RealisationChecks();
 
   int order() const { return order_; }
   /// eta from the states alone (valid because the chain is strictly proper), for a channel known

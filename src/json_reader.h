@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "adaptune/src/config_error.h"
@@ -55,6 +56,13 @@ class JsonReader {
 void Require(bool ok, const std::string& path, double value, const std::string& rule);
 /// Throws `ConfigError(path, "<path>: <message>")` unless `ok`.
 void RequireThat(bool ok, const std::string& path, const std::string& message);
+/// The same, with the message built by `message()` only when it is thrown: for checks on a hot
+/// path (a closed loop's construction) whose message formats numbers.
+template <class Message>
+requires std::is_invocable_r_v<std::string, Message>
+void RequireThat(bool ok, const std::string& path, Message&& message) {
+  if (!ok) RequireThat(false, path, std::string(message()));
+}
 
 /// The largest input file (config, command table, result file) the program reads: 64 MiB.
 inline constexpr size_t kMaxInputFileBytes = size_t{64} << 20;

@@ -27,9 +27,10 @@ ReferenceModel ReferenceModel::Build(const ShortPeriodCoefficients& d, double v_
   m.b_M = T * (b_ext * bl.kr + Eigen::Vector3d(0.0, 0.0, 1.0));
   const Eigen::Vector3cd eig = m.A_M.eigenvalues();
   for (int i = 0; i < 3; ++i) {
-    RequireThat(eig[i].real() < 0.0, "baseline.ky",
-                "reference model A_M is not Hurwitz (eigenvalue " + FormatNumber(eig[i].real()) +
-                    " + " + FormatNumber(eig[i].imag()) + "j)");
+    RequireThat(eig[i].real() < 0.0, "baseline.ky", [&] {
+      return "reference model A_M is not Hurwitz (eigenvalue " + FormatNumber(eig[i].real()) +
+             " + " + FormatNumber(eig[i].imag()) + "j)";
+    });
   }
   m.P = SolveLyapunov(m.A_M, Q0);
   m.Pb = m.P * m.b;

@@ -6,9 +6,11 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 
+#include "adaptune/src/closed_loop.h"
 #include "adaptune/src/reference_model.h"
 #include "adaptune/src/transfer_function.h"
 #include "tests/test_util.h"
@@ -212,6 +214,61 @@ TEST(TransferFunction, StateSpaceAndSeriesMatchTheProductOfResponses) {
   // The Pade section is all-pass: unit magnitude, phase of a 26 ms delay at low frequency.
   EXPECT_NEAR(std::abs(p.computer_delay.At(3.0)), 1.0, 1e-12);
   EXPECT_NEAR(std::arg(p.computer_delay.At(1.0)), -0.026, 1e-5);
+}
+
+// A margin search builds a loop per delay on one chain; the chain's realisation is checked once
+// per thread while it is among the last 8 checked, and a chain that differs in one bit is checked.
+TEST(InputChannel, AChainCheckedLatelyOnThisThreadIsNotCheckedAgain) {
+  InputChannelParams p;
+  p.actuator.num[0] = 5.000123;  // a chain no other test of this process builds
+  const std::uint64_t before = InputChannel::RealisationChecks();
+  const InputChannel first = InputChannel::FromParams(p);
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 1);
+  const InputChannel again = InputChannel::FromParams(p);
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 1);
+  EXPECT_EQ(again.combined().num, first.combined().num);
+  EXPECT_EQ(again.combined().den, first.combined().den);
+  EXPECT_EQ(again.order(), first.order());
+
+  CaseConfig cfg = ParseConfig(PaperJson());
+  cfg.input = p;
+  for (double tau : {0.0, 0.05, 0.1, 0.2}) {
+    const ClosedLoop loop(cfg, ParseController("mrac"), cfg.plant, tau);
+    EXPECT_EQ(loop.channel().combined().den, first.combined().den);
+  }
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 1);
+
+  InputChannelParams next = p;
+  next.actuator.num[0] = std::nextafter(p.actuator.num[0], 10.0);
+  (void)InputChannel::FromParams(next);
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 2);
+  // Seven more chains: p is the oldest of the 9 checked, no longer remembered.
+  for (int k = 1; k <= 7; ++k) {
+    next.actuator.num[0] = 5.000123 + 1e-4 * k;
+    (void)InputChannel::FromParams(next);
+  }
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 9);
+  (void)InputChannel::FromParams(p);
+  EXPECT_EQ(InputChannel::RealisationChecks(), before + 10);
+}
+
+// A check's message is built only when the check fails, and reads "<path>: <message>".
+TEST(RequireThat, BuildsALazyMessageOnlyWhenItThrows) {
+  int built = 0;
+  const auto message = [&] {
+    ++built;
+    return "the value is " + FormatNumber(0.25);
+  };
+  RequireThat(true, "input", message);
+  EXPECT_EQ(built, 0);
+  try {
+    RequireThat(false, "input", message);
+    ADD_FAILURE() << "no ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.path(), "input");
+    EXPECT_STREQ(e.what(), "input: the value is 0.25");
+  }
+  EXPECT_EQ(built, 1);
 }
 
 // The CLI turns each bad input into exit code 2, one message naming the field, and writes
