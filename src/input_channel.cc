@@ -68,7 +68,7 @@ InputChannel::InputChannel(const std::vector<TransferFunction>& tfs) : tfs_(tfs)
     c_[i] = ss.C(0, i);
   }
   // The companion realisation must reproduce the chain: compare frequency responses from well
-  // below to well above the channel's bandwidth. The check was 90 % of a closed loop's
+  // below to well above the channel's bandwidth. The check was 89 % of a closed loop's
   // construction (13 frequency responses of two realisations, a complex LU each), and a margin
   // search or a generation builds many loops on one chain: each thread remembers the chains
   // that passed last, by the bits of their coefficients, and checks only a chain it has not.
