@@ -1,9 +1,11 @@
 #include "adaptune/src/input_channel.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <string>
+
+#include "adaptune/src/remote_batch.h"
 
 namespace adaptune {
 
@@ -44,9 +46,9 @@ std::vector<double> Multiply(const std::vector<double>& p, const std::vector<dou
   return r;
 }
 
-// The chains this thread checked and passed lately, as the bits of their coefficients (the
-// newest last), and how many checks it ran.
-thread_local std::vector<std::vector<std::uint64_t>> passed_chains;
+// The chains this thread checked and passed lately, as the bytes of their coefficients
+// (ByteWriter; the newest last), and how many checks it ran.
+thread_local std::vector<std::string> passed_chains;
 thread_local std::uint64_t realisation_checks = 0;
 
 }  // namespace
@@ -73,13 +75,9 @@ InputChannel::InputChannel(const std::vector<TransferFunction>& tfs) : tfs_(tfs)
   // search or a generation builds many loops on one chain: each thread remembers the chains
   // that passed last, by the bits of their coefficients, and checks only a chain it has not.
   // What is built is the same either way; a chain that fails is checked, and throws, each time.
-  std::vector<std::uint64_t> key;
-  for (const TransferFunction& tf : tfs) {
-    for (const std::vector<double>* poly : {&tf.num, &tf.den}) {
-      key.push_back(poly->size());
-      for (double v : *poly) key.push_back(std::bit_cast<std::uint64_t>(v));
-    }
-  }
+  ByteWriter bytes;
+  for (const TransferFunction& tf : tfs) bytes.PutDoubles(tf.num).PutDoubles(tf.den);
+  std::string key = bytes.str();
   if (std::find(passed_chains.begin(), passed_chains.end(), key) != passed_chains.end()) return;
   ++realisation_checks;
   const StateSpace chain = ToStateSpace();
